@@ -1,0 +1,110 @@
+"""Validators used once at the public boundary.
+
+They turn array-likes into float arrays and raise ``TypeError``/``ValueError``
+whose message names the argument, the expectation and what was received.
+Private helpers elsewhere assume their inputs already passed through here.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ._typing import FloatArray
+
+__all__ = [
+    "as_components",
+    "as_finite_array",
+    "check_finite_float",
+    "check_positive",
+    "check_positive_int",
+]
+
+
+def as_finite_array(value: npt.ArrayLike, name: str) -> FloatArray:
+    """Return `value` as a finite float64 array, or raise naming `name`."""
+    if isinstance(value, (str, bytes)) or value is None:
+        raise TypeError(f"`{name}` must be a number or array of numbers, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (ValueError, TypeError) as exc:
+        raise (ValueError if isinstance(exc, ValueError) else TypeError)(
+            f"`{name}` must be a (non-ragged) array of numbers, got {_short(value)}"
+        ) from None
+    _check_finite(arr, name)
+    return arr
+
+
+def as_components(
+    value: npt.ArrayLike, name: str, size: int, labels: tuple[str, ...]
+) -> FloatArray:
+    """Return `value` as a finite array of shape ``(..., size)``.
+
+    Column vectors ``(size, 1)`` are refused: the component axis is last.
+    """
+    arr = as_finite_array(value, name)
+    if arr.ndim == 0 or arr.shape[-1] != size:
+        raise ValueError(
+            f"`{name}` must have shape (..., {size}) with components "
+            f"({', '.join(labels)}), got shape {arr.shape}"
+        )
+    return arr
+
+
+def check_finite_float(value: Any, name: str) -> float:
+    """Return `value` as a finite Python float, or raise naming `name`."""
+    if isinstance(value, bool) or not isinstance(value, (numbers.Real, np.floating)):
+        if isinstance(value, np.ndarray) and value.ndim == 0:
+            value = value.item()
+        else:
+            raise TypeError(f"`{name}` must be a real number, got {value!r}")
+    result = float(value)
+    if not math.isfinite(result):
+        raise ValueError(f"`{name}` must be finite, got {result}")
+    return result
+
+
+def check_positive(value: Any, name: str) -> float:
+    """Return `value` as a positive, finite float, or raise naming `name`."""
+    if isinstance(value, (numbers.Real, np.floating)) and not isinstance(value, bool):
+        result = float(value)
+        if math.isfinite(result) and result > 0.0:
+            return result
+        raise ValueError(f"`{name}` must be positive and finite, got {result}")
+    raise TypeError(f"`{name}` must be a positive real number, got {value!r}")
+
+
+def check_positive_int(value: Any, name: str) -> int:
+    """Return `value` as a positive int, or raise naming `name`."""
+    if isinstance(value, bool) or not isinstance(value, (numbers.Integral,)):
+        raise TypeError(f"`{name}` must be a positive integer, got {value!r}")
+    if value < 1:
+        raise ValueError(f"`{name}` must be a positive integer, got {value}")
+    return int(value)
+
+
+def _check_finite(arr: FloatArray, name: str) -> None:
+    """Raise if `arr` holds NaN or inf, naming the first offending index."""
+    if arr.size <= 8:
+        bad = [i for i, a in enumerate(arr.flat) if not math.isfinite(a)]
+        if not bad:
+            return
+        first = int(bad[0])
+    else:
+        finite = np.isfinite(arr)
+        if finite.all():
+            return
+        first = int(np.argmin(finite.ravel()))
+    index = np.unravel_index(first, arr.shape) if arr.ndim else ()
+    raise ValueError(
+        f"`{name}` must be finite, got {arr.flat[first]} at index {tuple(map(int, index))}"
+    )
+
+
+def _short(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."

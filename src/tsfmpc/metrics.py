@@ -1,0 +1,197 @@
+"""Tracking metrics: RMSE, IAE, ISE, control energy and a summary."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ._typing import FloatArray
+from ._validation import as_finite_array, check_finite_float, check_positive
+from .simulate import SimulationResult
+
+__all__ = ["Metrics", "control_energy", "iae", "ise", "rmse", "summarize", "time_to_tube"]
+
+
+def rmse(e: npt.ArrayLike, *, axis: int = 0) -> FloatArray:
+    """Return the root-mean-square of `e` along `axis`.
+
+    Parameters
+    ----------
+    e : array_like
+        Samples, e.g. errors ``(n_t, ..., k)``.
+    axis : int, optional
+        The time axis.
+
+    Returns
+    -------
+    ndarray
+        ``sqrt(mean(e^2, axis))``.
+
+    Examples
+    --------
+    >>> rmse([3.0, -3.0, 3.0])
+    array(3.)
+    """
+    e = as_finite_array(e, "e")
+    return np.asarray(np.sqrt(np.mean(e**2, axis=axis)))
+
+
+def iae(t: npt.ArrayLike, e: npt.ArrayLike) -> FloatArray:
+    """Return the integral of ``|e|`` over time (trapezoidal rule).
+
+    Parameters
+    ----------
+    t : array_like, shape (n_t,)
+        Times in s, increasing.
+    e : array_like, shape (n_t, ...)
+        Samples.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        ``int |e| dt``.
+    """
+    t, e = _time_series(t, e)
+    return np.asarray(np.trapezoid(np.abs(e), t, axis=0))
+
+
+def ise(t: npt.ArrayLike, e: npt.ArrayLike) -> FloatArray:
+    """Return the integral of ``e^2`` over time (trapezoidal rule).
+
+    Parameters
+    ----------
+    t : array_like, shape (n_t,)
+        Times in s, increasing.
+    e : array_like, shape (n_t, ...)
+        Samples.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        ``int e^2 dt``.
+    """
+    t, e = _time_series(t, e)
+    return np.asarray(np.trapezoid(e**2, t, axis=0))
+
+
+def control_energy(result: SimulationResult) -> FloatArray:
+    """Return ``int (v^2 + omega^2) dt`` of the held input.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulation record; the held input is piecewise constant.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        Energy in (m/s)^2 s + (rad/s)^2 s, per robot.
+    """
+    dt = np.diff(result.t).reshape((-1,) + (1,) * (result.u.ndim - 2))
+    return np.asarray(np.sum((result.u**2).sum(axis=-1) * dt, axis=0))
+
+
+def time_to_tube(result: SimulationResult, *, radius: float) -> FloatArray:
+    """Return the first time after which the position error stays below `radius`.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulation record.
+    radius : float
+        Tube radius in m, positive.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        Time in s; ``inf`` where the robot is outside the tube at the end.
+    """
+    r = check_positive(radius, "radius")
+    dist = np.hypot(result.e[..., 0], result.e[..., 1])
+    outside = dist >= r
+    # index of the last sample outside the tube, per robot
+    rev = outside[::-1]
+    any_out = rev.any(axis=0)
+    last_out = len(result.t) - 1 - np.argmax(rev, axis=0)
+    t_next = np.append(result.t, np.inf)[np.minimum(last_out + 1, len(result.t))]
+    times = np.where(any_out, t_next, result.t[0])
+    times = np.where(outside[-1], np.inf, times)
+    return np.asarray(times, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Summary of a run over ``t >= t_start`` (per robot for a batch).
+
+    Attributes
+    ----------
+    t_start : float
+        Start of the window in s.
+    rmse_position : ndarray, shape (...)
+        RMSE of the position error ``sqrt(e_x^2 + e_y^2)`` in m.
+    rmse_e : ndarray, shape (..., 3)
+        RMSE of ``e_x``, ``e_y`` (m) and ``e_theta`` (rad).
+    max_position_error : ndarray, shape (...)
+        Largest position error in the window, m.
+    iae_position : ndarray, shape (...)
+        Integral of the position error in m s.
+    control_energy : ndarray, shape (...)
+        ``int (v^2 + omega^2) dt`` over the whole run.
+    """
+
+    t_start: float
+    rmse_position: FloatArray
+    rmse_e: FloatArray
+    max_position_error: FloatArray
+    iae_position: FloatArray
+    control_energy: FloatArray
+
+
+def summarize(result: SimulationResult, *, t_start: float = 0.0) -> Metrics:
+    """Return the metrics of `result` over the window ``t >= t_start``.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulation record.
+    t_start : float, optional
+        Start of the window in s (e.g. after the transient).
+
+    Returns
+    -------
+    Metrics
+        RMSE, worst and integrated errors, control energy.
+
+    Raises
+    ------
+    ValueError
+        If the window holds no sample.
+    """
+    t0 = check_finite_float(t_start, "t_start")
+    window = result.t >= t0 - 1e-12
+    if not window.any():
+        raise ValueError(
+            f"`t_start` must leave samples in the window, got {t0} > t_end = {result.t[-1]}"
+        )
+    e = result.e[window]
+    dist = np.hypot(e[..., 0], e[..., 1])
+    return Metrics(
+        t_start=t0,
+        rmse_position=rmse(dist),
+        rmse_e=rmse(e),
+        max_position_error=np.asarray(dist.max(axis=0)),
+        iae_position=iae(result.t[window], dist) if window.sum() > 1 else np.zeros(dist.shape[1:]),
+        control_energy=control_energy(result),
+    )
+
+
+def _time_series(t: npt.ArrayLike, e: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+    t = as_finite_array(t, "t")
+    e = as_finite_array(e, "e")
+    if t.ndim != 1 or e.ndim == 0 or e.shape[0] != t.shape[0]:
+        raise ValueError(
+            f"`e` must have shape (n_t, ...) with n_t = len(t) = {t.shape}, got {e.shape}"
+        )
+    return t, e
