@@ -35,8 +35,13 @@ def _wrap_scalar(a: float) -> float:
 
 
 def _wrap_array(a: Any) -> Any:
-    wrapped = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
-    return np.where((a > -np.pi) & (a <= np.pi), a, wrapped)
+    # pi - mod(pi - a, 2 pi) lands in (-pi, pi] (mod(a + pi, 2 pi) - pi would give
+    # [-pi, pi)); values already inside are returned untouched, so the common
+    # case costs two comparisons and wrapping them is exact.
+    outside = (a <= -np.pi) | (a > np.pi)
+    if not np.any(outside):
+        return a
+    return np.where(outside, np.pi - np.mod(np.pi - a, 2.0 * np.pi), a)
 
 
 def _sign_scalar(w: float, deadband: float, at_zero: float) -> float:

@@ -399,6 +399,7 @@ class _Run:
             x, y, th = self.q0.tolist()
         else:
             x, y, th = (self.q0[:, i].copy() for i in range(3))
+        cos_th, sin_th = ops.cos(th), ops.sin(th)
         ref_q, ref_v, ref_w, t_ref = self.ref.q, self.ref.v, self.ref.omega, self.ref.t
         noise = _NoiseStream(self.rng, self.sigma, self.q0.shape) if self.rng else None
         dt, every = self.dt, self.every
@@ -439,7 +440,9 @@ class _Run:
             if k % every == 0:
                 self.u[k // every] = u
                 self.q_measured[k // every] = q_seen
-            x, y, th = _unicycle_rk4(x, y, th, v_applied, w_applied, dt, ops)
+            x, y, th, cos_th, sin_th = _unicycle_rk4(
+                x, y, th, cos_th, sin_th, v_applied, w_applied, dt, ops
+            )
             if (k + 1) % every == 0:
                 row = self.q[(k + 1) // every]
                 if single:
@@ -475,18 +478,23 @@ class _NoiseStream:
         return self.buffer[self.index - 1]
 
 
-def _unicycle_rk4(x: Any, y: Any, th: Any, v: Any, w: Any, dt: float, ops: Ops) -> tuple[Any, Any, Any]:
+def _unicycle_rk4(
+    x: Any, y: Any, th: Any, cos_th: Any, sin_th: Any, v: Any, w: Any, dt: float, ops: Ops
+) -> tuple[Any, Any, Any, Any, Any]:
     """One RK4 step of the unicycle with held ``(v, w)``, in closed form.
 
     The heading rate is constant, so the stages are at ``th``, ``th + w dt/2``
     (twice) and ``th + w dt``, and RK4 gives
     ``x + dt v (cos th0 + 4 cos th_mid + cos th1) / 6`` (same for y with sin).
+    ``cos_th, sin_th`` are those of `th`; the ones of the new heading are
+    returned so that the next step reuses them (4 trigonometric calls a step).
     """
     th_mid, th_end = th + 0.5 * dt * w, th + dt * w
+    cos_end, sin_end = ops.cos(th_end), ops.sin(th_end)
     g = dt * v / 6.0
-    x = x + g * (ops.cos(th) + 4.0 * ops.cos(th_mid) + ops.cos(th_end))
-    y = y + g * (ops.sin(th) + 4.0 * ops.sin(th_mid) + ops.sin(th_end))
-    return x, y, th_end
+    x = x + g * (cos_th + 4.0 * ops.cos(th_mid) + cos_end)
+    y = y + g * (sin_th + 4.0 * ops.sin(th_mid) + sin_end)
+    return x, y, th_end, cos_end, sin_end
 
 
 def _steps(duration: float, dt: float, name: str) -> int:
