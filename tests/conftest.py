@@ -11,8 +11,9 @@ import pytest
 from hypothesis import settings
 
 # Deterministic property tests in CI (as numpy/scipy do): no flaky shrinking runs.
-settings.register_profile("ci", derandomize=True, database=None, deadline=None,
-                          max_examples=200)
+settings.register_profile(
+    "ci", derandomize=True, database=None, deadline=None, max_examples=200
+)
 settings.load_profile("ci")
 
 

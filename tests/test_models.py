@@ -68,12 +68,18 @@ def test_error_dynamics_matches_finite_difference_of_tracking_error(rng):
         v_ref, w_ref = rng.normal(), rng.normal()
         u_ref = np.array([v_ref, w_ref])
         d = 1e-6
-        e_plus = tracking_error(q + d * unicycle(0, q, u), q_ref + d * unicycle(0, q_ref, u_ref))
-        e_minus = tracking_error(q - d * unicycle(0, q, u), q_ref - d * unicycle(0, q_ref, u_ref))
+        e_plus = tracking_error(
+            q + d * unicycle(0, q, u), q_ref + d * unicycle(0, q_ref, u_ref)
+        )
+        e_minus = tracking_error(
+            q - d * unicycle(0, q, u), q_ref - d * unicycle(0, q_ref, u_ref)
+        )
         numeric = (e_plus - e_minus) / (2 * d)
         # central difference: O(d^2) ~ 1e-12 truncation, eps/d ~ 1e-10 round-off
         np.testing.assert_allclose(
-            error_dynamics(tracking_error(q, q_ref), u, v_ref, w_ref), numeric, atol=1e-8
+            error_dynamics(tracking_error(q, q_ref), u, v_ref, w_ref),
+            numeric,
+            atol=1e-8,
         )
 
 

@@ -26,8 +26,15 @@ def finite_difference_pose_rate(ref, t, d=1e-5):
 
 
 @pytest.mark.parametrize(
-    "ref", [figure_eight(), limacon(), circle(radius=2.0, speed=1.0), line(heading=0.3),
-            figure_eight(period=40.0), circle(clockwise=True)],
+    "ref",
+    [
+        figure_eight(),
+        limacon(),
+        circle(radius=2.0, speed=1.0),
+        line(heading=0.3),
+        figure_eight(period=40.0),
+        circle(clockwise=True),
+    ],
     ids=["figure_eight", "limacon", "circle", "line", "slow_eight", "cw_circle"],
 )
 def test_feedforward_is_consistent_with_unicycle(ref):
@@ -72,8 +79,11 @@ def test_from_curve_numeric_derivatives_match_analytic():
 
 def test_from_curve_uses_given_derivatives_exactly():
     analytic = figure_eight()
-    given = from_curve(analytic.position, velocity=analytic.velocity,
-                       acceleration=analytic.acceleration)
+    given = from_curve(
+        analytic.position,
+        velocity=analytic.velocity,
+        acceleration=analytic.acceleration,
+    )
     np.testing.assert_array_equal(given(T).omega, analytic(T).omega)
 
 

@@ -72,16 +72,23 @@ def test_matches_paper_eq_18_19_as_printed(rng):
     x1, x2, x3 = e.T
     s = np.sign(w_ref)
     u2 = w_ref + x3 / h
-    u1 = ((x1 - x2 * s) + (x2 + x1 * s) * (x3 + h * w_ref)
-          + h * v_ref * (np.cos(x3) - s * np.sin(x3))) / h
-    np.testing.assert_allclose(tsmpc_input(e, v_ref, w_ref, h=h), np.stack((u1, u2), -1),
-                               rtol=1e-13, atol=1e-13)
+    u1 = (
+        (x1 - x2 * s)
+        + (x2 + x1 * s) * (x3 + h * w_ref)
+        + h * v_ref * (np.cos(x3) - s * np.sin(x3))
+    ) / h
+    np.testing.assert_allclose(
+        tsmpc_input(e, v_ref, w_ref, h=h),
+        np.stack((u1, u2), -1),
+        rtol=1e-13,
+        atol=1e-13,
+    )
 
 
 def test_vectorized_equals_loop(rng):
     e, v_ref, w_ref = random_states(rng, 50)
     batch = tsmpc_input(e, v_ref, w_ref, h=0.1)
-    loop = np.stack([tsmpc_input(*a, h=0.1) for a in zip(e, v_ref, w_ref)])
+    loop = np.stack([tsmpc_input(*a, h=0.1) for a in zip(e, v_ref, w_ref, strict=True)])
     np.testing.assert_array_equal(batch, loop)
 
 
@@ -95,15 +102,24 @@ def test_controller_single_and_batch_paths_agree(rng):
     # math.cos vs np.cos may differ by 1 ulp; terms are O(1/h)
     np.testing.assert_allclose(single, batch, rtol=1e-14, atol=1e-13)
     e = tracking_error(q, ref.q)
-    np.testing.assert_allclose(batch, tsmpc_input(e, ref.v, ref.omega, h=0.1), atol=1e-13)
+    np.testing.assert_allclose(
+        batch, tsmpc_input(e, ref.v, ref.omega, h=0.1), atol=1e-13
+    )
 
 
-@given(st.floats(-3, 3), st.floats(-3, 3), st.floats(-3, 3), st.floats(-5, 5),
-       st.floats(-3, 3), st.integers(-5, 5))
+@given(
+    st.floats(-3, 3),
+    st.floats(-3, 3),
+    st.floats(-3, 3),
+    st.floats(-5, 5),
+    st.floats(-3, 3),
+    st.integers(-5, 5),
+)
 def test_angle_wrap_invariance(x, y, th, v_ref, w_ref, k):
     ctrl = TaylorMPC(h=0.2)
     ref = figure_eight()(0.7)
     from tsfmpc import ReferenceSample
+
     sample = ReferenceSample(t=0.0, q=ref.q, v=v_ref, omega=w_ref)
     u1 = ctrl(0.0, np.array([x, y, th]), sample)
     u2 = ctrl(0.0, np.array([x, y, th + 2 * np.pi * k]), sample)
@@ -120,10 +136,17 @@ def test_rigid_motion_invariance(rng):
     c, s = np.cos(a), np.sin(a)
 
     def move(p):
-        return np.stack((c * p[:, 0] - s * p[:, 1] + dx, s * p[:, 0] + c * p[:, 1] + dy,
-                         p[:, 2] + a), -1)
+        return np.stack(
+            (
+                c * p[:, 0] - s * p[:, 1] + dx,
+                s * p[:, 0] + c * p[:, 1] + dy,
+                p[:, 2] + a,
+            ),
+            -1,
+        )
 
     from tsfmpc import ReferenceSample
+
     moved = ReferenceSample(t=ref.t, q=move(ref.q), v=ref.v, omega=ref.omega)
     np.testing.assert_allclose(ctrl(0.0, move(q), moved), u, rtol=1e-10, atol=1e-10)
 
@@ -136,9 +159,14 @@ def test_mirror_symmetry(rng):
     np.testing.assert_allclose(mirrored, u * [1, -1], rtol=1e-13, atol=1e-13)
 
 
-@pytest.mark.parametrize(("v_ref", "w_ref", "h"), list(itertools.product([-1, 0, 2.5], [-1, 0, 0.3], [0.01, 1])))
+@pytest.mark.parametrize(
+    ("v_ref", "w_ref", "h"),
+    list(itertools.product([-1, 0, 2.5], [-1, 0, 0.3], [0.01, 1])),
+)
 def test_zero_error_gives_feedforward(v_ref, w_ref, h):
-    np.testing.assert_array_equal(tsmpc_input([0, 0, 0], v_ref, w_ref, h=h), [v_ref, w_ref])
+    np.testing.assert_array_equal(
+        tsmpc_input([0, 0, 0], v_ref, w_ref, h=h), [v_ref, w_ref]
+    )
 
 
 def test_sign_switch_jump_is_two_ey_over_h():
@@ -161,8 +189,11 @@ def test_deadband_and_sign_at_zero(rng):
     # with s = 0 the lateral error is ignored: v = v_ref; with sign_at_zero = 1,
     # y1 = e_x - e_y and v = -e_y / h + v_ref
     np.testing.assert_allclose(tsmpc_input(e, 0.5, 0.0, h=0.1), [0.5, 0.0], atol=1e-15)
-    np.testing.assert_allclose(tsmpc_input(e, 0.5, 0.0, h=0.1, sign_at_zero=1.0),
-                               [-0.3 / 0.1 + 0.5, 0.0], atol=1e-14)
+    np.testing.assert_allclose(
+        tsmpc_input(e, 0.5, 0.0, h=0.1, sign_at_zero=1.0),
+        [-0.3 / 0.1 + 0.5, 0.0],
+        atol=1e-14,
+    )
 
 
 def test_controller_is_stateless_and_recovers_after_error():

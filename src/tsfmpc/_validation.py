@@ -101,7 +101,8 @@ def _check_finite(arr: FloatArray, name: str) -> None:
         first = int(np.argmin(finite.ravel()))
     index = np.unravel_index(first, arr.shape) if arr.ndim else ()
     raise ValueError(
-        f"`{name}` must be finite, got {arr.flat[first]} at index {tuple(map(int, index))}"
+        f"`{name}` must be finite, got {arr.flat[first]} "
+        f"at index {tuple(map(int, index))}"
     )
 
 

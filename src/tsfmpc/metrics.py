@@ -11,7 +11,15 @@ from ._typing import FloatArray
 from ._validation import as_finite_array, check_finite_float, check_positive
 from .simulate import SimulationResult
 
-__all__ = ["Metrics", "control_energy", "iae", "ise", "rmse", "summarize", "time_to_tube"]
+__all__ = [
+    "Metrics",
+    "control_energy",
+    "iae",
+    "ise",
+    "rmse",
+    "summarize",
+    "time_to_tube",
+]
 
 
 def rmse(e: npt.ArrayLike, *, axis: int = 0) -> FloatArray:
@@ -173,7 +181,8 @@ def summarize(result: SimulationResult, *, t_start: float = 0.0) -> Metrics:
     window = result.t >= t0 - 1e-12
     if not window.any():
         raise ValueError(
-            f"`t_start` must leave samples in the window, got {t0} > t_end = {result.t[-1]}"
+            f"`t_start` must leave samples in the window, got {t0} > "
+            f"t_end = {result.t[-1]}"
         )
     e = result.e[window]
     dist = np.hypot(e[..., 0], e[..., 1])
@@ -182,7 +191,9 @@ def summarize(result: SimulationResult, *, t_start: float = 0.0) -> Metrics:
         rmse_position=rmse(dist),
         rmse_e=rmse(e),
         max_position_error=np.asarray(dist.max(axis=0)),
-        iae_position=iae(result.t[window], dist) if window.sum() > 1 else np.zeros(dist.shape[1:]),
+        iae_position=iae(result.t[window], dist)
+        if window.sum() > 1
+        else np.zeros(dist.shape[1:]),
         control_energy=control_energy(result),
     )
 
@@ -192,6 +203,7 @@ def _time_series(t: npt.ArrayLike, e: npt.ArrayLike) -> tuple[FloatArray, FloatA
     e = as_finite_array(e, "e")
     if t.ndim != 1 or e.ndim == 0 or e.shape[0] != t.shape[0]:
         raise ValueError(
-            f"`e` must have shape (n_t, ...) with n_t = len(t) = {t.shape}, got {e.shape}"
+            f"`e` must have shape (n_t, ...) with n_t = len(t) = {t.shape}, "
+            f"got {e.shape}"
         )
     return t, e

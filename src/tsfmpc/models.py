@@ -62,7 +62,9 @@ def unicycle(t: float, q: npt.ArrayLike, u: npt.ArrayLike) -> FloatArray:
     q = as_components(q, "q", 3, POSE)
     u = as_components(u, "u", 2, INPUT)
     theta, v, omega = q[..., 2], u[..., 0], u[..., 1]
-    return np.stack(np.broadcast_arrays(v * np.cos(theta), v * np.sin(theta), omega), -1)
+    return np.stack(
+        np.broadcast_arrays(v * np.cos(theta), v * np.sin(theta), omega), -1
+    )
 
 
 def tracking_error(q: npt.ArrayLike, q_ref: npt.ArrayLike) -> FloatArray:

@@ -15,6 +15,7 @@ import math
 import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from dataclasses import fields as dataclass_fields
 from pathlib import Path
 from typing import Any
 
@@ -147,8 +148,12 @@ class SimulationResult:
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz")
-        info = {"success": self.success, "status": self.status.value,
-                "message": self.message, "metadata": self.metadata}
+        info = {
+            "success": self.success,
+            "status": self.status.value,
+            "message": self.message,
+            "metadata": self.metadata,
+        }
         arrays = {name: getattr(self, name) for name in self._ARRAYS}
         np.savez(path, info=np.array(json.dumps(info)), **arrays)
         return path
@@ -170,16 +175,25 @@ class SimulationResult:
         with np.load(Path(path), allow_pickle=False) as data:
             info = json.loads(str(data["info"]))
             arrays = {name: data[name] for name in cls._ARRAYS}
-        return cls(**arrays, success=info["success"], status=Status(info["status"]),
-                   message=info["message"], metadata=info["metadata"])
+        return cls(
+            **arrays,
+            success=info["success"],
+            status=Status(info["status"]),
+            message=info["message"],
+            metadata=info["metadata"],
+        )
 
     @property
     def reference(self) -> ReferenceSample:
         """The recorded reference as one :class:`ReferenceSample` over time."""
-        return ReferenceSample._unchecked(self.t, self.q_ref, self.v_ref, self.omega_ref)
+        return ReferenceSample._unchecked(
+            self.t, self.q_ref, self.v_ref, self.omega_ref
+        )
 
 
-def rk4_step(f: Dynamics, t: float, q: FloatArray, u: FloatArray, dt: float) -> FloatArray:
+def rk4_step(
+    f: Dynamics, t: float, q: FloatArray, u: FloatArray, dt: float
+) -> FloatArray:
     """Advance ``q' = f(t, q, u)`` by one classical Runge-Kutta step, `u` held.
 
     Parameters
@@ -290,16 +304,25 @@ def simulate(
         being removed.
     """
     if not callable(controller):
-        raise TypeError(f"`controller` must be callable as controller(t, q, ref), got {controller!r}")
+        raise TypeError(
+            "`controller` must be callable as controller(t, q, ref), "
+            f"got {controller!r}"
+        )
     if not callable(reference):
-        raise TypeError(f"`reference` must be callable as reference(t), got {reference!r}")
+        raise TypeError(
+            f"`reference` must be callable as reference(t), got {reference!r}"
+        )
     q0 = as_components(q0, "q0", 3, POSE)
     if q0.ndim > 2:
         raise ValueError(f"`q0` must have shape (3,) or (N, 3), got {q0.shape}")
     dt = check_positive(dt, "dt")
     t_final = check_positive(t_final, "t_final")
     n_steps = _steps(t_final, dt, "t_final")
-    period = dt if control_period is None else check_positive(control_period, "control_period")
+    period = (
+        dt
+        if control_period is None
+        else check_positive(control_period, "control_period")
+    )
     hold = _steps(period, dt, "control_period")
     every = check_positive_int(record_every, "record_every")
     if n_steps % every:
@@ -323,15 +346,27 @@ def simulate(
     seed = rng if isinstance(rng, (int, np.integer)) else None
     generator = np.random.default_rng(rng) if noisy else None
 
-    t_grid = np.arange(n_steps + 1) * dt
+    t_grid: FloatArray = np.arange(n_steps + 1, dtype=np.float64) * dt
     ref = reference(t_grid)
     if not isinstance(ref, ReferenceSample) or ref.q.shape != (n_steps + 1, 3):
         raise ValueError(
             "`reference(t)` must return a ReferenceSample with q of shape "
             f"{(n_steps + 1, 3)} for t of shape {t_grid.shape}"
         )
-    run = _Run(controller, ref, q0, n_steps, hold, every, dt, plant.k_v,
-               plant.k_omega, np.broadcast_to(sigma, (3,)), generator, bound)
+    run = _Run(
+        controller,
+        ref,
+        q0,
+        n_steps,
+        hold,
+        every,
+        dt,
+        plant.k_v,
+        plant.k_omega,
+        np.broadcast_to(sigma, (3,)),
+        generator,
+        bound,
+    )
     n_done, failure = run.loop()
     if failure and not ignore_errors:
         raise RuntimeError(failure)
@@ -370,20 +405,39 @@ def simulate(
         metadata=metadata,
     )
     if not getattr(controller, "controls_lateral_on_straights", True):
-        _warn_straight_segments(result, float(getattr(controller, "omega_deadband", 0.0)))
+        _warn_straight_segments(
+            result, float(getattr(controller, "omega_deadband", 0.0))
+        )
     return result
 
 
 class _Run:
     """The state of one simulation loop (private; built and used by `simulate`)."""
 
-    def __init__(self, controller: Controller, ref: ReferenceSample, q0: FloatArray,
-                 n_steps: int, hold: int, every: int, dt: float, k_v: float,
-                 k_omega: float, sigma: FloatArray, rng: np.random.Generator | None,
-                 bound: float) -> None:
+    def __init__(
+        self,
+        controller: Controller,
+        ref: ReferenceSample,
+        q0: FloatArray,
+        n_steps: int,
+        hold: int,
+        every: int,
+        dt: float,
+        k_v: float,
+        k_omega: float,
+        sigma: FloatArray,
+        rng: np.random.Generator | None,
+        bound: float,
+    ) -> None:
         self.controller, self.ref, self.q0 = controller, ref, q0
         self.n_steps, self.hold, self.every, self.dt = n_steps, hold, every, dt
-        self.k_v, self.k_omega, self.sigma, self.rng, self.bound = k_v, k_omega, sigma, rng, bound
+        self.k_v, self.k_omega, self.sigma, self.rng, self.bound = (
+            k_v,
+            k_omega,
+            sigma,
+            rng,
+            bound,
+        )
         batch = q0.shape[:-1]
         n_rec = n_steps // every
         self.q = np.empty((n_rec + 1, *batch, 3))
@@ -414,18 +468,24 @@ class _Run:
                 x_r, y_r = ref_q[k, 0], ref_q[k, 1]
                 worst = max(ops_max_abs(ops, x - x_r), ops_max_abs(ops, y - y_r))
                 if not worst <= self.bound:  # also catches NaN
-                    return k, (f"simulation diverged at t={t_ref[k]:.6g} s: position "
-                               f"error {worst:.3g} m exceeds {self.bound:g} m "
-                               f"(or is not finite)")
+                    return k, (
+                        f"simulation diverged at t={t_ref[k]:.6g} s: position "
+                        f"error {worst:.3g} m exceeds {self.bound:g} m "
+                        f"(or is not finite)"
+                    )
                 q_seen = np.array((x, y, th)) if single else np.stack((x, y, th), -1)
                 if noise is not None:
                     q_seen = q_seen + noise.next()
-                sample = ReferenceSample._unchecked(t_ref[k], ref_q[k], ref_v[k], ref_w[k])
-                u = np.asarray(self.controller(float(t_ref[k]), q_seen, sample), dtype=np.float64)
+                sample = ReferenceSample._unchecked(
+                    t_ref[k], ref_q[k], ref_v[k], ref_w[k]
+                )
+                u = np.asarray(
+                    self.controller(float(t_ref[k]), q_seen, sample), dtype=np.float64
+                )
                 if u.shape != (*self.q0.shape[:-1], 2):
                     raise ValueError(
-                        f"the controller must return u of shape {(*self.q0.shape[:-1], 2)}, "
-                        f"got {u.shape}"
+                        "the controller must return u of shape "
+                        f"{(*self.q0.shape[:-1], 2)}, got {u.shape}"
                     )
                 if single:
                     v, w = u.tolist()
@@ -434,8 +494,10 @@ class _Run:
                     v, w = u[:, 0], u[:, 1]
                     finite = bool(np.isfinite(u).all())
                 if not finite:
-                    return k, (f"simulation diverged at t={t_ref[k]:.6g} s: the "
-                               f"controller returned a non-finite input")
+                    return k, (
+                        f"simulation diverged at t={t_ref[k]:.6g} s: the "
+                        f"controller returned a non-finite input"
+                    )
                 v_applied, w_applied = self.k_v * v, self.k_omega * w
             if k % every == 0:
                 self.u[k // every] = u
@@ -449,10 +511,14 @@ class _Run:
                     row[:] = (x, y, th)
                 else:
                     row[:, 0], row[:, 1], row[:, 2] = x, y, th
-        last = max(ops_max_abs(ops, x - ref_q[-1, 0]), ops_max_abs(ops, y - ref_q[-1, 1]))
+        last = max(
+            ops_max_abs(ops, x - ref_q[-1, 0]), ops_max_abs(ops, y - ref_q[-1, 1])
+        )
         if not last <= self.bound:
-            return self.n_steps - 1, (f"simulation diverged at t={t_ref[-1]:.6g} s: "
-                                      f"position error {last:.3g} m")
+            return self.n_steps - 1, (
+                f"simulation diverged at t={t_ref[-1]:.6g} s: "
+                f"position error {last:.3g} m"
+            )
         return self.n_steps, ""
 
 
@@ -464,7 +530,9 @@ def ops_max_abs(ops: Ops, a: Any) -> float:
 class _NoiseStream:
     """White Gaussian pose noise drawn in blocks (same numbers for any block size)."""
 
-    def __init__(self, rng: np.random.Generator, sigma: FloatArray, shape: tuple[int, ...]) -> None:
+    def __init__(
+        self, rng: np.random.Generator, sigma: FloatArray, shape: tuple[int, ...]
+    ) -> None:
         self.rng, self.sigma, self.shape = rng, sigma, shape
         self.block = max(1, 65536 // max(1, int(np.prod(shape)) // 3))
         self.buffer: FloatArray = np.empty((0, *shape))
@@ -472,14 +540,25 @@ class _NoiseStream:
 
     def next(self) -> FloatArray:
         if self.index == len(self.buffer):
-            self.buffer = self.rng.standard_normal((self.block, *self.shape)) * self.sigma
+            self.buffer = (
+                self.rng.standard_normal((self.block, *self.shape)) * self.sigma
+            )
             self.index = 0
         self.index += 1
-        return self.buffer[self.index - 1]
+        row: FloatArray = self.buffer[self.index - 1]
+        return row
 
 
 def _unicycle_rk4(
-    x: Any, y: Any, th: Any, cos_th: Any, sin_th: Any, v: Any, w: Any, dt: float, ops: Ops
+    x: Any,
+    y: Any,
+    th: Any,
+    cos_th: Any,
+    sin_th: Any,
+    v: Any,
+    w: Any,
+    dt: float,
+    ops: Ops,
 ) -> tuple[Any, Any, Any, Any, Any]:
     """One RK4 step of the unicycle with held ``(v, w)``, in closed form.
 
@@ -509,11 +588,11 @@ def _steps(duration: float, dt: float, name: str) -> int:
 
 
 def _describe(obj: object) -> Any:
-    """A JSON-serializable description of a controller or reference."""
+    """Describe a controller or reference as JSON-serializable data."""
     name = type(obj).__name__
     if hasattr(obj, "__dataclass_fields__"):
-        fields = {}
-        for key in obj.__dataclass_fields__:
+        fields: dict[str, Any] = {}
+        for key in (f.name for f in dataclass_fields(obj)):  # type: ignore[arg-type]
             value = getattr(obj, key)
             if isinstance(value, (int, float, str, bool, type(None), list)):
                 fields[key] = value

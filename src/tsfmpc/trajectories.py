@@ -354,8 +354,13 @@ def circle(
         velocity,
         acceleration,
         name="circle",
-        params={"radius": r, "speed": v, "center": [cx, cy], "phase": p0,
-                "clockwise": bool(clockwise)},
+        params={
+            "radius": r,
+            "speed": v,
+            "center": [cx, cy],
+            "phase": p0,
+            "clockwise": bool(clockwise),
+        },
     )
 
 
@@ -390,10 +395,10 @@ def line(
     d = np.array([math.cos(th), math.sin(th)])
 
     def position(t: FloatArray) -> FloatArray:
-        return np.array([x0, y0]) + v * t[..., None] * d
+        return np.asarray(np.array([x0, y0]) + v * t[..., None] * d)
 
     def velocity(t: FloatArray) -> FloatArray:
-        return np.broadcast_to(v * d, (*t.shape, 2)).copy()
+        return np.asarray(np.broadcast_to(v * d, (*t.shape, 2)).copy())
 
     def acceleration(t: FloatArray) -> FloatArray:
         return np.zeros((*t.shape, 2))
@@ -443,8 +448,11 @@ def from_curve(
         The reference.
     """
     d = check_positive(step, "step")
-    for arg, f in (("position", position), ("velocity", velocity),
-                   ("acceleration", acceleration)):
+    for arg, f in (
+        ("position", position),
+        ("velocity", velocity),
+        ("acceleration", acceleration),
+    ):
         if f is not None and not callable(f):
             raise TypeError(f"`{arg}` must be callable, got {f!r}")
 
@@ -464,8 +472,11 @@ def from_curve(
         velocity if velocity is not None else numeric_velocity,
         acceleration if acceleration is not None else numeric_acceleration,
         name=name,
-        params={"numeric_velocity": velocity is None,
-                "numeric_acceleration": acceleration is None, "step": d},
+        params={
+            "numeric_velocity": velocity is None,
+            "numeric_acceleration": acceleration is None,
+            "step": d,
+        },
     )
 
 
@@ -500,11 +511,14 @@ def from_waypoints(
     """
     pts = as_components(points, "points", 2, ("x", "y"))
     if pts.ndim != 2 or pts.shape[0] < 3:
-        raise ValueError(f"`points` must have shape (n, 2) with n >= 3, got {pts.shape}")
+        raise ValueError(
+            f"`points` must have shape (n, 2) with n >= 3, got {pts.shape}"
+        )
     v = check_positive(speed, "speed")
     if bc_type not in ("natural", "clamped", "not-a-knot"):
         raise ValueError(
-            f"`bc_type` must be one of 'natural', 'clamped', 'not-a-knot'; got {bc_type!r}"
+            "`bc_type` must be one of 'natural', 'clamped', 'not-a-knot'; "
+            f"got {bc_type!r}"
         )
     chords = np.hypot(*np.diff(pts, axis=0).T)
     if float(chords.min()) <= 0.0:

@@ -199,11 +199,15 @@ class TaylorMPC:
         q = as_components(q, "q", 3, POSE)
         return self._input(q, ref, 0.0, 0.0)
 
-    def _input(self, q: FloatArray, ref: ReferenceSample, phi1: Any, phi2: Any) -> FloatArray:
+    def _input(
+        self, q: FloatArray, ref: ReferenceSample, phi1: Any, phi2: Any
+    ) -> FloatArray:
         """Law with output-space compensation ``phi`` (0 for the plain law)."""
         if q.ndim == 1 and ref.q.ndim == 1:
             # One robot: plain floats through math are ~10x faster than numpy.
-            e = _tracking_error(*q.tolist(), *ref.q.tolist(), SCALAR)
+            x, y, th = q.tolist()
+            x_r, y_r, th_r = ref.q.tolist()
+            e = _tracking_error(x, y, th, x_r, y_r, th_r, SCALAR)
             w_ref = float(ref.omega)
             s = SCALAR.sign(w_ref, self.omega_deadband, self.sign_at_zero)
             v, w = _tsmpc_input(*e, float(ref.v), w_ref, s, self.h, SCALAR, phi1, phi2)
@@ -252,5 +256,3 @@ def _tsmpc_input(
         + phi1
     )
     return v, omega
-
-

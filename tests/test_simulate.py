@@ -1,0 +1,317 @@
+"""RK4 with zero-order hold: analytic arcs, order, solve_ivp, batching, failures."""
+
+import itertools
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from tsfmpc import (
+    PlantMismatch,
+    SimulationResult,
+    Status,
+    TaylorMPC,
+    circle,
+    figure_eight,
+    limacon,
+    line,
+    rk4_step,
+    simulate,
+    summarize,
+    tsmpc_outputs,
+    unicycle,
+)
+from tsfmpc._ops import ARRAY
+from tsfmpc.simulate import _unicycle_rk4
+
+
+def exact_arc(q0, v, w, t):
+    x0, y0, th0 = q0
+    if w == 0.0:
+        return np.array([x0 + v * t * np.cos(th0), y0 + v * t * np.sin(th0), th0])
+    return np.array(
+        [
+            x0 + v / w * (np.sin(th0 + w * t) - np.sin(th0)),
+            y0 - v / w * (np.cos(th0 + w * t) - np.cos(th0)),
+            th0 + w * t,
+        ]
+    )
+
+
+def integrate(q0, u, dt, n):
+    q = np.asarray(q0, dtype=float)
+    for k in range(n):
+        q = rk4_step(unicycle, k * dt, q, u, dt)
+    return q
+
+
+@pytest.mark.parametrize("w", [0.0, 0.8, -2.0])
+def test_rk4_reproduces_exact_arc(w):
+    q0, v, t_end = np.array([0.3, -1.0, 0.4]), 1.5, 2.0
+    q = integrate(q0, np.array([v, w]), 0.01, 200)
+    # RK4 global error ~ C dt^4 with C ~ v w^4 t / 120 ~ 1e-1 at w = 2: < 1e-9
+    np.testing.assert_allclose(q, exact_arc(q0, v, w, t_end), atol=1e-9)
+    if w == 0.0:  # a straight line is integrated exactly (to round-off)
+        np.testing.assert_allclose(q, exact_arc(q0, v, w, t_end), atol=1e-14)
+
+
+def test_rk4_observed_order_is_four():
+    q0, u, t_end = np.array([0.0, 0.0, 0.2]), np.array([2.0, 3.0]), 2.0
+    dts = np.array([0.2, 0.1, 0.05, 0.025, 0.0125])
+    errors = [
+        np.max(
+            np.abs(integrate(q0, u, dt, round(t_end / dt)) - exact_arc(q0, *u, t_end))
+        )
+        for dt in dts
+    ]
+    slope = np.polyfit(np.log(dts), np.log(errors), 1)[0]
+    assert slope == pytest.approx(4.0, abs=0.2)
+
+
+def test_zero_input_and_time_reversal():
+    q0 = np.array([1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(integrate(q0, np.zeros(2), 0.1, 10), q0)
+    fwd = integrate(q0, np.array([1.0, 0.7]), 0.05, 20)
+    back = integrate(fwd, np.array([-1.0, -0.7]), 0.05, 20)
+    np.testing.assert_allclose(back, q0, atol=1e-12)
+
+
+def test_closed_form_stage_kernel_equals_generic_rk4(rng):
+    """The simulator's unicycle step is rk4_step(unicycle) up to round-off."""
+    q = rng.normal(size=(500, 3)) * 3
+    u = rng.normal(size=(500, 2)) * [2, 5]
+    dt = 0.01
+    generic = rk4_step(unicycle, 0.0, q, u, dt)
+    x, y, th = q.T
+    fast = _unicycle_rk4(x, y, th, np.cos(th), np.sin(th), u[:, 0], u[:, 1], dt, ARRAY)
+    np.testing.assert_allclose(np.stack(fast[:3], -1), generic, rtol=0, atol=1e-14)
+
+
+def test_simulate_matches_solve_ivp_on_the_held_input_problem():
+    """Same ZOH problem, integrated independently by DOP853 piece by piece."""
+    ref, ctrl, q0 = figure_eight(), TaylorMPC(h=0.2), np.array([0.0, 2.0, np.pi / 4])
+    dt, period, t_final = 0.005, 0.05, 3.0
+    res = simulate(ctrl, ref, q0, t_final=t_final, dt=dt, control_period=period)
+    q = q0.copy()
+    hold = round(period / dt)
+    for j in range(round(t_final / period)):
+        k = j * hold
+        np.testing.assert_allclose(res.q[k], q, atol=1e-9)
+        u = ctrl(k * dt, q, ref(k * dt))
+        # u is a 1/h-amplified function of a state that agrees to ~1e-12
+        np.testing.assert_allclose(res.u[k], u, atol=1e-9)
+        sol = solve_ivp(
+            lambda t, z, u=u: unicycle(t, z, u),
+            (0, period),
+            q,
+            method="DOP853",
+            rtol=1e-12,
+            atol=1e-12,
+        )
+        q = sol.y[:, -1]  # solve_ivp is state-major: (n, n_points)
+    # RK4 at dt = 5 ms: local error ~ v w^4 dt^5 / 120 ~ 1e-10 per step, over 600
+    # steps and through a contracting loop: below 1e-9
+    np.testing.assert_allclose(res.q[-1], q, atol=1e-9)
+
+
+def test_outputs_decay_exponentially_on_a_circle():
+    """Eqs. (21)-(22) in closed loop: y(t) = y(0) exp(-t / h)."""
+    ref, h = circle(radius=2.0, speed=1.0), 0.5
+    q0 = ref(0.0).q + [0.3, -0.2, 0.4]
+    res = simulate(TaylorMPC(h=h), ref, q0, t_final=3.0, dt=1e-3)
+    y = tsmpc_outputs(res.e, res.omega_ref)
+    expected = y[0] * np.exp(-res.t / h)[:, None]
+    # the input is held over dt = 1 ms: y decays as (1 - dt/h)^k, which differs
+    # from exp(-t/h) by ~ t dt / (2 h^2) relative, i.e. ~6e-3 at t = 3 s; the
+    # lateral error's round trip through the law adds O(dt) too.
+    np.testing.assert_allclose(y, expected, atol=2e-3 * np.abs(y[0]).max())
+
+
+def test_heading_error_contracts_by_one_minus_ts_over_h_per_sample():
+    """RELIABILITY T1: with omega_ref constant, e_th[k+1] = (1 - Ts/h) e_th[k]."""
+    ref, h = circle(radius=1.0, speed=0.5), 0.2
+    for a in (0.5, 1.5, 1.9):
+        period = a * h
+        res = simulate(
+            TaylorMPC(h=h),
+            ref,
+            ref(0.0).q + [0, 0, 0.2],
+            t_final=20 * period,
+            dt=period / 10,
+            control_period=period,
+            record_every=10,
+        )
+        ratio = res.e[1:, 2] / res.e[:-1, 2]
+        np.testing.assert_allclose(ratio[:10], 1 - a, rtol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("ref", "q0", "t_conv", "bound"),
+    [
+        # maneuver 1: the robot starts 2 m off; within 2 mm after 6 s (holding u
+        # over dt = 1 ms leaves a steady error of ~1 mm at v_r up to 6.7 m/s)
+        (figure_eight(), [0.0, 2.0, np.pi / 4], 6.0, 2e-3),
+        # maneuver 2: 20 m off; within 1 cm after 40 s (e_y decays at |omega_r|
+        # ~ 0.1-0.2 rad/s on this slow curve)
+        (limacon(), [-20.0, -5.0, np.pi / 3], 40.0, 1e-2),
+    ],
+    ids=["maneuver1", "maneuver2"],
+)
+def test_paper_maneuvers_converge(ref, q0, t_conv, bound):
+    res = simulate(
+        TaylorMPC(h=0.1), ref, q0, t_final=t_conv + 10.0, dt=1e-3, record_every=10
+    )
+    after = res.t >= t_conv
+    dist = np.hypot(res.e[after, 0], res.e[after, 1])
+    assert dist.max() < bound, (
+        f"max position error after {t_conv} s: {dist.max():.3g} m"
+    )
+    assert np.abs(res.e[after, 2]).max() < 0.05
+
+
+def test_batch_equals_single_runs(rng):
+    ref, ctrl = figure_eight(), TaylorMPC(h=0.1)
+    q0 = ref(0.0).q + rng.normal(size=(6, 3)) * [1, 1, 1]
+    batch = simulate(ctrl, ref, q0, t_final=3.0, dt=1e-3)
+    for i in range(len(q0)):
+        single = simulate(ctrl, ref, q0[i], t_final=3.0, dt=1e-3)
+        # float (math) and array (numpy) paths may differ by an ulp per step; the
+        # loop contracts, so the difference stays at round-off level
+        np.testing.assert_allclose(batch.q[:, i], single.q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(batch.u[:, i], single.u, rtol=0, atol=1e-10)
+
+
+def test_closed_loop_grid_of_initial_conditions():
+    ref, ctrl = circle(radius=2.0, speed=1.0), TaylorMPC(h=0.2)
+    offsets = np.array(
+        list(itertools.product([-1, 0, 1], [-1, 0, 1], [-2, 0, 2])), dtype=float
+    )
+    res = simulate(
+        ctrl, ref, ref(0.0).q + offsets, t_final=30.0, dt=2e-3, record_every=50
+    )
+    final = np.abs(res.e[-1])
+    for off, err in zip(offsets, final, strict=True):
+        assert err.max() < 1e-4, f"from offset {off}: final |e| = {err}"
+    assert np.all(np.isfinite(res.u))
+
+
+def test_straight_line_limitation_is_pinned_and_warned():
+    """The paper's law leaves e_y frozen on a straight line (NOTES section 3)."""
+    ref, h = line(speed=0.5), 0.1
+    q0 = ref(0.0).q + [0.2, 0.3, 0.1]
+    with pytest.warns(UserWarning, match="omega_r"):
+        res = simulate(TaylorMPC(h=h), ref, q0, t_final=10.0, dt=1e-3)
+    late = res.t > 10 * h + 2.0
+    assert np.abs(res.e[late, 0]).max() < 1e-6
+    assert np.abs(res.e[late, 2]).max() < 1e-6
+    # e_y stops moving once e_theta has settled: frozen, not converging
+    np.testing.assert_allclose(res.e[late, 1], res.e[-1, 1], atol=1e-9)
+    assert abs(res.e[-1, 1]) > 0.25
+
+
+def test_divergence_raises_and_partial_result_on_request():
+    ref, ctrl = circle(), TaylorMPC(h=0.1)
+    q0 = ref(0.0).q + [0.0, 0.0, 0.5]
+    # reversed drive: y1' = +u1 + ..., the position loop is unstable. (A reversed
+    # turn rate k_omega < 0 only makes the robot spin: e_theta is wrapped, so the
+    # position error stays bounded and the run does not count as diverged.)
+    bad = PlantMismatch(k_v=-1.0)
+    with pytest.raises(RuntimeError, match="diverged at t="):
+        simulate(ctrl, ref, q0, t_final=30.0, dt=1e-3, plant=bad)
+    res = simulate(ctrl, ref, q0, t_final=30.0, dt=1e-3, plant=bad, ignore_errors=True)
+    assert res.success is False
+    assert res.status == Status.DIVERGED
+    assert res.t[-1] < 30.0
+    assert np.all(np.isfinite(res.q))
+    # no sticky state: the same controller works nominally afterwards
+    ok = simulate(ctrl, ref, q0, t_final=1.0, dt=1e-3)
+    assert ok.success
+    assert ok.status == Status.SUCCESS
+
+
+def test_sampling_beyond_two_h_diverges():
+    ref = circle()
+    res = simulate(
+        TaylorMPC(h=0.1),
+        ref,
+        ref(0.0).q + [0, 0, 0.1],
+        t_final=20.0,
+        dt=0.01,
+        control_period=0.3,
+        ignore_errors=True,
+    )
+    assert res.status == Status.DIVERGED
+
+
+def test_save_and_load_round_trip(tmp_path):
+    res = simulate(
+        TaylorMPC(h=0.1),
+        figure_eight(),
+        [0, 2, 0.7],
+        t_final=1.0,
+        dt=1e-2,
+        measurement_noise=1e-3,
+        rng=5,
+    )
+    path = res.save(tmp_path / "run")
+    back = SimulationResult.load(path)
+    for name in SimulationResult._ARRAYS:
+        np.testing.assert_array_equal(getattr(back, name), getattr(res, name))
+    assert back.metadata == res.metadata
+    assert back.metadata["seed"] == 5
+    assert back.metadata["controller"] == {
+        "type": "TaylorMPC",
+        "h": 0.1,
+        "sign_at_zero": 0.0,
+        "omega_deadband": 0.0,
+    }
+    assert back.status == res.status
+
+
+def test_noise_is_seeded_and_only_enters_the_measurement():
+    kwargs = {"t_final": 2.0, "dt": 1e-3, "measurement_noise": [1e-2, 1e-2, 1e-2]}
+    args = (TaylorMPC(h=0.2), figure_eight(), [0, 0, np.arctan(2)])
+    a, b = simulate(*args, rng=1, **kwargs), simulate(*args, rng=1, **kwargs)
+    c = simulate(*args, rng=2, **kwargs)
+    np.testing.assert_array_equal(a.q, b.q)
+    assert not np.array_equal(a.q, c.q)
+    noise = a.q_measured - a.q[:-1]
+    assert noise.std() == pytest.approx(1e-2, rel=0.05)  # 6000 samples: 5 % ~ 4 sigma
+    with pytest.raises(ValueError, match="rng"):
+        simulate(*args, **kwargs)
+
+
+def test_zoh_holds_the_input_between_samples():
+    res = simulate(
+        TaylorMPC(h=0.2),
+        figure_eight(),
+        [0, 1, 0],
+        t_final=1.0,
+        dt=1e-3,
+        control_period=0.02,
+    )
+    blocks = res.u.reshape(50, 20, 2)
+    np.testing.assert_array_equal(blocks, np.repeat(blocks[:, :1], 20, axis=1))
+
+
+def test_record_every_decimates_consistently():
+    args = (TaylorMPC(h=0.2), figure_eight(), [0, 1, 0])
+    full = simulate(*args, t_final=1.0, dt=1e-3)
+    thin = simulate(*args, t_final=1.0, dt=1e-3, record_every=10)
+    np.testing.assert_array_equal(thin.q, full.q[::10])
+    np.testing.assert_array_equal(thin.u, full.u[::10])
+    assert summarize(thin).rmse_position.shape == ()
+
+
+def test_reference_is_not_evaluated_beyond_t_final():
+    calls = []
+
+    def guarded(t):
+        t = np.asarray(t)
+        calls.append(float(t.max()))
+        if t.max() > 2.0 + 1e-12:
+            raise AssertionError("reference evaluated beyond t_final")
+        return figure_eight()(t)
+
+    simulate(TaylorMPC(h=0.1), guarded, [0, 0, 1.1], t_final=2.0, dt=1e-2)
+    assert max(calls) == pytest.approx(2.0)
