@@ -27,6 +27,8 @@ __all__ = [
 
 def as_finite_array(value: npt.ArrayLike, name: str) -> FloatArray:
     """Return `value` as a finite float64 array, or raise naming `name`."""
+    if type(value) is float and math.isfinite(value):  # fast path, hot loops
+        return np.array(value)
     if isinstance(value, (str, bytes)) or value is None:
         raise TypeError(f"`{name}` must be a number or array of numbers, got {value!r}")
     try:
@@ -46,6 +48,10 @@ def as_components(
 
     Column vectors ``(size, 1)`` are refused: the component axis is last.
     """
+    if type(value) is np.ndarray and value.shape == (size,) and value.dtype == np.float64:
+        # fast path for one pose/input (hot loops): finiteness via math
+        if all(map(math.isfinite, value.tolist())):
+            return value
     arr = as_finite_array(value, name)
     if arr.ndim == 0 or arr.shape[-1] != size:
         raise ValueError(
@@ -57,6 +63,8 @@ def as_components(
 
 def check_finite_float(value: Any, name: str) -> float:
     """Return `value` as a finite Python float, or raise naming `name`."""
+    if type(value) is float and math.isfinite(value):  # fast path, hot loops
+        return value
     if isinstance(value, bool) or not isinstance(value, (numbers.Real, np.floating)):
         if isinstance(value, np.ndarray) and value.ndim == 0:
             value = value.item()
@@ -70,6 +78,8 @@ def check_finite_float(value: Any, name: str) -> float:
 
 def check_positive(value: Any, name: str) -> float:
     """Return `value` as a positive, finite float, or raise naming `name`."""
+    if type(value) is float and 0.0 < value < math.inf:  # fast path, hot loops
+        return value
     if isinstance(value, (numbers.Real, np.floating)) and not isinstance(value, bool):
         result = float(value)
         if math.isfinite(result) and result > 0.0:

@@ -101,6 +101,12 @@ def tsmpc_input(
     v_ref = as_finite_array(v_ref, "v_ref")
     omega_ref = as_finite_array(omega_ref, "omega_ref")
     h, s0, db = _check_law_options(h, sign_at_zero, omega_deadband)
+    if e.ndim == 1 and v_ref.ndim == 0 and omega_ref.ndim == 0:
+        # One state: floats through math, ~10x faster than numpy on 0-d arrays.
+        ex, ey, eth = e.tolist()
+        w_ref = float(omega_ref)
+        s = SCALAR.sign(w_ref, db, s0)
+        return np.array(_tsmpc_input(ex, ey, eth, float(v_ref), w_ref, s, h, SCALAR))
     s = ARRAY.sign(omega_ref, db, s0)
     u = _tsmpc_input(*_split(e), v_ref, omega_ref, s, h, ARRAY)
     return np.stack(np.broadcast_arrays(*u), -1)

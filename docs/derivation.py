@@ -1,0 +1,85 @@
+"""Symbolic check of the law, its errata and the closed-loop identities.
+
+Run: ``python docs/derivation.py`` (needs sympy, a dev dependency). Every
+formula of ``docs/theory.md`` that is not checked numerically by the test
+suite is checked here; the script exits non-zero on any mismatch, and a test
+runs it when sympy is installed.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+x1, x2, x3, u1, u2, vr, wr, h = sp.symbols("x1 x2 x3 u1 u2 v_r omega_r h", real=True)
+s = sp.Symbol("s", real=True)  # sgn(omega_r), piecewise constant
+
+# Error dynamics, Eq. (6)
+dx1 = vr * sp.cos(x3) - u1 + x2 * u2
+dx2 = vr * sp.sin(x3) - x1 * u2
+dx3 = wr - u2
+
+# Outputs, Eq. (7), and their derivatives (s constant between switches)
+y1, y2 = x1 - x2 * s, x3
+dy1, dy2 = sp.expand(dx1 - s * dx2), dx3
+
+checks: list[tuple[str, sp.Expr]] = []
+
+# Eq. (20), the correct form of Eq. (13)
+eq20 = -u1 + u2 * (x2 + x1 * s) + vr * (sp.cos(x3) - s * sp.sin(x3))
+checks.append(("y1' equals Eq. (20)", dy1 - eq20))
+
+# Cost, Eq. (8), with the first-order Taylor prediction, Eq. (12)
+J = sp.Rational(1, 2) * ((y1 + h * dy1) ** 2 + (y2 + h * dy2) ** 2)
+sol = sp.solve([sp.diff(J, u1), sp.diff(J, u2)], [u1, u2], dict=True)
+if len(sol) != 1:
+    raise SystemExit(f"expected one stationary point, got {sol}")
+u1_star, u2_star = sol[0][u1], sol[0][u2]
+
+# Eqs. (18)-(19) as printed
+u2_paper = wr + x3 / h
+u1_paper = (
+    (x1 - x2 * s) + (x2 + x1 * s) * (x3 + h * wr) + h * vr * (sp.cos(x3) - s * sp.sin(x3))
+) / h
+checks.append(("omega* equals Eq. (19)", u2_star - u2_paper))
+checks.append(("v* equals Eq. (18)", u1_star - u1_paper))
+
+# The Hessian is positive definite: the stationary point is the minimum
+H = sp.hessian(J, (u1, u2))
+checks.append(("det Hessian = h^4 > 0", sp.det(H) - h**4))
+
+# Eq. (17): the linear system A u = B behind (18). The correct coefficients
+# carry (x2 + x1 s); the paper prints (x1 + x2 s).
+grad = sp.Matrix([sp.diff(J, u1), sp.diff(J, u2)])
+A = grad.jacobian([u1, u2])
+checks.append(("A12 = -h^2 (x2 + x1 s)", A[0, 1] + h**2 * (x2 + x1 * s)))
+checks.append(("A21 = -h^2 (x2 + x1 s)", A[1, 0] + h**2 * (x2 + x1 * s)))
+checks.append(("A22 = h^2 (1 + (x2 + x1 s)^2)", A[1, 1] - h**2 * (1 + (x2 + x1 * s) ** 2)))
+wrong = A[0, 1] + h**2 * (x1 + x2 * s)
+if sp.simplify(wrong) == 0:
+    raise SystemExit("the printed (x1 + x2 s) would be correct: erratum not confirmed")
+
+# Closed loop, Eqs. (21)-(22): y' + y/h = 0
+at_law = {u1: u1_paper, u2: u2_paper}
+checks.append(("y1' + y1/h = 0", dy1.subs(at_law) + y1 / h))
+checks.append(("y2' + y2/h = 0", dy2.subs(at_law) + y2 / h))
+
+# Output-space compensation: omega += phi2, v += phi1 + (x2 + x1 s) phi2
+p1, p2 = sp.symbols("phi1 phi2", real=True)
+at_comp = {u1: u1_paper + p1 + (x2 + x1 * s) * p2, u2: u2_paper + p2}
+checks.append(("y1' = -y1/h - phi1", dy1.subs(at_comp) + y1 / h + p1))
+checks.append(("y2' = -y2/h - phi2", dy2.subs(at_comp) + y2 / h + p2))
+
+# Converged outputs (y1 = y2 = 0, s = sgn(omega_r) = +-1): Eqs. (24)-(25)
+# x1 = s x2 and x3 = 0 give x2' = -|omega_r| x2
+conv = {x1: s * x2, x3: 0}
+dx2_conv = dx2.subs(at_law).subs(conv)
+checks.append(("x2' = -s omega_r x2 (= -|omega_r| x2)", sp.expand(dx2_conv + s * wr * x2).subs(s**2, 1)))
+
+failed = 0
+for name, expr in checks:
+    ok = sp.simplify(sp.expand(expr)) == 0
+    failed += not ok
+    print(f"{'ok  ' if ok else 'FAIL'} {name}")
+if failed:
+    raise SystemExit(f"{failed} identities failed")
+print(f"all {len(checks)} identities hold")

@@ -1,0 +1,16 @@
+"""The symbolic derivation behind docs/theory.md holds (needs sympy)."""
+
+import runpy
+from pathlib import Path
+
+import pytest
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
+
+def test_symbolic_derivation_holds(capsys):
+    pytest.importorskip("sympy", reason="sympy (dev extra) checks the derivation")
+    runpy.run_path(str(DOCS / "derivation.py"), run_name="__main__")
+    out = capsys.readouterr().out
+    assert "FAIL" not in out
+    assert "identities hold" in out
