@@ -1,0 +1,543 @@
+"""A vectorized Mamdani fuzzy inference engine.
+
+Min for AND and implication, max for OR and aggregation, centroid
+defuzzification. Inputs are fuzzified exactly (analytic membership functions).
+Each output variable is sampled on a grid of `resolution` points; the
+aggregate is the max of the clipped sampled sets, and its centroid is the exact
+centroid of the piecewise-linear interpolant through the grid *plus* the points
+where each set crosses its cut level. That is the algorithm of scikit-fuzzy's
+``ControlSystemSimulation`` (``CrispValueCalculator.find_memberships`` and
+``defuzz.centroid``), so both agree to round-off at the same grid; the error
+against the exact centroid of the continuous sets is O(1/resolution^2) (kinks
+where two clipped sets intersect fall between grid points).
+
+The engine is immutable and holds no run-time state; counters of clipped inputs
+and empty aggregates come back with every evaluation.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ._typing import FloatArray
+from ._validation import as_finite_array, check_finite_float, check_positive_int
+
+__all__ = [
+    "FuzzyOutput",
+    "Mamdani",
+    "MembershipFunction",
+    "Rule",
+    "Variable",
+    "gaussian",
+    "trapezoidal",
+    "triangular",
+]
+
+
+def triangular(x: npt.ArrayLike, a: float, b: float, c: float) -> FloatArray:
+    """Return the triangular membership ``(a, b, c)`` of `x`.
+
+    Degenerate sides are shoulders: with ``a == b`` the membership is 1 for
+    ``a <= x <= b`` and falls to 0 at `c` (likewise ``b == c``).
+
+    Parameters
+    ----------
+    x : array_like
+        Points of the universe.
+    a, b, c : float
+        Feet and apex, ``a <= b <= c``.
+
+    Returns
+    -------
+    ndarray
+        Memberships in [0, 1], same shape as `x`.
+    """
+    return trapezoidal(x, a, b, b, c)
+
+
+def trapezoidal(x: npt.ArrayLike, a: float, b: float, c: float, d: float) -> FloatArray:
+    """Return the trapezoidal membership ``(a, b, c, d)`` of `x`.
+
+    Parameters
+    ----------
+    x : array_like
+        Points of the universe.
+    a, b, c, d : float
+        Feet ``a, d`` and shoulders ``b, c``, ``a <= b <= c <= d``; ``a == b``
+        (or ``c == d``) makes a vertical side (a shoulder set).
+
+    Returns
+    -------
+    ndarray
+        Memberships in [0, 1], same shape as `x`.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    # np.minimum/maximum propagate NaN (fmin/fmax would hide it, RELIABILITY F3)
+    rise = np.ones_like(x) if b == a else (x - a) / (b - a)
+    fall = np.ones_like(x) if d == c else (d - x) / (d - c)
+    inside = (x >= a) & (x <= d)
+    mu = np.minimum(np.minimum(rise, fall), 1.0)
+    return np.where(inside, np.maximum(mu, 0.0), 0.0)
+
+
+def gaussian(x: npt.ArrayLike, mean: float, sigma: float) -> FloatArray:
+    """Return the Gaussian membership ``exp(-(x - mean)^2 / (2 sigma^2))``.
+
+    Parameters
+    ----------
+    x : array_like
+        Points of the universe.
+    mean : float
+        Centre.
+    sigma : float
+        Width, positive.
+
+    Returns
+    -------
+    ndarray
+        Memberships in (0, 1], same shape as `x`.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    return np.asarray(np.exp(-0.5 * ((x - mean) / sigma) ** 2))
+
+
+_KINDS = {"triangular": (triangular, 3), "trapezoidal": (trapezoidal, 4),
+          "gaussian": (gaussian, 2)}
+
+
+@dataclass(frozen=True)
+class MembershipFunction:
+    """A named-kind membership function with validated parameters.
+
+    Parameters
+    ----------
+    kind : str
+        'triangular' ``(a, b, c)``, 'trapezoidal' ``(a, b, c, d)`` or
+        'gaussian' ``(mean, sigma)``.
+    params : tuple of float
+        The parameters of that kind.
+    """
+
+    kind: str
+    params: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if self.kind not in _KINDS:
+            raise ValueError(
+                f"`kind` must be one of {', '.join(map(repr, _KINDS))}; got {self.kind!r}"
+            )
+        n = _KINDS[self.kind][1]
+        if len(self.params) != n:
+            raise ValueError(
+                f"a {self.kind} membership needs {n} parameters, got {self.params!r}"
+            )
+        p = tuple(check_finite_float(v, "params") for v in self.params)
+        if self.kind == "gaussian":
+            if p[1] <= 0:
+                raise ValueError(f"a gaussian's sigma must be positive, got {p[1]}")
+        elif any(p[i] > p[i + 1] for i in range(n - 1)):
+            raise ValueError(
+                f"a {self.kind} membership needs a <= b <= c{' <= d' if n == 4 else ''},"
+                f" got {p}"
+            )
+        elif p[0] == p[-1]:
+            raise ValueError(f"a {self.kind} membership needs a < {'dc'[n == 3]}, got {p}")
+        object.__setattr__(self, "params", p)
+
+    def __call__(self, x: npt.ArrayLike) -> FloatArray:
+        """Return the membership of `x` (array, same shape)."""
+        return _KINDS[self.kind][0](x, *self.params)  # type: ignore[operator, no-any-return]
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A linguistic variable: a name, a universe and its terms.
+
+    Parameters
+    ----------
+    name : str
+        Identifier used in rules.
+    universe : tuple of float
+        ``(low, high)``, ``low < high``.
+    terms : mapping of str to MembershipFunction
+        The linguistic terms (at least one).
+    """
+
+    name: str
+    universe: tuple[float, float]
+    terms: Mapping[str, MembershipFunction]
+
+    def __post_init__(self) -> None:
+        lo, hi = (check_finite_float(v, "universe") for v in self.universe)
+        if not lo < hi:
+            raise ValueError(f"`universe` of {self.name!r} must have low < high, got {(lo, hi)}")
+        if not self.terms:
+            raise ValueError(f"variable {self.name!r} must have at least one term")
+        for label, mf in self.terms.items():
+            if not isinstance(mf, MembershipFunction):
+                raise TypeError(f"term {label!r} of {self.name!r} must be a MembershipFunction")
+        object.__setattr__(self, "universe", (lo, hi))
+        object.__setattr__(self, "terms", dict(self.terms))
+
+
+@dataclass(frozen=True)
+class Rule:
+    """``IF a is A AND/OR b is B ... THEN out is C``.
+
+    Parameters
+    ----------
+    antecedent : sequence of (str, str)
+        ``(variable, term)`` pairs.
+    consequent : tuple of (str, str)
+        ``(output variable, term)``.
+    connective : str, optional
+        'and' (min) or 'or' (max).
+    """
+
+    antecedent: tuple[tuple[str, str], ...]
+    consequent: tuple[str, str]
+    connective: str = "and"
+
+    def __post_init__(self) -> None:
+        if self.connective not in ("and", "or"):
+            raise ValueError(f"`connective` must be 'and' or 'or'; got {self.connective!r}")
+        ante = tuple((str(v), str(t)) for v, t in self.antecedent)
+        if not ante:
+            raise ValueError("a rule needs at least one antecedent")
+        object.__setattr__(self, "antecedent", ante)
+        object.__setattr__(self, "consequent", (str(self.consequent[0]), str(self.consequent[1])))
+
+
+@dataclass(frozen=True)
+class FuzzyOutput:
+    """The result of a Mamdani evaluation.
+
+    Attributes
+    ----------
+    value : ndarray, shape (..., n_outputs)
+        Crisp outputs.
+    activations : ndarray, shape (..., n_rules) or None
+        Firing strength of each rule (when requested).
+    n_clipped : int
+        Number of input values that lay outside their universe and were clipped.
+    n_fallback : int
+        Number of (sample, output) pairs where no rule fired; their value is 0.
+    """
+
+    value: FloatArray
+    activations: FloatArray | None
+    n_clipped: int
+    n_fallback: int
+
+
+@dataclass(frozen=True)
+class Mamdani:
+    """An immutable Mamdani system, vectorized over a batch of inputs.
+
+    Parameters
+    ----------
+    inputs : sequence of Variable
+        Input variables, in the order of the last axis of the inputs.
+    outputs : sequence of Variable
+        Output variables, in the order of the last axis of the outputs.
+    rules : sequence of Rule
+        The rule base; terms are checked against the variables.
+    resolution : int, optional
+        Points of each output universe's grid (>= 3).
+    clip : bool, optional
+        Clip inputs outside their universe (counted in the result); with False
+        such inputs raise ``ValueError``.
+    check_coverage : bool, optional
+        At construction, check on a grid of each input box that some rule fires
+        everywhere (``ValueError`` naming a gap point otherwise).
+    coverage_points : int, optional
+        Grid points per input axis for the coverage check.
+
+    Raises
+    ------
+    ValueError
+        For unknown or duplicate variables and terms, duplicate rules, or a gap
+        in coverage.
+
+    Examples
+    --------
+    >>> err = Variable("e", (-1, 1), {"N": MembershipFunction("trapezoidal", (-1, -1, -0.5, 0)),
+    ...                               "Z": MembershipFunction("triangular", (-0.5, 0, 0.5)),
+    ...                               "P": MembershipFunction("trapezoidal", (0, 0.5, 1, 1))})
+    >>> out = Variable("u", (-1, 1), {"N": MembershipFunction("triangular", (-1, -0.5, 0)),
+    ...                               "Z": MembershipFunction("triangular", (-0.5, 0, 0.5)),
+    ...                               "P": MembershipFunction("triangular", (0, 0.5, 1))})
+    >>> rules = [Rule(((("e", t),)), ("u", t)) for t in "NZP"]
+    >>> fis = Mamdani([err], [out], rules, resolution=201)
+    >>> float(fis.evaluate([0.0]).value[0])
+    0.0
+    """
+
+    inputs: Sequence[Variable]
+    outputs: Sequence[Variable]
+    rules: Sequence[Rule]
+    resolution: int = 201
+    clip: bool = True
+    check_coverage: bool = True
+    coverage_points: int = 101
+    _compiled: Any = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        inputs, outputs, rules = tuple(self.inputs), tuple(self.outputs), tuple(self.rules)
+        object.__setattr__(self, "inputs", inputs)
+        object.__setattr__(self, "outputs", outputs)
+        object.__setattr__(self, "rules", rules)
+        z = check_positive_int(self.resolution, "resolution")
+        if z < 3:
+            raise ValueError(f"`resolution` must be >= 3, got {z}")
+        names = [v.name for v in inputs + outputs]
+        if len(set(names)) != len(names):
+            raise ValueError(f"variable names must be unique, got {names}")
+        if not inputs or not outputs or not rules:
+            raise ValueError("a Mamdani system needs inputs, outputs and rules")
+        in_index = {v.name: i for i, v in enumerate(inputs)}
+        out_index = {v.name: i for i, v in enumerate(outputs)}
+        seen: set[tuple[Any, ...]] = set()
+        for k, rule in enumerate(rules):
+            if not isinstance(rule, Rule):
+                raise TypeError(f"rule {k} must be a Rule, got {rule!r}")
+            key = (rule.antecedent, rule.connective, rule.consequent[0])
+            if key in seen:
+                raise ValueError(f"rule {k} repeats the antecedent of an earlier rule")
+            seen.add(key)
+            for var, term in rule.antecedent:
+                if var not in in_index:
+                    raise ValueError(f"rule {k}: unknown input variable {var!r}")
+                if term not in inputs[in_index[var]].terms:
+                    raise ValueError(f"rule {k}: unknown term {term!r} of {var!r}")
+            var, term = rule.consequent
+            if var not in out_index:
+                raise ValueError(f"rule {k}: unknown output variable {var!r}")
+            if term not in outputs[out_index[var]].terms:
+                raise ValueError(f"rule {k}: unknown term {term!r} of {var!r}")
+        object.__setattr__(self, "_compiled", _compile(inputs, outputs, rules, z))
+        if self.check_coverage:
+            self._check_coverage(check_positive_int(self.coverage_points, "coverage_points"))
+
+    def evaluate(
+        self, x: npt.ArrayLike, *, return_activations: bool = False
+    ) -> FuzzyOutput:
+        """Evaluate the system at crisp inputs `x`.
+
+        Parameters
+        ----------
+        x : array_like, shape (..., n_inputs)
+            Crisp inputs, last axis in the order of `inputs`.
+        return_activations : bool, optional
+            Also return each rule's firing strength.
+
+        Returns
+        -------
+        FuzzyOutput
+            Outputs ``(..., n_outputs)``, activations and counters.
+
+        Raises
+        ------
+        ValueError
+            If `x` is non-finite, of the wrong shape, or outside a universe with
+            ``clip=False``.
+
+        Warns
+        -----
+        UserWarning
+            When no rule fires for some sample (its output falls back to 0).
+        """
+        x = as_finite_array(x, "x")
+        n_in = len(self.inputs)
+        if x.ndim == 0 or x.shape[-1] != n_in:
+            raise ValueError(f"`x` must have shape (..., {n_in}), got {x.shape}")
+        c = self._compiled
+        clipped = np.clip(x, c.lo, c.hi)
+        n_clipped = int(np.count_nonzero(clipped != x))
+        if n_clipped and not self.clip:
+            bad = np.argwhere(clipped != x)[0]
+            var = self.inputs[int(bad[-1])]
+            raise ValueError(
+                f"input {var.name}={float(x[tuple(bad)])} outside universe {var.universe}"
+            )
+        alpha = _activations(c, clipped)
+        value, empty = _defuzzify(c, alpha)
+        n_fallback = int(np.count_nonzero(empty))
+        if n_fallback:
+            warnings.warn(
+                f"no rule fired for {n_fallback} sample(s): output set to 0",
+                UserWarning,
+                stacklevel=2,
+            )
+        return FuzzyOutput(value, alpha if return_activations else None, n_clipped, n_fallback)
+
+    def _check_coverage(self, points: int) -> None:
+        axes = [np.linspace(*v.universe, points) for v in self.inputs]
+        grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, len(axes))
+        strongest = _activations(self._compiled, grid).max(axis=-1)
+        if strongest.min() <= 0.0:
+            gap = grid[int(np.argmin(strongest))]
+            raise ValueError(
+                "the rule base does not cover the input box: no rule fires at "
+                + ", ".join(f"{v.name}={g:.6g}" for v, g in zip(self.inputs, gap, strict=True))
+            )
+
+
+@dataclass(frozen=True)
+class _Compiled:
+    lo: FloatArray
+    hi: FloatArray
+    terms: tuple[tuple[tuple[int, MembershipFunction], ...], ...]  # per rule antecedents
+    and_rule: FloatArray  # (R,) bool
+    out_var: FloatArray  # (R,) int
+    out_term: FloatArray  # (R,) int index into that output's terms
+    grids: tuple[FloatArray, ...]  # per output (Z,)
+    sampled: tuple[FloatArray, ...]  # per output (T, Z)
+    rule_term_map: tuple[FloatArray, ...]  # per output (R, T) bool
+
+
+def _compile(inputs: tuple[Variable, ...], outputs: tuple[Variable, ...],
+             rules: tuple[Rule, ...], z: int) -> _Compiled:
+    in_index = {v.name: i for i, v in enumerate(inputs)}
+    out_index = {v.name: i for i, v in enumerate(outputs)}
+    terms = tuple(
+        tuple((in_index[var], inputs[in_index[var]].terms[term]) for var, term in r.antecedent)
+        for r in rules
+    )
+    grids, sampled, maps = [], [], []
+    for j, var in enumerate(outputs):
+        grid = np.linspace(*var.universe, z)
+        labels = list(var.terms)
+        grids.append(grid)
+        sampled.append(np.stack([var.terms[t](grid) for t in labels]))
+        m = np.zeros((len(rules), len(labels)), dtype=bool)
+        for k, r in enumerate(rules):
+            if out_index[r.consequent[0]] == j:
+                m[k, labels.index(r.consequent[1])] = True
+        maps.append(m)
+    return _Compiled(
+        lo=np.array([v.universe[0] for v in inputs]),
+        hi=np.array([v.universe[1] for v in inputs]),
+        terms=terms,
+        and_rule=np.array([r.connective == "and" for r in rules]),
+        out_var=np.array([out_index[r.consequent[0]] for r in rules]),
+        out_term=np.array([list(outputs[out_index[r.consequent[0]]].terms).index(r.consequent[1])
+                           for r in rules]),
+        grids=tuple(grids),
+        sampled=tuple(sampled),
+        rule_term_map=tuple(maps),
+    )
+
+
+def _activations(c: _Compiled, x: FloatArray) -> FloatArray:
+    """Firing strength of every rule, ``(..., R)``; min for AND, max for OR."""
+    cache: dict[tuple[int, int], FloatArray] = {}
+    strengths = []
+    for ante, is_and in zip(c.terms, c.and_rule, strict=True):
+        mus = []
+        for i, mf in ante:
+            key = (i, id(mf))
+            if key not in cache:
+                cache[key] = mf(x[..., i])
+            mus.append(cache[key])
+        combine = np.minimum if is_and else np.maximum
+        s = mus[0]
+        for mu in mus[1:]:
+            s = combine(s, mu)
+        strengths.append(s)
+    return np.stack(strengths, -1)
+
+
+def _defuzzify(c: _Compiled, alpha: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Centroid of each output's aggregate, ``(..., n_out)``, and the empty mask."""
+    values, empties = [], []
+    for grid, sampled, rmap in zip(c.grids, c.sampled, c.rule_term_map, strict=True):
+        # cut of each output term: max over the rules concluding it (0 if none)
+        cut = np.max(np.where(rmap, alpha[..., :, None], 0.0), axis=-2)  # (..., T)
+        area, moment = _polygon_integrals(grid, sampled, cut)
+        empty = area <= 0.0
+        values.append(np.where(empty, 0.0, moment / np.where(empty, 1.0, area)))
+        empties.append(empty)
+    return np.stack(values, -1), np.stack(empties, -1)
+
+
+def _aggregate_at(grid: FloatArray, sampled: FloatArray, cut: FloatArray,
+                  points: FloatArray) -> FloatArray:
+    """``max_t min(cut_t, interp(points, grid, sampled_t))``; points ``(..., K)``."""
+    out = np.zeros(points.shape)
+    for t in range(sampled.shape[0]):
+        mu = np.interp(points, grid, sampled[t])
+        out = np.maximum(out, np.minimum(cut[..., t, None], mu))
+    return out
+
+
+def _crossings(grid: FloatArray, sampled: FloatArray, cut: FloatArray) -> FloatArray:
+    """Where each sampled set's interpolant crosses its cut, ``(..., T, 2)``.
+
+    Assumes unimodal sets (all kinds here are): one crossing on the rising side
+    and one on the falling side; where none exists a grid point is returned,
+    which leaves the polygon unchanged.
+    """
+    out = np.empty((*cut.shape, 2))
+    for t in range(sampled.shape[0]):
+        s = sampled[t]
+        peak = int(np.argmax(s))
+        y = cut[..., t]
+        # rising side: last index with s < y, then linear interpolation
+        rise = s[: peak + 1]
+        i = np.clip(np.searchsorted(rise, y, side="left") - 1, 0, max(peak - 1, 0))
+        out[..., t, 0] = _interp_inverse(grid, s, i, y)
+        fall = s[peak:][::-1]
+        j = np.clip(np.searchsorted(fall, y, side="left") - 1, 0, max(len(fall) - 2, 0))
+        k = len(s) - 2 - j  # interval [k, k+1] on the falling side
+        out[..., t, 1] = _interp_inverse(grid, s, k, y)
+    return out
+
+
+def _interp_inverse(grid: FloatArray, s: FloatArray, i: Any, y: FloatArray) -> FloatArray:
+    i = np.clip(i, 0, len(grid) - 2)
+    s0, s1 = s[i], s[i + 1]
+    flat = s1 == s0
+    frac = np.where(flat, 0.0, (y - s0) / np.where(flat, 1.0, s1 - s0))
+    frac = np.clip(frac, 0.0, 1.0)
+    return np.asarray(grid[i] + frac * (grid[i + 1] - grid[i]))
+
+
+def _segment(a: FloatArray, fa: FloatArray, b: FloatArray, fb: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Area and first moment under the line from ``(a, fa)`` to ``(b, fb)``."""
+    w = b - a
+    return 0.5 * w * (fa + fb), w * (a * (2 * fa + fb) + b * (fa + 2 * fb)) / 6.0
+
+
+def _polygon_integrals(grid: FloatArray, sampled: FloatArray, cut: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Area and moment of the interpolant through the grid and the cut crossings."""
+    on_grid = np.max(np.minimum(cut[..., :, None], sampled), axis=-2)  # (..., Z)
+    area, moment = _segment(grid[:-1], on_grid[..., :-1], grid[1:], on_grid[..., 1:])
+    area, moment = area.sum(-1), moment.sum(-1)
+    # insert the crossing points in sorted order, correcting segment by segment
+    cand = np.sort(_crossings(grid, sampled, cut).reshape(*cut.shape[:-1], -1), axis=-1)
+    f_cand = _aggregate_at(grid, sampled, cut, cand)
+    dz = grid[1] - grid[0]
+    cell = np.clip(np.floor((cand - grid[0]) / dz).astype(np.intp), 0, len(grid) - 2)
+    left_grid, right_grid = grid[cell], grid[cell + 1]
+    f_right = np.take_along_axis(on_grid, cell + 1, axis=-1)
+    f_left_grid = np.take_along_axis(on_grid, cell, axis=-1)
+    prev_same = np.zeros(cand.shape, dtype=bool)
+    prev_same[..., 1:] = cell[..., 1:] == cell[..., :-1]
+    left = left_grid.copy()
+    f_left = f_left_grid.copy()
+    left[..., 1:] = np.where(prev_same[..., 1:], cand[..., :-1], left_grid[..., 1:])
+    f_left[..., 1:] = np.where(prev_same[..., 1:], f_cand[..., :-1], f_left_grid[..., 1:])
+    a1, m1 = _segment(left, f_left, cand, f_cand)
+    a2, m2 = _segment(cand, f_cand, right_grid, f_right)
+    a0, m0 = _segment(left, f_left, right_grid, f_right)
+    return area + (a1 + a2 - a0).sum(-1), moment + (m1 + m2 - m0).sum(-1)
+
+
