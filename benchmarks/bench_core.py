@@ -29,7 +29,9 @@ def main() -> None:
     t_law = best(lambda: T.tsmpc_input(e, 1.5, 0.3, h=0.1), 20000)
     t_ctrl = best(lambda: ctrl(0.0, q, sample), 20000)
     print(f"tsmpc_input, one state:           {t_law * 1e6:8.2f} us  (target <= 3 us)")
-    print(f"TaylorMPC call, one robot:        {t_ctrl * 1e6:8.2f} us  (target <= 10 us)")
+    print(
+        f"TaylorMPC call, one robot:        {t_ctrl * 1e6:8.2f} us  (target <= 10 us)"
+    )
 
     q0 = [0.0, 2.0, np.pi / 4]
     runs = []

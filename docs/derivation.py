@@ -38,7 +38,9 @@ u1_star, u2_star = sol[0][u1], sol[0][u2]
 # Eqs. (18)-(19) as printed
 u2_paper = wr + x3 / h
 u1_paper = (
-    (x1 - x2 * s) + (x2 + x1 * s) * (x3 + h * wr) + h * vr * (sp.cos(x3) - s * sp.sin(x3))
+    (x1 - x2 * s)
+    + (x2 + x1 * s) * (x3 + h * wr)
+    + h * vr * (sp.cos(x3) - s * sp.sin(x3))
 ) / h
 checks.append(("omega* equals Eq. (19)", u2_star - u2_paper))
 checks.append(("v* equals Eq. (18)", u1_star - u1_paper))
@@ -53,7 +55,9 @@ grad = sp.Matrix([sp.diff(J, u1), sp.diff(J, u2)])
 A = grad.jacobian([u1, u2])
 checks.append(("A12 = -h^2 (x2 + x1 s)", A[0, 1] + h**2 * (x2 + x1 * s)))
 checks.append(("A21 = -h^2 (x2 + x1 s)", A[1, 0] + h**2 * (x2 + x1 * s)))
-checks.append(("A22 = h^2 (1 + (x2 + x1 s)^2)", A[1, 1] - h**2 * (1 + (x2 + x1 * s) ** 2)))
+checks.append(
+    ("A22 = h^2 (1 + (x2 + x1 s)^2)", A[1, 1] - h**2 * (1 + (x2 + x1 * s) ** 2))
+)
 wrong = A[0, 1] + h**2 * (x1 + x2 * s)
 if sp.simplify(wrong) == 0:
     raise SystemExit("the printed (x1 + x2 s) would be correct: erratum not confirmed")
@@ -73,7 +77,12 @@ checks.append(("y2' = -y2/h - phi2", dy2.subs(at_comp) + y2 / h + p2))
 # x1 = s x2 and x3 = 0 give x2' = -|omega_r| x2
 conv = {x1: s * x2, x3: 0}
 dx2_conv = dx2.subs(at_law).subs(conv)
-checks.append(("x2' = -s omega_r x2 (= -|omega_r| x2)", sp.expand(dx2_conv + s * wr * x2).subs(s**2, 1)))
+checks.append(
+    (
+        "x2' = -s omega_r x2 (= -|omega_r| x2)",
+        sp.expand(dx2_conv + s * wr * x2).subs(s**2, 1),
+    )
+)
 
 failed = 0
 for name, expr in checks:

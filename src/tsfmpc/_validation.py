@@ -48,10 +48,13 @@ def as_components(
 
     Column vectors ``(size, 1)`` are refused: the component axis is last.
     """
-    if type(value) is np.ndarray and value.shape == (size,) and value.dtype == np.float64:
-        # fast path for one pose/input (hot loops): finiteness via math
-        if all(map(math.isfinite, value.tolist())):
-            return value
+    if (  # fast path for one pose/input (hot loops): finiteness via math
+        type(value) is np.ndarray
+        and value.shape == (size,)
+        and value.dtype == np.float64
+        and all(map(math.isfinite, value.tolist()))
+    ):
+        return value
     arr = as_finite_array(value, name)
     if arr.ndim == 0 or arr.shape[-1] != size:
         raise ValueError(

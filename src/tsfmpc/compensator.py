@@ -55,20 +55,28 @@ def output_rule_base(deadzone: float, *, resolution: int = 201) -> Mamdani:
     if not d < 0.2:
         raise ValueError(f"`deadzone` must be in (0, 0.2), got {d}")
     s = 0.25  # a small error: the point where PS fully fires
-    inputs = Variable("y", (-1.0, 1.0), {
-        "NB": MembershipFunction("trapezoidal", (-1.0, -1.0, -0.6, s * -1.0)),
-        "NS": MembershipFunction("triangular", (-0.6, -s, -d)),
-        "ZE": MembershipFunction("trapezoidal", (-s, -d, d, s)),
-        "PS": MembershipFunction("triangular", (d, s, 0.6)),
-        "PB": MembershipFunction("trapezoidal", (s, 0.6, 1.0, 1.0)),
-    })
-    outputs = Variable("phi", (-1.0, 1.0), {
-        "NB": MembershipFunction("triangular", (-1.0, -1.0, -0.5)),
-        "NS": MembershipFunction("triangular", (-0.75, -0.5, -0.25)),
-        "ZE": MembershipFunction("triangular", (-0.25, 0.0, 0.25)),
-        "PS": MembershipFunction("triangular", (0.25, 0.5, 0.75)),
-        "PB": MembershipFunction("triangular", (0.5, 1.0, 1.0)),
-    })
+    inputs = Variable(
+        "y",
+        (-1.0, 1.0),
+        {
+            "NB": MembershipFunction("trapezoidal", (-1.0, -1.0, -0.6, s * -1.0)),
+            "NS": MembershipFunction("triangular", (-0.6, -s, -d)),
+            "ZE": MembershipFunction("trapezoidal", (-s, -d, d, s)),
+            "PS": MembershipFunction("triangular", (d, s, 0.6)),
+            "PB": MembershipFunction("trapezoidal", (s, 0.6, 1.0, 1.0)),
+        },
+    )
+    outputs = Variable(
+        "phi",
+        (-1.0, 1.0),
+        {
+            "NB": MembershipFunction("triangular", (-1.0, -1.0, -0.5)),
+            "NS": MembershipFunction("triangular", (-0.75, -0.5, -0.25)),
+            "ZE": MembershipFunction("triangular", (-0.25, 0.0, 0.25)),
+            "PS": MembershipFunction("triangular", (0.25, 0.5, 0.75)),
+            "PB": MembershipFunction("triangular", (0.5, 1.0, 1.0)),
+        },
+    )
     rules = [Rule((("y", t),), ("phi", t)) for t in LABELS]
     return Mamdani([inputs], [outputs], rules, resolution=resolution)
 
@@ -90,15 +98,21 @@ class FuzzyCompensator:
     """
 
     scale: tuple[float, float] = (0.5, 0.5)
-    gain: tuple[float, float] = (4.0, 4.0)
+    gain: tuple[float, float] = (10.0, 10.0)
     deadzone: float = 0.02
     resolution: int = 201
     system: Mamdani = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "scale", tuple(check_positive(v, "scale") for v in self.scale))
-        object.__setattr__(self, "gain", tuple(check_positive(v, "gain") for v in self.gain))
-        object.__setattr__(self, "system", output_rule_base(self.deadzone, resolution=self.resolution))
+        object.__setattr__(
+            self, "scale", tuple(check_positive(v, "scale") for v in self.scale)
+        )
+        object.__setattr__(
+            self, "gain", tuple(check_positive(v, "gain") for v in self.gain)
+        )
+        object.__setattr__(
+            self, "system", output_rule_base(self.deadzone, resolution=self.resolution)
+        )
 
     @property
     def bound(self) -> tuple[float, float]:
@@ -160,9 +174,16 @@ class TSFMPC:
 
     def __post_init__(self) -> None:
         _check_law_options(self.h, self.sign_at_zero, self.omega_deadband)
-        if self.compensator is not None and not isinstance(self.compensator, FuzzyCompensator):
-            raise TypeError(f"`compensator` must be a FuzzyCompensator or None, got {self.compensator!r}")
-        object.__setattr__(self, "law", TaylorMPC(self.h, self.sign_at_zero, self.omega_deadband))
+        if self.compensator is not None and not isinstance(
+            self.compensator, FuzzyCompensator
+        ):
+            raise TypeError(
+                "`compensator` must be a FuzzyCompensator or None, "
+                f"got {self.compensator!r}"
+            )
+        object.__setattr__(
+            self, "law", TaylorMPC(self.h, self.sign_at_zero, self.omega_deadband)
+        )
 
     def __call__(self, t: float, q: npt.ArrayLike, ref: ReferenceSample) -> FloatArray:
         """Return the input for pose(s) `q` tracking the reference sample `ref`.
@@ -187,8 +208,13 @@ class TSFMPC:
         phi = self.compensation(q, ref)
         return self.law._input(q, ref, phi[..., 0], phi[..., 1])
 
-    def compensation(self, q: npt.ArrayLike, ref: ReferenceSample, *,
-                     return_activations: bool = False) -> Any:
+    def compensation(
+        self,
+        q: npt.ArrayLike,
+        ref: ReferenceSample,
+        *,
+        return_activations: bool = False,
+    ) -> Any:
         """Return the compensation ``phi (..., 2)`` (and activations) at `q`.
 
         Parameters
@@ -209,9 +235,17 @@ class TSFMPC:
         from .tsmpc import tsmpc_outputs
 
         e = tracking_error(q, ref.q)
-        y = tsmpc_outputs(e, ref.omega, sign_at_zero=self.sign_at_zero,
-                          omega_deadband=self.omega_deadband)
+        y = tsmpc_outputs(
+            e,
+            ref.omega,
+            sign_at_zero=self.sign_at_zero,
+            omega_deadband=self.omega_deadband,
+        )
         if self.compensator is None:
             zeros = np.zeros_like(y)
-            return (zeros, np.zeros((*y.shape, len(LABELS)))) if return_activations else zeros
+            return (
+                (zeros, np.zeros((*y.shape, len(LABELS))))
+                if return_activations
+                else zeros
+            )
         return self.compensator(y, return_activations=return_activations)

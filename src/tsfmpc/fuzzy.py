@@ -17,7 +17,6 @@ and empty aggregates come back with every evaluation.
 
 from __future__ import annotations
 
-import math
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -108,8 +107,11 @@ def gaussian(x: npt.ArrayLike, mean: float, sigma: float) -> FloatArray:
     return np.asarray(np.exp(-0.5 * ((x - mean) / sigma) ** 2))
 
 
-_KINDS = {"triangular": (triangular, 3), "trapezoidal": (trapezoidal, 4),
-          "gaussian": (gaussian, 2)}
+_KINDS = {
+    "triangular": (triangular, 3),
+    "trapezoidal": (trapezoidal, 4),
+    "gaussian": (gaussian, 2),
+}
 
 
 @dataclass(frozen=True)
@@ -131,7 +133,8 @@ class MembershipFunction:
     def __post_init__(self) -> None:
         if self.kind not in _KINDS:
             raise ValueError(
-                f"`kind` must be one of {', '.join(map(repr, _KINDS))}; got {self.kind!r}"
+                f"`kind` must be one of {', '.join(map(repr, _KINDS))}; "
+                f"got {self.kind!r}"
             )
         n = _KINDS[self.kind][1]
         if len(self.params) != n:
@@ -144,11 +147,13 @@ class MembershipFunction:
                 raise ValueError(f"a gaussian's sigma must be positive, got {p[1]}")
         elif any(p[i] > p[i + 1] for i in range(n - 1)):
             raise ValueError(
-                f"a {self.kind} membership needs a <= b <= c{' <= d' if n == 4 else ''},"
-                f" got {p}"
+                f"a {self.kind} membership needs a <= b <= c"
+                f"{' <= d' if n == 4 else ''}, got {p}"
             )
         elif p[0] == p[-1]:
-            raise ValueError(f"a {self.kind} membership needs a < {'dc'[n == 3]}, got {p}")
+            raise ValueError(
+                f"a {self.kind} membership needs a < {'dc'[n == 3]}, got {p}"
+            )
         object.__setattr__(self, "params", p)
 
     def __call__(self, x: npt.ArrayLike) -> FloatArray:
@@ -177,12 +182,16 @@ class Variable:
     def __post_init__(self) -> None:
         lo, hi = (check_finite_float(v, "universe") for v in self.universe)
         if not lo < hi:
-            raise ValueError(f"`universe` of {self.name!r} must have low < high, got {(lo, hi)}")
+            raise ValueError(
+                f"`universe` of {self.name!r} must have low < high, got {(lo, hi)}"
+            )
         if not self.terms:
             raise ValueError(f"variable {self.name!r} must have at least one term")
         for label, mf in self.terms.items():
             if not isinstance(mf, MembershipFunction):
-                raise TypeError(f"term {label!r} of {self.name!r} must be a MembershipFunction")
+                raise TypeError(
+                    f"term {label!r} of {self.name!r} must be a MembershipFunction"
+                )
         object.__setattr__(self, "universe", (lo, hi))
         object.__setattr__(self, "terms", dict(self.terms))
 
@@ -207,12 +216,16 @@ class Rule:
 
     def __post_init__(self) -> None:
         if self.connective not in ("and", "or"):
-            raise ValueError(f"`connective` must be 'and' or 'or'; got {self.connective!r}")
+            raise ValueError(
+                f"`connective` must be 'and' or 'or'; got {self.connective!r}"
+            )
         ante = tuple((str(v), str(t)) for v, t in self.antecedent)
         if not ante:
             raise ValueError("a rule needs at least one antecedent")
         object.__setattr__(self, "antecedent", ante)
-        object.__setattr__(self, "consequent", (str(self.consequent[0]), str(self.consequent[1])))
+        object.__setattr__(
+            self, "consequent", (str(self.consequent[0]), str(self.consequent[1]))
+        )
 
 
 @dataclass(frozen=True)
@@ -268,16 +281,19 @@ class Mamdani:
 
     Examples
     --------
-    >>> err = Variable("e", (-1, 1), {"N": MembershipFunction("trapezoidal", (-1, -1, -0.5, 0)),
-    ...                               "Z": MembershipFunction("triangular", (-0.5, 0, 0.5)),
-    ...                               "P": MembershipFunction("trapezoidal", (0, 0.5, 1, 1))})
-    >>> out = Variable("u", (-1, 1), {"N": MembershipFunction("triangular", (-1, -0.5, 0)),
-    ...                               "Z": MembershipFunction("triangular", (-0.5, 0, 0.5)),
-    ...                               "P": MembershipFunction("triangular", (0, 0.5, 1))})
+    >>> tri, trap = "triangular", "trapezoidal"
+    >>> err = Variable("e", (-1, 1), {"N": MembershipFunction(trap, (-1, -1, -0.5, 0)),
+    ...                               "Z": MembershipFunction(tri, (-0.5, 0, 0.5)),
+    ...                               "P": MembershipFunction(trap, (0, 0.5, 1, 1))})
+    >>> out = Variable("u", (-1, 1), {"N": MembershipFunction(tri, (-1, -0.5, 0)),
+    ...                               "Z": MembershipFunction(tri, (-0.5, 0, 0.5)),
+    ...                               "P": MembershipFunction(tri, (0, 0.5, 1))})
     >>> rules = [Rule(((("e", t),)), ("u", t)) for t in "NZP"]
     >>> fis = Mamdani([err], [out], rules, resolution=201)
-    >>> float(fis.evaluate([0.0]).value[0])
-    0.0
+    >>> abs(float(fis.evaluate([0.0]).value[0])) < 1e-12  # symmetric: zero
+    True
+    >>> round(float(fis.evaluate([0.5]).value[0]), 4)  # P fully fired: its apex
+    0.5
     """
 
     inputs: Sequence[Variable]
@@ -290,7 +306,11 @@ class Mamdani:
     _compiled: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        inputs, outputs, rules = tuple(self.inputs), tuple(self.outputs), tuple(self.rules)
+        inputs, outputs, rules = (
+            tuple(self.inputs),
+            tuple(self.outputs),
+            tuple(self.rules),
+        )
         object.__setattr__(self, "inputs", inputs)
         object.__setattr__(self, "outputs", outputs)
         object.__setattr__(self, "rules", rules)
@@ -324,7 +344,9 @@ class Mamdani:
                 raise ValueError(f"rule {k}: unknown term {term!r} of {var!r}")
         object.__setattr__(self, "_compiled", _compile(inputs, outputs, rules, z))
         if self.check_coverage:
-            self._check_coverage(check_positive_int(self.coverage_points, "coverage_points"))
+            self._check_coverage(
+                check_positive_int(self.coverage_points, "coverage_points")
+            )
 
     def evaluate(
         self, x: npt.ArrayLike, *, return_activations: bool = False
@@ -365,7 +387,8 @@ class Mamdani:
             bad = np.argwhere(clipped != x)[0]
             var = self.inputs[int(bad[-1])]
             raise ValueError(
-                f"input {var.name}={float(x[tuple(bad)])} outside universe {var.universe}"
+                f"input {var.name}={float(x[tuple(bad)])} outside universe "
+                f"{var.universe}"
             )
         alpha = _activations(c, clipped)
         value, empty = _defuzzify(c, alpha)
@@ -376,7 +399,9 @@ class Mamdani:
                 UserWarning,
                 stacklevel=2,
             )
-        return FuzzyOutput(value, alpha if return_activations else None, n_clipped, n_fallback)
+        return FuzzyOutput(
+            value, alpha if return_activations else None, n_clipped, n_fallback
+        )
 
     def _check_coverage(self, points: int) -> None:
         axes = [np.linspace(*v.universe, points) for v in self.inputs]
@@ -386,7 +411,9 @@ class Mamdani:
             gap = grid[int(np.argmin(strongest))]
             raise ValueError(
                 "the rule base does not cover the input box: no rule fires at "
-                + ", ".join(f"{v.name}={g:.6g}" for v, g in zip(self.inputs, gap, strict=True))
+                + ", ".join(
+                    f"{v.name}={g:.6g}" for v, g in zip(self.inputs, gap, strict=True)
+                )
             )
 
 
@@ -394,7 +421,9 @@ class Mamdani:
 class _Compiled:
     lo: FloatArray
     hi: FloatArray
-    terms: tuple[tuple[tuple[int, MembershipFunction], ...], ...]  # per rule antecedents
+    terms: tuple[
+        tuple[tuple[int, MembershipFunction], ...], ...
+    ]  # per rule antecedents
     and_rule: FloatArray  # (R,) bool
     out_var: FloatArray  # (R,) int
     out_term: FloatArray  # (R,) int index into that output's terms
@@ -403,12 +432,19 @@ class _Compiled:
     rule_term_map: tuple[FloatArray, ...]  # per output (R, T) bool
 
 
-def _compile(inputs: tuple[Variable, ...], outputs: tuple[Variable, ...],
-             rules: tuple[Rule, ...], z: int) -> _Compiled:
+def _compile(
+    inputs: tuple[Variable, ...],
+    outputs: tuple[Variable, ...],
+    rules: tuple[Rule, ...],
+    z: int,
+) -> _Compiled:
     in_index = {v.name: i for i, v in enumerate(inputs)}
     out_index = {v.name: i for i, v in enumerate(outputs)}
     terms = tuple(
-        tuple((in_index[var], inputs[in_index[var]].terms[term]) for var, term in r.antecedent)
+        tuple(
+            (in_index[var], inputs[in_index[var]].terms[term])
+            for var, term in r.antecedent
+        )
         for r in rules
     )
     grids, sampled, maps = [], [], []
@@ -428,8 +464,12 @@ def _compile(inputs: tuple[Variable, ...], outputs: tuple[Variable, ...],
         terms=terms,
         and_rule=np.array([r.connective == "and" for r in rules]),
         out_var=np.array([out_index[r.consequent[0]] for r in rules]),
-        out_term=np.array([list(outputs[out_index[r.consequent[0]]].terms).index(r.consequent[1])
-                           for r in rules]),
+        out_term=np.array(
+            [
+                list(outputs[out_index[r.consequent[0]]].terms).index(r.consequent[1])
+                for r in rules
+            ]
+        ),
         grids=tuple(grids),
         sampled=tuple(sampled),
         rule_term_map=tuple(maps),
@@ -437,7 +477,7 @@ def _compile(inputs: tuple[Variable, ...], outputs: tuple[Variable, ...],
 
 
 def _activations(c: _Compiled, x: FloatArray) -> FloatArray:
-    """Firing strength of every rule, ``(..., R)``; min for AND, max for OR."""
+    """Return the firing strength of every rule ``(..., R)`` (AND: min, OR: max)."""
     cache: dict[tuple[int, int], FloatArray] = {}
     strengths = []
     for ante, is_and in zip(c.terms, c.and_rule, strict=True):
@@ -468,8 +508,9 @@ def _defuzzify(c: _Compiled, alpha: FloatArray) -> tuple[FloatArray, FloatArray]
     return np.stack(values, -1), np.stack(empties, -1)
 
 
-def _aggregate_at(grid: FloatArray, sampled: FloatArray, cut: FloatArray,
-                  points: FloatArray) -> FloatArray:
+def _aggregate_at(
+    grid: FloatArray, sampled: FloatArray, cut: FloatArray, points: FloatArray
+) -> FloatArray:
     """``max_t min(cut_t, interp(points, grid, sampled_t))``; points ``(..., K)``."""
     out = np.zeros(points.shape)
     for t in range(sampled.shape[0]):
@@ -501,7 +542,9 @@ def _crossings(grid: FloatArray, sampled: FloatArray, cut: FloatArray) -> FloatA
     return out
 
 
-def _interp_inverse(grid: FloatArray, s: FloatArray, i: Any, y: FloatArray) -> FloatArray:
+def _interp_inverse(
+    grid: FloatArray, s: FloatArray, i: Any, y: FloatArray
+) -> FloatArray:
     i = np.clip(i, 0, len(grid) - 2)
     s0, s1 = s[i], s[i + 1]
     flat = s1 == s0
@@ -510,13 +553,17 @@ def _interp_inverse(grid: FloatArray, s: FloatArray, i: Any, y: FloatArray) -> F
     return np.asarray(grid[i] + frac * (grid[i + 1] - grid[i]))
 
 
-def _segment(a: FloatArray, fa: FloatArray, b: FloatArray, fb: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _segment(
+    a: FloatArray, fa: FloatArray, b: FloatArray, fb: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """Area and first moment under the line from ``(a, fa)`` to ``(b, fb)``."""
     w = b - a
     return 0.5 * w * (fa + fb), w * (a * (2 * fa + fb) + b * (fa + 2 * fb)) / 6.0
 
 
-def _polygon_integrals(grid: FloatArray, sampled: FloatArray, cut: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _polygon_integrals(
+    grid: FloatArray, sampled: FloatArray, cut: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """Area and moment of the interpolant through the grid and the cut crossings."""
     on_grid = np.max(np.minimum(cut[..., :, None], sampled), axis=-2)  # (..., Z)
     area, moment = _segment(grid[:-1], on_grid[..., :-1], grid[1:], on_grid[..., 1:])
@@ -534,10 +581,10 @@ def _polygon_integrals(grid: FloatArray, sampled: FloatArray, cut: FloatArray) -
     left = left_grid.copy()
     f_left = f_left_grid.copy()
     left[..., 1:] = np.where(prev_same[..., 1:], cand[..., :-1], left_grid[..., 1:])
-    f_left[..., 1:] = np.where(prev_same[..., 1:], f_cand[..., :-1], f_left_grid[..., 1:])
+    f_left[..., 1:] = np.where(
+        prev_same[..., 1:], f_cand[..., :-1], f_left_grid[..., 1:]
+    )
     a1, m1 = _segment(left, f_left, cand, f_cand)
     a2, m2 = _segment(cand, f_cand, right_grid, f_right)
     a0, m0 = _segment(left, f_left, right_grid, f_right)
     return area + (a1 + a2 - a0).sum(-1), moment + (m1 + m2 - m0).sum(-1)
-
-

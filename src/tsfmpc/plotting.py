@@ -18,7 +18,11 @@ from .simulate import SimulationResult
 __all__ = ["plot_errors", "plot_inputs", "plot_path", "plot_positions"]
 
 REFERENCE_STYLE: dict[str, Any] = {
-    "color": "k", "lw": 1.0, "ls": "--", "label": "reference", "zorder": 3
+    "color": "k",
+    "lw": 1.0,
+    "ls": "--",
+    "label": "reference",
+    "zorder": 3,
 }
 ROBOT_STYLE: dict[str, Any] = {"lw": 1.6}
 
@@ -47,8 +51,9 @@ def plot_path(
     ax.plot(result.q_ref[:, 0], result.q_ref[:, 1], **REFERENCE_STYLE)
     q = result.q.reshape(len(result.t), -1, 3)
     for i in range(q.shape[1]):
-        line = ax.plot(q[:, i, 0], q[:, i, 1], label=label if i == 0 else None,
-                       **ROBOT_STYLE)
+        line = ax.plot(
+            q[:, i, 0], q[:, i, 1], label=label if i == 0 else None, **ROBOT_STYLE
+        )
         ax.plot(q[0, i, 0], q[0, i, 1], "o", color=line[0].get_color(), ms=5)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -132,8 +137,12 @@ def plot_inputs(result: SimulationResult, *, axes: Any = None) -> Any:
     u = result.u.reshape(len(result.t) - 1, -1, 2)
     t = result.t[:-1]
     for k, (ax, name, ff) in enumerate(
-        zip(axes, ("v [m/s]", r"$\omega$ [rad/s]"), (result.v_ref, result.omega_ref),
-            strict=True)
+        zip(
+            axes,
+            ("v [m/s]", r"$\omega$ [rad/s]"),
+            (result.v_ref, result.omega_ref),
+            strict=True,
+        )
     ):
         ax.plot(result.t, ff, **REFERENCE_STYLE)
         ax.step(t, u[:, :, k], where="post", **ROBOT_STYLE)
@@ -145,8 +154,9 @@ def plot_inputs(result: SimulationResult, *, axes: Any = None) -> Any:
 
 def _axes(axes: Any, n: int) -> Any:
     if axes is None:
-        _, axes = plt.subplots(n, 1, figsize=(7, 1.9 * n + 0.6), sharex=True,
-                               layout="constrained")
+        _, axes = plt.subplots(
+            n, 1, figsize=(7, 1.9 * n + 0.6), sharex=True, layout="constrained"
+        )
     axes = np.atleast_1d(np.asarray(axes, dtype=object))
     if axes.shape != (n,):
         raise ValueError(f"`axes` must hold {n} Axes, got {axes.shape}")

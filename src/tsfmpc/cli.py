@@ -1,0 +1,141 @@
+"""Command line: ``tsfmpc reproduce`` and ``tsfmpc simulate``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = ["main"]
+
+EPILOG = """examples:
+  tsfmpc reproduce --out tsfmpc-results      # the paper's figures and table
+  tsfmpc reproduce --quick --out /tmp/quick  # a short smoke run
+  tsfmpc simulate --reference figure_eight --h 0.1 --q0 0 2 0.785 --out run1
+"""
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit code.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 on success, 2 for bad arguments.
+    """
+    parser = argparse.ArgumentParser(
+        prog="tsfmpc",
+        description="Taylor-series fuzzy MPC for wheeled robots.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = parser.add_subparsers(dest="command")
+    rep = sub.add_parser("reproduce", help="regenerate the paper's figures and table")
+    rep.add_argument("--out", type=Path, default=Path("tsfmpc-results"))
+    rep.add_argument("--quick", action="store_true", help="short runs (smoke test)")
+    rep.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    sim = sub.add_parser("simulate", help="simulate one reference and print metrics")
+    sim.add_argument(
+        "--reference",
+        choices=("figure_eight", "limacon", "circle", "line"),
+        default="figure_eight",
+    )
+    sim.add_argument("--controller", choices=("tsmpc", "tsfmpc"), default="tsmpc")
+    sim.add_argument("--h", type=float, default=0.1, help="prediction time [s]")
+    sim.add_argument("--q0", type=float, nargs=3, default=(0.0, 2.0, math.pi / 4))
+    sim.add_argument("--t-final", type=float, default=20.0)
+    sim.add_argument("--dt", type=float, default=1e-3)
+    sim.add_argument("--control-period", type=float, default=None)
+    sim.add_argument("--noise", type=float, default=0.0, help="pose noise std")
+    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--kv", type=float, default=1.0, help="plant speed gain")
+    sim.add_argument("--komega", type=float, default=1.0, help="plant turn-rate gain")
+    sim.add_argument("--t-start", type=float, default=None, help="metrics window start")
+    sim.add_argument(
+        "--out", type=Path, default=None, help="folder for figures and result"
+    )
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        if args.command == "reproduce":
+            return _reproduce(args)
+        return _simulate(args)
+    except (ValueError, TypeError) as exc:
+        print(f"tsfmpc: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import reproduce
+
+    def progress(message: str) -> None:
+        if not args.quiet:
+            print(f"[tsfmpc] {message}", file=sys.stderr, flush=True)
+
+    table = reproduce(args.out, quick=args.quick, progress=progress)
+    for row in table["rows"]:
+        print(
+            f"{row['maneuver']:10s} {row['controller']:10s} "
+            f"RMSE {row['rmse_position_m']:.4g} m"
+        )
+    print(f"wrote {args.out / 'summary.md'}")
+    return 0
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from . import trajectories
+    from .compensator import TSFMPC
+    from .metrics import summarize
+    from .simulate import PlantMismatch, simulate
+    from .tsmpc import TaylorMPC
+
+    ref = getattr(trajectories, args.reference)()
+    ctrl = TaylorMPC(h=args.h) if args.controller == "tsmpc" else TSFMPC(h=args.h)
+    res = simulate(
+        ctrl,
+        ref,
+        args.q0,
+        t_final=args.t_final,
+        dt=args.dt,
+        control_period=args.control_period,
+        measurement_noise=args.noise,
+        rng=args.seed,
+        plant=PlantMismatch(args.kv, args.komega),
+    )
+    t_start = args.t_final / 2 if args.t_start is None else args.t_start
+    m = summarize(res, t_start=t_start)
+    report = {
+        "rmse_position_m": float(m.rmse_position),
+        "max_position_error_m": float(m.max_position_error),
+        "rmse_e": m.rmse_e.tolist(),
+        "t_start": t_start,
+        "control_energy": float(m.control_energy),
+    }
+    print(json.dumps(report, indent=2))
+    if args.out is not None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from . import plotting
+
+        args.out.mkdir(parents=True, exist_ok=True)
+        res.save(args.out / "result.npz")
+        for name, ax in (
+            ("path", plotting.plot_path(res)),
+            ("errors", plotting.plot_errors(res)[0]),
+        ):
+            figure: Any = ax.figure
+            figure.savefig(args.out / f"{name}.png", dpi=110)
+        (args.out / "metrics.json").write_text(json.dumps(report, indent=2))
+    return 0

@@ -1,0 +1,51 @@
+"""Examples are tests: each script runs headless and does what it says."""
+
+import runpy
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = sorted((ROOT / "examples").glob("*.py"))
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
+def test_example_runs_and_saves_figures(path, tmp_path):
+    namespace = runpy.run_path(str(path))
+    namespace["main"](tmp_path)
+    assert list(tmp_path.glob("*.png")), "the example saved no figure"
+
+
+def test_readme_usage_runs_as_written():
+    text = (ROOT / "README.md").read_text()
+    code = text.split("## Usage", 1)[1].split("```python", 1)[1].split("```", 1)[0]
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    ).stdout
+    assert "steady-state position RMSE: 7.71e-04 m" in out
+    assert "(1001, 100, 3)" in out
+
+
+def test_cli_quick_reproduce(tmp_path):
+    from tsfmpc.cli import main
+
+    assert main(["reproduce", "--quick", "--quiet", "--out", str(tmp_path)]) == 0
+    for name in ("summary.md", "table1.md", "table1.json"):
+        assert (tmp_path / name).exists()
+    assert len(list(tmp_path.glob("fig*.png"))) == 8
+
+
+def test_cli_bad_argument_exits_2(capsys):
+    from tsfmpc.cli import main
+
+    assert main(["simulate", "--h", "-1", "--t-final", "1"]) == 2
+    assert "`h` must be positive" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as info:
+        main(["simulate", "--reference", "spiral"])
+    assert info.value.code == 2
