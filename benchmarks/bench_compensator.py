@@ -1,0 +1,66 @@
+"""Measured benefit of the fuzzy compensator: TaylorMPC against TS-FMPC.
+
+Run: ``python benchmarks/bench_compensator.py`` (about 5 minutes). Both paper
+maneuvers from the paper's initial poses, h = 0.1 s, dt = control period = 1 ms;
+nominal plant, actuator gains (k_v, k_omega) in {0.8, 1.2}^2, and white pose
+noise (std 1e-3 m, 1e-3 m, 1e-3 rad added to the measured pose each sample, seed
+2022). Steady-state RMSE of the position error over t >= 10 s (maneuver 1, 20 s
+runs) and t >= 50 s (maneuver 2, 80 s runs); tube time: first time after which
+the position error stays below 5 cm.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import tsfmpc as T
+from tsfmpc.compensator import TSFMPC
+
+CASES = [
+    ("nominal", None, 0.0),
+    ("kv=0.8 kw=0.8", (0.8, 0.8), 0.0),
+    ("kv=0.8 kw=1.2", (0.8, 1.2), 0.0),
+    ("kv=1.2 kw=0.8", (1.2, 0.8), 0.0),
+    ("kv=1.2 kw=1.2", (1.2, 1.2), 0.0),
+    ("noise 1e-3", None, 1e-3),
+]
+MANEUVERS = [
+    ("maneuver1", T.figure_eight(), [0.0, 2.0, np.pi / 4], 20.0, 10.0),
+    ("maneuver2", T.limacon(), [-20.0, -5.0, np.pi / 3], 80.0, 50.0),
+]
+
+
+def main() -> None:
+    print(
+        "| maneuver | case | TaylorMPC RMSE [m] | TS-FMPC RMSE [m] | ratio | "
+        "tube time plain / fuzzy [s] |"
+    )
+    print("|---|---|---|---|---|---|")
+    for name, ref, q0, t_final, t_steady in MANEUVERS:
+        for label, gains, noise in CASES:
+            plant = T.PlantMismatch(*gains) if gains else None
+            out = []
+            for ctrl in (T.TaylorMPC(h=0.1), TSFMPC(h=0.1)):
+                res = T.simulate(
+                    ctrl,
+                    ref,
+                    q0,
+                    t_final=t_final,
+                    dt=1e-3,
+                    plant=plant,
+                    measurement_noise=noise,
+                    rng=2022,
+                    record_every=10,
+                )
+                rmse = float(T.summarize(res, t_start=t_steady).rmse_position)
+                out.append((rmse, float(T.time_to_tube(res, radius=0.05))))
+            (a, ta), (b, tb) = out
+            print(
+                f"| {name} | {label} | {a:.3g} | {b:.3g} | {a / b:.2f} | "
+                f"{ta:.3g} / {tb:.3g} |",
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()
