@@ -18,27 +18,26 @@ def best(stmt, number: int, repeat: int = 5) -> float:
     return min(timeit.repeat(stmt, number=number, repeat=repeat)) / number
 
 
+def report(what: str, value: float, unit: str, target: str) -> None:
+    """Print one benchmark line."""
+    print(f"{what:42s} {value:9.2f} {unit}  ({target})")
+
+
 def main() -> None:
     comp = FuzzyCompensator()
     rng = np.random.default_rng(0)
     y1 = np.array([0.2, -0.1])
     yb = rng.uniform(-0.6, 0.6, (10_000, 2))
-    print(
-        f"compensator, one evaluation (2 channels): {best(lambda: comp(y1), 200) * 1e6:9.1f} us"
-        "  (target <= 20 us)"
-    )
-    print(
-        f"compensator, batch of 10,000:             {best(lambda: comp(yb), 3) * 1e3:9.1f} ms"
-        "  (target <= 20 ms)"
-    )
     ref = T.figure_eight()
     sample = ref(1.0)
     q = sample.q + [0.1, -0.2, 0.3]
     ctrl = TSFMPC(h=0.1)
-    print(
-        f"TSFMPC call, one robot:                   {best(lambda: ctrl(0.0, q, sample), 200) * 1e6:9.1f} us"
-        "  (target <= 40 us)"
-    )
+    t_one = best(lambda: comp(y1), 200)
+    t_batch = best(lambda: comp(yb), 3)
+    t_ctrl = best(lambda: ctrl(0.0, q, sample), 200)
+    report("compensator, one evaluation (2 channels)", t_one * 1e6, "us", "<= 20 us")
+    report("compensator, batch of 10,000", t_batch * 1e3, "ms", "<= 20 ms")
+    report("TSFMPC call, one robot", t_ctrl * 1e6, "us", "<= 40 us")
     try:
         import skfuzzy as fuzz
         from skfuzzy import control as ctrl_sk
@@ -79,9 +78,8 @@ def main() -> None:
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
-        print(
-            f"scikit-fuzzy, 25-rule 2-input system:     {best(run, 20) * 1e3:9.2f} ms per evaluation"
-        )
+        t_sk = best(run, 20)
+    report("scikit-fuzzy, 25-rule 2-input system", t_sk * 1e3, "ms", "reference")
 
 
 if __name__ == "__main__":
