@@ -478,15 +478,15 @@ def _compile(
 
 def _activations(c: _Compiled, x: FloatArray) -> FloatArray:
     """Return the firing strength of every rule ``(..., R)`` (AND: min, OR: max)."""
-    cache: dict[tuple[int, int], FloatArray] = {}
+    # memberships shared by several rules are computed once per call
+    memberships: dict[tuple[int, MembershipFunction], FloatArray] = {}
     strengths = []
     for ante, is_and in zip(c.terms, c.and_rule, strict=True):
         mus = []
         for i, mf in ante:
-            key = (i, id(mf))
-            if key not in cache:
-                cache[key] = mf(x[..., i])
-            mus.append(cache[key])
+            if (i, mf) not in memberships:
+                memberships[i, mf] = mf(x[..., i])
+            mus.append(memberships[i, mf])
         combine = np.minimum if is_and else np.maximum
         s = mus[0]
         for mu in mus[1:]:
