@@ -22,9 +22,9 @@ import numpy.typing as npt
 from ._typing import FloatArray
 from ._validation import as_components, check_positive
 from .fuzzy import Mamdani, MembershipFunction, Rule, Variable
-from .models import POSE
+from .models import POSE, tracking_error
 from .trajectories import ReferenceSample
-from .tsmpc import TaylorMPC, _check_law_options
+from .tsmpc import TaylorMPC, _check_law_options, tsmpc_outputs
 
 __all__ = ["TSFMPC", "FuzzyCompensator", "output_rule_base"]
 
@@ -231,9 +231,6 @@ class TSFMPC:
         ndarray, shape (..., 2), or tuple of it and the activations
             ``phi`` in m/s and rad/s (zeros when the compensator is off).
         """
-        from .models import tracking_error
-        from .tsmpc import tsmpc_outputs
-
         e = tracking_error(q, ref.q)
         y = tsmpc_outputs(
             e,

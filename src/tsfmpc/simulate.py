@@ -466,7 +466,7 @@ class _Run:
         for k in range(self.n_steps):
             if k % self.hold == 0:
                 x_r, y_r = ref_q[k, 0], ref_q[k, 1]
-                worst = max(ops_max_abs(ops, x - x_r), ops_max_abs(ops, y - y_r))
+                worst = max(_max_abs(ops, x - x_r), _max_abs(ops, y - y_r))
                 if not worst <= self.bound:  # also catches NaN
                     return k, (
                         f"simulation diverged at t={t_ref[k]:.6g} s: position "
@@ -511,9 +511,7 @@ class _Run:
                     row[:] = (x, y, th)
                 else:
                     row[:, 0], row[:, 1], row[:, 2] = x, y, th
-        last = max(
-            ops_max_abs(ops, x - ref_q[-1, 0]), ops_max_abs(ops, y - ref_q[-1, 1])
-        )
+        last = max(_max_abs(ops, x - ref_q[-1, 0]), _max_abs(ops, y - ref_q[-1, 1]))
         if not last <= self.bound:
             return self.n_steps - 1, (
                 f"simulation diverged at t={t_ref[-1]:.6g} s: "
@@ -522,7 +520,7 @@ class _Run:
         return self.n_steps, ""
 
 
-def ops_max_abs(ops: Ops, a: Any) -> float:
+def _max_abs(ops: Ops, a: Any) -> float:
     """Largest magnitude of a float or array (NaN propagates)."""
     return abs(a) if ops is SCALAR else float(np.max(np.abs(a)))
 
