@@ -1,12 +1,13 @@
 """Measured benefit of the fuzzy compensator: TaylorMPC against TS-FMPC.
 
-Run: ``python benchmarks/bench_compensator.py`` (about 5 minutes). Both paper
+Run: ``python benchmarks/bench_compensator.py`` (about 8 minutes). Both paper
 maneuvers from the paper's initial poses, h = 0.1 s, dt = control period = 1 ms;
 nominal plant, actuator gains (k_v, k_omega) in {0.8, 1.2}^2, and white pose
 noise (std 1e-3 m, 1e-3 m, 1e-3 rad added to the measured pose each sample, seed
 2022). Steady-state RMSE of the position error over t >= 10 s (maneuver 1, 20 s
 runs) and t >= 50 s (maneuver 2, 80 s runs); tube time: first time after which
-the position error stays below 5 cm.
+the position error stays below 5 cm. Three controllers: the paper's law, TS-FMPC
+with its output channels only (``lateral_gain=0``), and TS-FMPC as shipped.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 import tsfmpc as T
-from tsfmpc.compensator import TSFMPC
+from tsfmpc.compensator import TSFMPC, FuzzyCompensator
 
 CASES = [
     ("nominal", None, 0.0),
@@ -32,15 +33,20 @@ MANEUVERS = [
 
 def main() -> None:
     print(
-        "| maneuver | case | TaylorMPC RMSE [m] | TS-FMPC RMSE [m] | ratio | "
-        "tube time plain / fuzzy [s] |"
+        "| maneuver | case | TaylorMPC RMSE [m] | outputs only [m] | TS-FMPC [m] "
+        "| ratio | tube time plain / outputs only / TS-FMPC [s] |"
     )
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
+    controllers = (
+        T.TaylorMPC(h=0.1),
+        TSFMPC(h=0.1, compensator=FuzzyCompensator(lateral_gain=0.0)),
+        TSFMPC(h=0.1),
+    )
     for name, ref, q0, t_final, t_steady in MANEUVERS:
         for label, gains, noise in CASES:
             plant = T.PlantMismatch(*gains) if gains else None
             out = []
-            for ctrl in (T.TaylorMPC(h=0.1), TSFMPC(h=0.1)):
+            for ctrl in controllers:
                 res = T.simulate(
                     ctrl,
                     ref,
@@ -54,10 +60,10 @@ def main() -> None:
                 )
                 rmse = float(T.summarize(res, t_start=t_steady).rmse_position)
                 out.append((rmse, float(T.time_to_tube(res, radius=0.05))))
-            (a, ta), (b, tb) = out
+            (a, ta), (b, tb), (c, tc) = out
             print(
-                f"| {name} | {label} | {a:.3g} | {b:.3g} | {a / b:.2f} | "
-                f"{ta:.3g} / {tb:.3g} |",
+                f"| {name} | {label} | {a:.3g} | {b:.3g} | {c:.3g} | {a / c:.2f} | "
+                f"{ta:.3g} / {tb:.3g} / {tc:.3g} |",
                 flush=True,
             )
 

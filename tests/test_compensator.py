@@ -2,11 +2,14 @@
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from tsfmpc import (
     PlantMismatch,
     ReferenceSample,
     TaylorMPC,
+    circle,
     error_dynamics,
     figure_eight,
     simulate,
@@ -31,11 +34,20 @@ def test_zero_output_inside_the_dead_zone_and_odd_symmetry(rng):
 
 
 def test_lyapunov_function_decreases_with_and_without_compensation(rng):
-    """V = |y|^2 / 2 has V' <= -|y|^2 / h, and compensation only adds decay."""
+    """V = |y|^2 / 2 has V' <= -|y|^2 / h, and output compensation only adds decay.
+
+    The lateral channel is off here: it is outside this sector argument (next
+    test, and the convergence-basin test for the shipped compensator).
+    """
     ref = figure_eight()(np.linspace(0.1, 6.0, 400))
     q = ref.q + rng.normal(size=(400, 3)) * [0.5, 0.5, 0.6]
     h = 0.1
-    for ctrl in (TaylorMPC(h=h), TSFMPC(h=h), TSFMPC(h=h, compensator=None)):
+    outputs_only = FuzzyCompensator(lateral_gain=0.0)
+    for ctrl in (
+        TaylorMPC(h=h),
+        TSFMPC(h=h, compensator=outputs_only),
+        TSFMPC(h=h, compensator=None),
+    ):
         u = ctrl(0.0, q, ref)
         e = tracking_error(q, ref.q)
         de = error_dynamics(e, u, ref.v, ref.omega)
@@ -72,7 +84,7 @@ def test_compensation_and_activations_can_be_recorded():
     )
     phi, act = ctrl.compensation(res.q_measured, sample, return_activations=True)
     assert phi.shape == (200, 2)
-    assert act.shape == (200, 2, 5)
+    assert act.shape == (200, 3, 5)
     assert np.abs(phi[0]).max() > 1.0  # 2 m off at the start: large compensation
     np.testing.assert_array_equal(phi[-20:], 0.0)  # converged: dead zone
 
@@ -97,8 +109,107 @@ def test_benefit_under_actuator_mismatch():
 
 
 @pytest.mark.parametrize(
-    "bad", [{"scale": (0.0, 1.0)}, {"gain": (1.0, -1.0)}, {"deadzone": 0.5}]
+    "bad",
+    [
+        {"scale": (0.0, 1.0)},
+        {"scale": (1.0, 1.0, 1.0)},
+        {"gain": (1.0, -1.0)},
+        {"deadzone": 0.5},
+        {"lateral_scale": 0.0},
+        {"lateral_gain": -0.1},
+        {"lateral_gain": float("nan")},
+    ],
 )
 def test_compensator_validates(bad):
     with pytest.raises(ValueError, match=r"scale|gain|deadzone"):
         FuzzyCompensator(**bad)
+
+
+def test_lateral_channel_turns_towards_the_path(rng):
+    """phi_lat = v_ref K f(e_y / scale): zero in the dead zone, v e_y phi_lat >= 0.
+
+    With the heading loop fast, e_theta settles near -h phi2, so the lateral
+    error obeys e_y' ~ -|omega_r| e_y - h v_ref phi_lat: the channel can only add
+    lateral decay (Kanayama's ``v_r K_y e_y`` term, shaped and bounded).
+    """
+    comp = FuzzyCompensator()
+    lateral_only = FuzzyCompensator(gain=(1e-12, 1e-12))  # output channels ~ 0
+    e_y = rng.uniform(-2, 2, 500)
+    v_ref = rng.uniform(-3, 3, 500)
+    phi = lateral_only(np.zeros((500, 2)), e_y, v_ref)
+    assert np.all(np.abs(phi[:, 0]) < 1e-11)
+    lateral = phi[:, 1]
+    assert np.all(v_ref * e_y * lateral >= 0.0)
+    assert np.all(np.abs(lateral) <= comp.lateral_gain * np.abs(v_ref) + 1e-12)
+    dead = comp.deadzone * comp.lateral_scale
+    inside = lateral_only(np.zeros((50, 2)), rng.uniform(-dead, dead, 50), 2.0)
+    np.testing.assert_array_equal(inside, 0.0)
+    off = FuzzyCompensator(lateral_gain=0.0)
+    np.testing.assert_array_equal(off(np.zeros((500, 2)), e_y, v_ref), 0.0)
+
+
+@pytest.mark.parametrize(
+    "reference",
+    [figure_eight(), circle(radius=2.0, speed=1.0)],
+    ids=["figure_eight", "circle"],
+)
+def test_shipped_compensator_converges_from_many_initial_errors(reference):
+    """The lateral channel has no sector proof: its basin is measured instead.
+
+    200 seeded initial errors with |e_x|, |e_y| <= 1 m and |e_theta| <= 1.5 rad
+    and one robot on the reference, in one batched run at 200 Hz. After 20 s
+    every robot is within 0.1 mm / 0.1 mrad of the robot that started on the
+    reference (whose own error is the sampled-data bias of the law, ~1e-3).
+    """
+    rng = np.random.default_rng(7)
+    start = reference(0.0)
+    e0 = np.vstack([np.zeros(3), rng.uniform(-1, 1, (200, 3)) * [1.0, 1.0, 1.5]])
+    th = start.q[2] - e0[:, 2]
+    # the pose whose robot-frame error is e0: p = p_ref - R(theta) (e_x, e_y)
+    c, s = np.cos(th), np.sin(th)
+    q0 = np.stack(
+        [
+            start.q[0] - (c * e0[:, 0] - s * e0[:, 1]),
+            start.q[1] - (s * e0[:, 0] + c * e0[:, 1]),
+            th,
+        ],
+        -1,
+    )
+    np.testing.assert_allclose(tracking_error(q0, start.q), e0, atol=1e-12)
+    res = simulate(
+        TSFMPC(h=0.1), reference, q0, t_final=20.0, dt=5e-3, record_every=100
+    )
+    final = res.e[-1]  # (robots, 3)
+    assert np.abs(final[0]).max() < 5e-3
+    assert np.abs(final - final[0]).max() < 1e-4
+
+
+@given(
+    y=st.tuples(
+        st.floats(-3.0, 3.0, allow_nan=False), st.floats(-3.0, 3.0, allow_nan=False)
+    ),
+    e_y=st.floats(-3.0, 3.0, allow_nan=False),
+    v_ref=st.floats(-5.0, 5.0, allow_nan=False),
+    delta=st.floats(1e-9, 1e-3),
+)
+def test_compensator_properties_hold_everywhere(y, e_y, v_ref, delta):
+    """RELIABILITY F5: finite, bounded, phi(0) = 0, odd, Lipschitz; sector on y1."""
+    comp = FuzzyCompensator()
+    y = np.array(y)
+    phi = comp(y, e_y, v_ref)
+    assert np.all(np.isfinite(phi))
+    bound = np.asarray(comp.bound) + [0.0, comp.lateral_gain * abs(v_ref)]
+    assert np.all(np.abs(phi) <= bound)
+    assert y[0] * phi[0] >= 0.0
+    np.testing.assert_allclose(comp(-y, -e_y, v_ref), -phi, rtol=0, atol=1e-12)
+    # The normalized map's steepest slope is 4.35 (measured on 2e5 points:
+    # the PS ramp from the dead zone); 5 leaves a margin, and a jump anywhere
+    # of more than 5 * delta would fail.
+    slope = 5.0 * np.asarray(comp.gain) / np.asarray(comp.scale)
+    step = comp(y + delta, e_y, v_ref) - phi
+    lateral_step = comp(y, e_y + delta, v_ref) - phi
+    assert np.all(np.abs(step) <= slope * delta + 1e-12)
+    lateral_slope = 5.0 * comp.lateral_gain * abs(v_ref) / comp.lateral_scale
+    assert abs(lateral_step[1]) <= lateral_slope * delta + 1e-12
+    assert lateral_step[0] == 0.0
+    np.testing.assert_array_equal(comp(np.zeros(2), 0.0, v_ref), 0.0)

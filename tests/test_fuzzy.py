@@ -3,6 +3,12 @@
 import numpy as np
 import pytest
 
+from tsfmpc._centroid import (
+    breakpoint_centroid,
+    chain_centroid,
+    chain_centroid_one,
+    chain_of,
+)
 from tsfmpc.compensator import output_rule_base
 from tsfmpc.fuzzy import (
     Mamdani,
@@ -37,7 +43,7 @@ def tri_partition(name):
     )
 
 
-def classic_5x5(resolution=201):
+def classic_5x5(**options):
     rules = [
         Rule(((("e", LABELS[i]), ("de", LABELS[j]))), ("u", LABELS[TABLE_5X5[i][j]]))
         for i in range(5)
@@ -47,11 +53,11 @@ def classic_5x5(resolution=201):
         [tri_partition("e"), tri_partition("de")],
         [tri_partition("u")],
         rules,
-        resolution=resolution,
+        **options,
     )
 
 
-def trapezoid_gaussian(resolution=201):
+def trapezoid_gaussian(**options):
     a = Variable(
         "a",
         (0, 10),
@@ -84,7 +90,7 @@ def trapezoid_gaussian(resolution=201):
         Rule((("a", "high"), ("b", "high")), ("out", "large"), "or"),
         Rule((("a", "mid"),), ("out", "medium")),
     ]
-    return Mamdani([a, b], [out], rules, resolution=resolution)
+    return Mamdani([a, b], [out], rules, **options)
 
 
 def skfuzzy_system(fis):
@@ -124,11 +130,11 @@ def skfuzzy_system(fis):
 @pytest.mark.filterwarnings("ignore:Passing more than 2 positional:DeprecationWarning")
 @pytest.mark.parametrize(
     "build",
-    [classic_5x5, trapezoid_gaussian, lambda: output_rule_base(0.02)],
+    [classic_5x5, trapezoid_gaussian, lambda **kw: output_rule_base(0.02, **kw)],
     ids=["classic_5x5", "trapezoid_gaussian", "compensator"],
 )
 def test_agrees_with_scikit_fuzzy(build, rng):
-    fis = build()
+    fis = build(centroid="sampled")
     sim = skfuzzy_system(fis)
     lo = np.array([v.universe[0] for v in fis.inputs])
     hi = np.array([v.universe[1] for v in fis.inputs])
@@ -176,9 +182,16 @@ def test_symmetric_triangle_centroid_is_its_apex_and_converges():
         },
     )
     inp = Variable("x", (0, 1), {"on": MembershipFunction("trapezoidal", (0, 0, 1, 1))})
-    fis = Mamdani([inp], [out], [Rule((("x", "on"),), ("u", "A"))], resolution=101)
-    # fully fired symmetric triangle: centroid = apex (exact on the grid)
-    np.testing.assert_allclose(fis.evaluate([0.5]).value, [0.3], atol=1e-12)
+    for centroid in ("exact", "sampled"):
+        fis = Mamdani(
+            [inp],
+            [out],
+            [Rule((("x", "on"),), ("u", "A"))],
+            resolution=101,
+            centroid=centroid,
+        )
+        # fully fired symmetric triangle: centroid = apex (exact on the grid)
+        np.testing.assert_allclose(fis.evaluate([0.5]).value, [0.3], atol=1e-12)
 
 
 def test_clipped_trapezoid_centroid_matches_closed_form():
@@ -188,13 +201,14 @@ def test_clipped_trapezoid_centroid_matches_closed_form():
     """
     out = Variable("u", (0, 1), {"R": MembershipFunction("triangular", (0, 0, 1))})
     inp = Variable("x", (0, 1), {"lvl": MembershipFunction("triangular", (0, 1, 1))})
-    for n in (51, 201):
+    for n, centroid in ((51, "sampled"), (201, "sampled"), (3, "exact")):
         fis = Mamdani(
             [inp],
             [out],
             [Rule((("x", "lvl"),), ("u", "R"))],
             resolution=n,
             check_coverage=False,
+            centroid=centroid,
         )
         for c in (0.25, 0.5, 0.8):
             got = float(fis.evaluate([c]).value[0])
@@ -298,8 +312,106 @@ def test_activations_on_request_and_batching(rng):
             ),
             "unique",
         ),
+        (lambda: classic_5x5(centroid="mean"), "`centroid` must be"),
+        (lambda: trapezoid_gaussian(centroid="exact"), "piecewise-linear"),
     ],
 )
 def test_construction_validates(build, match):
     with pytest.raises(ValueError, match=match):
         build()
+
+
+def test_sampled_centroid_converges_to_the_exact_one_at_second_order(rng):
+    """Sampling misses the kinks where two clipped sets cross: O(dz^2)."""
+    x = rng.uniform(-1, 1, (300, 2))
+    exact = classic_5x5().evaluate(x).value[:, 0]
+    sizes = np.array([101, 201, 401, 801, 1601])
+    errors = [
+        np.abs(
+            classic_5x5(resolution=n, centroid="sampled").evaluate(x).value[:, 0]
+            - exact
+        ).max()
+        for n in sizes
+    ]
+    order = np.polyfit(np.log(2.0 / (sizes - 1)), np.log(errors), 1)[0]
+    assert 1.7 < order < 2.5, (order, errors)
+    assert errors[-1] < 1e-6
+
+
+def test_chain_and_breakpoint_centroids_agree(rng):
+    """Two exact algorithms: polygon sums for a chain, breakpoints for any sets."""
+    sets = output_rule_base(0.02).outputs[0].terms.values()
+    chain_params = np.array([mf.trapezoid for mf in sets])
+    chain = chain_of(chain_params, -1.0, 1.0)
+    assert chain is not None
+    cut = rng.uniform(0, 1, (3000, 5)) * (rng.uniform(size=(3000, 5)) < 0.6)
+    by_chain, empty_chain = chain_centroid(chain, cut)
+    by_points, empty_points = breakpoint_centroid(chain_params, -1.0, 1.0, cut)
+    np.testing.assert_allclose(by_chain, by_points, rtol=0, atol=1e-13)
+    np.testing.assert_array_equal(empty_chain, empty_points)
+    ones = [chain_centroid_one(chain, list(c)) for c in cut[:300]]
+    np.testing.assert_allclose(
+        [0.0 if v is None else v for v in ones], by_chain[:300], rtol=0, atol=1e-14
+    )
+
+
+def test_breakpoint_centroid_on_sets_that_are_no_chain(rng):
+    """Three-way overlaps, sets reaching past the universe: against a fine grid."""
+    params = np.array(
+        [
+            [-1.5, -0.5, -0.5, 0.6],  # reaches past lo
+            [-0.8, -0.1, 0.2, 0.9],
+            [-0.3, 0.4, 0.4, 0.7],
+            [0.1, 0.8, 1.2, 1.6],  # reaches past hi
+        ]
+    )
+    assert chain_of(params, -1.0, 1.0) is None
+    cut = rng.uniform(0, 1, (40, 4))
+    got, _ = breakpoint_centroid(params, -1.0, 1.0, cut)
+    x = np.linspace(-1, 1, 400_001)
+    mu = np.stack([trapezoidal(x, *p) for p in params])
+    for k in range(len(cut)):
+        f = np.max(np.minimum(mu, cut[k][:, None]), axis=0)
+        # continuous f: the trapezoid rule's error is O(dx^2) ~ 1e-11 here
+        want = np.trapezoid(x * f, x) / np.trapezoid(f, x)
+        assert got[k] == pytest.approx(want, abs=1e-9)
+
+
+def test_vertical_side_inside_the_universe_is_exact():
+    """A jump of the aggregate at a shoulder (a == b) inside the universe."""
+    params = np.array([[0.2, 0.2, 0.5, 0.7], [0.45, 0.6, 0.6, 0.9]])
+    cut = np.array([[0.8, 0.5], [0.3, 0.0]])
+    got, _ = breakpoint_centroid(params, 0.0, 1.0, cut)
+    # second row, a single clipped set: rectangle [0.2, r] and triangle [r, 0.7]
+    z = 0.3
+    r = 0.7 - z * 0.2
+    area = z * (r - 0.2) + 0.5 * z * (0.7 - r)
+    moment = z * (r - 0.2) * (0.2 + r) / 2 + 0.5 * z * (0.7 - r) * (2 * r + 0.7) / 3
+    assert got[1] == pytest.approx(moment / area, abs=1e-15)
+    x = np.linspace(0.2, 0.9, 700_001)  # starts at the jump: f is continuous here
+    f = np.maximum(
+        np.minimum(trapezoidal(x, *params[0]), 0.8),
+        np.minimum(trapezoidal(x, *params[1]), 0.5),
+    )
+    assert got[0] == pytest.approx(
+        np.trapezoid(x * f, x) / np.trapezoid(f, x), abs=1e-9
+    )
+
+
+@pytest.mark.parametrize(
+    "build",
+    [classic_5x5, trapezoid_gaussian, lambda: output_rule_base(0.02)],
+    ids=["classic_5x5", "trapezoid_gaussian", "compensator"],
+)
+def test_one_sample_path_equals_the_batch_path(build, rng):
+    fis = build()
+    lo = np.array([v.universe[0] for v in fis.inputs])
+    hi = np.array([v.universe[1] for v in fis.inputs])
+    x = lo + (hi - lo) * rng.uniform(-0.1, 1.1, (200, len(lo)))  # some clipped
+    batch = fis.evaluate(x, return_activations=True)
+    singles = [fis.evaluate(xi, return_activations=True) for xi in x]
+    np.testing.assert_allclose(
+        [r.value for r in singles], batch.value, rtol=0, atol=1e-14
+    )
+    np.testing.assert_array_equal([r.activations for r in singles], batch.activations)
+    assert sum(r.n_clipped for r in singles) == batch.n_clipped > 0

@@ -10,9 +10,10 @@ import numpy.typing as npt
 if TYPE_CHECKING:
     from .trajectories import ReferenceSample
 
-__all__ = ["Controller", "FloatArray", "Reference"]
+__all__ = ["BoolArray", "Controller", "FloatArray", "Reference"]
 
 FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
 
 
 class Reference(Protocol):

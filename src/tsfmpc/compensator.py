@@ -20,7 +20,12 @@ import numpy as np
 import numpy.typing as npt
 
 from ._typing import FloatArray
-from ._validation import as_components, check_positive
+from ._validation import (
+    as_components,
+    as_finite_array,
+    check_finite_float,
+    check_positive,
+)
 from .fuzzy import Mamdani, MembershipFunction, Rule, Variable
 from .models import POSE, tracking_error
 from .trajectories import ReferenceSample
@@ -31,7 +36,9 @@ __all__ = ["TSFMPC", "FuzzyCompensator", "output_rule_base"]
 LABELS = ("NB", "NS", "ZE", "PS", "PB")
 
 
-def output_rule_base(deadzone: float, *, resolution: int = 201) -> Mamdani:
+def output_rule_base(
+    deadzone: float, *, centroid: str = "exact", resolution: int = 201
+) -> Mamdani:
     """Return the single-input, five-rule Mamdani system of the compensator.
 
     Input: a normalized output error ``y / scale`` on ``[-1, 1]``; output: a
@@ -43,8 +50,11 @@ def output_rule_base(deadzone: float, *, resolution: int = 201) -> Mamdani:
     deadzone : float
         Normalized half-width of the plateau of ZE where no other set fires,
         in (0, 0.2).
+    centroid : {'exact', 'sampled'}, optional
+        Defuzzification, see :class:`~tsfmpc.fuzzy.Mamdani`; 'sampled' (on
+        `resolution` points) is scikit-fuzzy's algorithm, for cross-checks.
     resolution : int, optional
-        Output grid points.
+        Output grid points of the sampled centroid.
 
     Returns
     -------
@@ -78,12 +88,16 @@ def output_rule_base(deadzone: float, *, resolution: int = 201) -> Mamdani:
         },
     )
     rules = [Rule((("y", t),), ("phi", t)) for t in LABELS]
-    return Mamdani([inputs], [outputs], rules, resolution=resolution)
+    return Mamdani([inputs], [outputs], rules, resolution=resolution, centroid=centroid)
 
 
 @dataclass(frozen=True)
 class FuzzyCompensator:
-    """Output-space fuzzy compensation ``phi = gain * f(y / scale)`` per channel.
+    """Fuzzy compensation: two output channels and a lateral channel.
+
+    ``phi1 = gain1 f(y1 / scale1)`` and ``phi2 = gain2 f(y2 / scale2) +
+    v_ref lateral_gain f(e_y / lateral_scale)``, with ``f`` the five-rule
+    Mamdani map of :func:`output_rule_base` (odd, dead zone, ``|f| <= 1``).
 
     Parameters
     ----------
@@ -92,42 +106,113 @@ class FuzzyCompensator:
     gain : tuple of float, optional
         ``(m/s, rad/s)``: the largest compensation, reached for big errors.
     deadzone : float, optional
-        Normalized dead zone: ``phi_i = 0`` for ``|y_i| <= deadzone * scale_i``.
-    resolution : int, optional
-        Output grid of the Mamdani systems.
+        Normalized dead zone: ``f = 0`` for normalized errors up to it, so the
+        paper's law acts alone for ``|y_i| <= deadzone * scale_i`` and
+        ``|e_y| <= deadzone * lateral_scale``.
+    lateral_scale : float, optional
+        Normalization of the lateral error ``e_y`` in m.
+    lateral_gain : float, optional
+        In rad/m: the lateral channel turns the robot towards the path at up to
+        ``lateral_gain |v_ref|`` rad/s (Kanayama's ``v_r K_y e_y`` term, shaped
+        by ``f``). 0 switches the channel off.
+
+    Notes
+    -----
+    The centroid is exact (no output grid). One robot is evaluated on Python
+    floats (microseconds); a batch, with numpy. The output channels satisfy
+    ``y_i phi_i >= 0``; the lateral channel is an extension beyond that sector
+    argument (``docs/fuzzy.md``).
     """
 
     scale: tuple[float, float] = (0.5, 0.5)
     gain: tuple[float, float] = (10.0, 10.0)
     deadzone: float = 0.02
-    resolution: int = 201
+    lateral_scale: float = 0.25
+    lateral_gain: float = 0.5
     system: Mamdani = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        for name in ("scale", "gain"):
+            value = tuple(getattr(self, name))
+            if len(value) != 2:
+                raise ValueError(f"`{name}` must have 2 entries, got {value!r}")
+            object.__setattr__(
+                self, name, tuple(check_positive(v, name) for v in value)
+            )
         object.__setattr__(
-            self, "scale", tuple(check_positive(v, "scale") for v in self.scale)
+            self, "lateral_scale", check_positive(self.lateral_scale, "lateral_scale")
         )
-        object.__setattr__(
-            self, "gain", tuple(check_positive(v, "gain") for v in self.gain)
-        )
-        object.__setattr__(
-            self, "system", output_rule_base(self.deadzone, resolution=self.resolution)
-        )
+        lateral_gain = check_finite_float(self.lateral_gain, "lateral_gain")
+        if lateral_gain < 0.0:
+            raise ValueError(f"`lateral_gain` must be >= 0, got {lateral_gain}")
+        object.__setattr__(self, "lateral_gain", lateral_gain)
+        object.__setattr__(self, "system", output_rule_base(self.deadzone))
 
     @property
     def bound(self) -> tuple[float, float]:
-        """The documented output bound ``|phi_i| <= gain_i``."""
+        """The output channels' bound ``|phi_i| <= gain_i`` (without lateral)."""
         return self.gain
 
-    def __call__(self, y: npt.ArrayLike, *, return_activations: bool = False) -> Any:
-        """Return ``phi (..., 2)`` for outputs ``y (..., 2)``.
+    def _f(self, x: float) -> tuple[float, list[float]]:
+        value, strengths, _, _ = self.system._evaluate_one([x])
+        return value[0], strengths
+
+    def _one(
+        self, y1: float, y2: float, e_y: float, v_ref: float
+    ) -> tuple[tuple[float, float], list[list[float]]]:
+        """``phi`` and the activations of the three channels, on floats."""
+        f1, a1 = self._f(y1 / self.scale[0])
+        f2, a2 = self._f(y2 / self.scale[1])
+        if self.lateral_gain > 0.0:
+            f3, a3 = self._f(e_y / self.lateral_scale)
+        else:
+            f3, a3 = 0.0, [0.0] * len(LABELS)
+        phi2 = f2 * self.gain[1] + v_ref * self.lateral_gain * f3
+        return (f1 * self.gain[0], phi2), [a1, a2, a3]
+
+    def _batch(
+        self, y1: Any, y2: Any, e_y: Any, v_ref: Any, return_activations: bool
+    ) -> tuple[tuple[Any, Any], Any]:
+        x = np.stack(
+            np.broadcast_arrays(
+                y1 / self.scale[0], y2 / self.scale[1], e_y / self.lateral_scale
+            ),
+            -1,
+        )[..., None]  # channels as a batch axis
+        out = self.system.evaluate(x, return_activations=return_activations)
+        f = out.value[..., 0]
+        phi2 = f[..., 1] * self.gain[1] + v_ref * self.lateral_gain * f[..., 2]
+        return (f[..., 0] * self.gain[0], phi2), out.activations
+
+    def _phi(self, ex: Any, ey: Any, eth: Any, s: Any, v_ref: Any) -> tuple[Any, Any]:
+        """``(phi1, phi2)`` from the tracking error, as floats or as arrays."""
+        if isinstance(ex, float):
+            phi, _ = self._one(ex - s * ey, eth, ey, float(v_ref))
+            return phi
+        phi, _ = self._batch(ex - s * ey, eth, ey, v_ref, False)
+        return phi
+
+    def __call__(
+        self,
+        y: npt.ArrayLike,
+        e_y: npt.ArrayLike = 0.0,
+        v_ref: npt.ArrayLike = 0.0,
+        *,
+        return_activations: bool = False,
+    ) -> Any:
+        """Return ``phi (..., 2)`` for outputs `y`, lateral error and speed.
 
         Parameters
         ----------
         y : array_like, shape (..., 2)
             Controlled outputs ``(y1, y2)`` in m and rad.
+        e_y : array_like, shape (...), optional
+            Lateral error in m (the lateral channel's input).
+        v_ref : array_like, shape (...), optional
+            Reference speed in m/s (scales the lateral channel).
         return_activations : bool, optional
-            Also return rule activations ``(..., 2, 5)`` (channel, rule).
+            Also return rule activations ``(..., 3, 5)`` (channel y1, y2, e_y;
+            rule NB..PB).
 
         Returns
         -------
@@ -135,20 +220,27 @@ class FuzzyCompensator:
             The compensation ``(phi1, phi2)`` in m/s and rad/s.
         """
         y = as_components(y, "y", 2, ("y1", "y2"))
-        normalized = (y / np.asarray(self.scale))[..., None]  # channels as a batch axis
-        out = self.system.evaluate(normalized, return_activations=return_activations)
-        phi = out.value[..., 0] * np.asarray(self.gain)
-        if return_activations:
-            return phi, out.activations
-        return phi
+        e_y = as_finite_array(e_y, "e_y")
+        v_ref = as_finite_array(v_ref, "v_ref")
+        if y.ndim == 1 and e_y.ndim == 0 and v_ref.ndim == 0:
+            y1, y2 = y.tolist()
+            pair, strengths = self._one(y1, y2, float(e_y), float(v_ref))
+            if return_activations:
+                return np.array(pair), np.array(strengths)
+            return np.array(pair)
+        (phi1, phi2), act = self._batch(
+            y[..., 0], y[..., 1], e_y, v_ref, return_activations
+        )
+        phi = np.stack(np.broadcast_arrays(phi1, phi2), -1)
+        return (phi, act) if return_activations else phi
 
 
 @dataclass(frozen=True)
 class TSFMPC:
     """Taylor-series MPC with fuzzy compensation, ``u = ctrl(t, q, ref)``.
 
-    The law of :class:`~tsfmpc.tsmpc.TaylorMPC` plus the output-space
-    compensation of :class:`FuzzyCompensator`:
+    The law of :class:`~tsfmpc.tsmpc.TaylorMPC` plus the compensation of
+    :class:`FuzzyCompensator`, injected in output space:
     ``omega += phi2``, ``v += phi1 + (e_y + s e_x) phi2``, which gives
     ``y_i' = -y_i / h - phi_i`` (derivation in ``docs/theory.md``).
 
@@ -204,9 +296,8 @@ class TSFMPC:
         """
         q = as_components(q, "q", 3, POSE)
         if self.compensator is None:
-            return self.law._input(q, ref, 0.0, 0.0)
-        phi = self.compensation(q, ref)
-        return self.law._input(q, ref, phi[..., 0], phi[..., 1])
+            return self.law._input(q, ref)
+        return self.law._input(q, ref, self.compensator._phi)
 
     def compensation(
         self,
@@ -224,7 +315,8 @@ class TSFMPC:
         ref : ReferenceSample
             The reference sample(s), broadcasting against `q`.
         return_activations : bool, optional
-            Also return the rule activations ``(..., 2, 5)``.
+            Also return the rule activations ``(..., 3, 5)`` (channel y1, y2,
+            e_y; rule NB..PB).
 
         Returns
         -------
@@ -241,8 +333,10 @@ class TSFMPC:
         if self.compensator is None:
             zeros = np.zeros_like(y)
             return (
-                (zeros, np.zeros((*y.shape, len(LABELS))))
+                (zeros, np.zeros((*y.shape[:-1], 3, len(LABELS))))
                 if return_activations
                 else zeros
             )
-        return self.compensator(y, return_activations=return_activations)
+        return self.compensator(
+            y, e[..., 1], ref.v, return_activations=return_activations
+        )

@@ -2,14 +2,25 @@
 
 Min for AND and implication, max for OR and aggregation, centroid
 defuzzification. Inputs are fuzzified exactly (analytic membership functions).
-Each output variable is sampled on a grid of `resolution` points; the
-aggregate is the max of the clipped sampled sets, and its centroid is the exact
-centroid of the piecewise-linear interpolant through the grid *plus* the points
-where each set crosses its cut level. That is the algorithm of scikit-fuzzy's
-``ControlSystemSimulation`` (``CrispValueCalculator.find_memberships`` and
-``defuzz.centroid``), so both agree to round-off at the same grid; the error
-against the exact centroid of the continuous sets is O(1/resolution^2) (kinks
-where two clipped sets intersect fall between grid points).
+Two centroids:
+
+* ``centroid="exact"``: the exact centroid of the continuous aggregate, for
+  piecewise-linear (triangular, trapezoidal) output sets, in closed form
+  (:mod:`tsfmpc._centroid`): a polygon sum for the usual partitions where each
+  set overlaps only its neighbours, breakpoints otherwise.
+* ``centroid="sampled"``: each output variable is sampled on a grid of
+  `resolution` points; the aggregate is the max of the clipped sampled sets,
+  and its centroid is the exact centroid of the piecewise-linear interpolant
+  through the grid *plus* the points where each set crosses its cut level.
+  That is the algorithm of scikit-fuzzy's ``ControlSystemSimulation``
+  (``CrispValueCalculator.find_memberships`` and ``defuzz.centroid``), so both
+  agree to round-off at the same grid; the error against the exact centroid is
+  O(1/resolution^2) (kinks where two clipped sets intersect fall between grid
+  points). Needed for Gaussian output sets.
+
+The default ``"auto"`` takes the exact centroid when every output set is
+piecewise linear. One sample (inputs of shape ``(n_inputs,)``) is evaluated on
+Python floats, in microseconds; a batch, with numpy.
 
 The engine is immutable and holds no run-time state; counters of clipped inputs
 and empty aggregates come back with every evaluation.
@@ -17,6 +28,7 @@ and empty aggregates come back with every evaluation.
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -25,7 +37,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._typing import FloatArray
+from ._centroid import (
+    Chain,
+    breakpoint_centroid,
+    chain_centroid,
+    chain_centroid_one,
+    chain_of,
+)
+from ._typing import BoolArray, FloatArray
 from ._validation import as_finite_array, check_finite_float, check_positive_int
 
 __all__ = [
@@ -160,6 +179,30 @@ class MembershipFunction:
         """Return the membership of `x` (array, same shape)."""
         return _KINDS[self.kind][0](x, *self.params)  # type: ignore[operator, no-any-return]
 
+    @property
+    def trapezoid(self) -> tuple[float, float, float, float] | None:
+        """``(a, b, c, d)`` of a piecewise-linear set; None for a Gaussian."""
+        p = self.params
+        if self.kind == "triangular":
+            return (p[0], p[1], p[1], p[2])
+        if self.kind == "trapezoidal":
+            return (p[0], p[1], p[2], p[3])
+        return None
+
+    def _at(self, x: float) -> float:
+        """Return the membership of one float (the same function, through math)."""
+        p = self.params
+        if self.kind == "gaussian":
+            return math.exp(-0.5 * ((x - p[0]) / p[1]) ** 2)
+        a, b, c, d = (p[0], p[1], p[1], p[2]) if len(p) == 3 else p
+        if x < a or x > d:
+            return 0.0
+        if x < b:
+            return (x - a) / (b - a)
+        if x <= c:
+            return 1.0
+        return (d - x) / (d - c)
+
 
 @dataclass(frozen=True)
 class Variable:
@@ -263,7 +306,7 @@ class Mamdani:
     rules : sequence of Rule
         The rule base; terms are checked against the variables.
     resolution : int, optional
-        Points of each output universe's grid (>= 3).
+        Points of each output universe's grid (>= 3) for the sampled centroid.
     clip : bool, optional
         Clip inputs outside their universe (counted in the result); with False
         such inputs raise ``ValueError``.
@@ -272,12 +315,16 @@ class Mamdani:
         everywhere (``ValueError`` naming a gap point otherwise).
     coverage_points : int, optional
         Grid points per input axis for the coverage check.
+    centroid : {'auto', 'exact', 'sampled'}, optional
+        Defuzzification: the exact centroid of the continuous aggregate
+        (piecewise-linear output sets only), scikit-fuzzy's sampled centroid on
+        `resolution` points, or 'auto' (exact where possible).
 
     Raises
     ------
     ValueError
-        For unknown or duplicate variables and terms, duplicate rules, or a gap
-        in coverage.
+        For unknown or duplicate variables and terms, duplicate rules, a gap
+        in coverage, or ``centroid='exact'`` with a Gaussian output set.
 
     Examples
     --------
@@ -303,6 +350,7 @@ class Mamdani:
     clip: bool = True
     check_coverage: bool = True
     coverage_points: int = 101
+    centroid: str = "auto"
     _compiled: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -342,7 +390,22 @@ class Mamdani:
                 raise ValueError(f"rule {k}: unknown output variable {var!r}")
             if term not in outputs[out_index[var]].terms:
                 raise ValueError(f"rule {k}: unknown term {term!r} of {var!r}")
-        object.__setattr__(self, "_compiled", _compile(inputs, outputs, rules, z))
+        if self.centroid not in ("auto", "exact", "sampled"):
+            raise ValueError(
+                "`centroid` must be 'auto', 'exact' or 'sampled', "
+                f"got {self.centroid!r}"
+            )
+        if self.centroid == "exact":
+            for out in outputs:
+                for label, mf in out.terms.items():
+                    if mf.trapezoid is None:
+                        raise ValueError(
+                            f"centroid='exact' needs piecewise-linear output sets; "
+                            f"{out.name}.{label} is {mf.kind} (use 'sampled')"
+                        )
+        object.__setattr__(
+            self, "_compiled", _compile(inputs, outputs, rules, z, self.centroid)
+        )
         if self.check_coverage:
             self._check_coverage(
                 check_positive_int(self.coverage_points, "coverage_points")
@@ -381,6 +444,20 @@ class Mamdani:
         if x.ndim == 0 or x.shape[-1] != n_in:
             raise ValueError(f"`x` must have shape (..., {n_in}), got {x.shape}")
         c = self._compiled
+        if x.ndim == 1:
+            values, strengths, n_clipped, n_empty = self._evaluate_one(x.tolist())
+            if n_empty:
+                warnings.warn(
+                    f"no rule fired for {n_empty} output(s): set to 0",
+                    UserWarning,
+                    stacklevel=2,
+                )
+            return FuzzyOutput(
+                np.array(values),
+                np.array(strengths) if return_activations else None,
+                n_clipped,
+                n_empty,
+            )
         clipped = np.clip(x, c.lo, c.hi)
         n_clipped = int(np.count_nonzero(clipped != x))
         if n_clipped and not self.clip:
@@ -403,6 +480,55 @@ class Mamdani:
             value, alpha if return_activations else None, n_clipped, n_fallback
         )
 
+    def _evaluate_one(
+        self, x: list[float]
+    ) -> tuple[list[float], list[float], int, int]:
+        """One sample on Python floats: outputs, activations and counters.
+
+        Raises ``ValueError`` for an input outside its universe with
+        ``clip=False``; does not warn (the caller does, once).
+        """
+        c = self._compiled
+        n_clipped = 0
+        for i, (xi, lo, hi) in enumerate(zip(x, c.lo_list, c.hi_list, strict=True)):
+            if not lo <= xi <= hi:
+                if not self.clip:
+                    var = self.inputs[i]
+                    raise ValueError(
+                        f"input {var.name}={xi} outside universe {var.universe}"
+                    )
+                x[i] = min(max(xi, lo), hi)
+                n_clipped += 1
+        mu = [mf._at(x[i]) for i, mf in c.memberships]
+        if c.single_antecedents is not None:  # each rule: one (input, set)
+            strengths = [mu[k] for k in c.single_antecedents]
+        else:
+            strengths = [
+                (min if is_and else max)([mu[k] for k in ante])
+                for ante, is_and in zip(
+                    c.rule_memberships, c.and_rule_list, strict=True
+                )
+            ]
+        values = []
+        empty = 0
+        for plan, rules_of_term in zip(c.outputs, c.term_rules, strict=True):
+            cut = [
+                strengths[rules[0]]
+                if len(rules) == 1
+                else max([strengths[r] for r in rules], default=0.0)
+                for rules in rules_of_term
+            ]
+            if plan.chain is not None:
+                value = chain_centroid_one(plan.chain, cut)
+            else:
+                v, e = _centroid(plan, np.array([cut]))
+                value = None if e[0] else float(v[0])
+            if value is None:
+                empty += 1
+                value = 0.0
+            values.append(value)
+        return values, strengths, n_clipped, empty
+
     def _check_coverage(self, points: int) -> None:
         axes = [np.linspace(*v.universe, points) for v in self.inputs]
         grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, len(axes))
@@ -418,18 +544,36 @@ class Mamdani:
 
 
 @dataclass(frozen=True)
+class _OutputPlan:
+    """How one output variable is defuzzified."""
+
+    lo: float
+    hi: float
+    rule_term_map: FloatArray  # (R, T) bool: rule r concludes term t
+    chain: Chain | None  # exact, polygon sums
+    params: FloatArray | None  # (T, 4) trapezoids: exact, breakpoints
+    grid: FloatArray  # (Z,) sampled
+    sampled: FloatArray  # (T, Z) sampled
+
+
+@dataclass(frozen=True)
 class _Compiled:
     lo: FloatArray
     hi: FloatArray
+    lo_list: tuple[float, ...]
+    hi_list: tuple[float, ...]
     terms: tuple[
         tuple[tuple[int, MembershipFunction], ...], ...
     ]  # per rule antecedents
     and_rule: FloatArray  # (R,) bool
-    out_var: FloatArray  # (R,) int
-    out_term: FloatArray  # (R,) int index into that output's terms
-    grids: tuple[FloatArray, ...]  # per output (Z,)
-    sampled: tuple[FloatArray, ...]  # per output (T, Z)
-    rule_term_map: tuple[FloatArray, ...]  # per output (R, T) bool
+    outputs: tuple[_OutputPlan, ...]
+    # the one-sample path: distinct (input, set) pairs, each rule's indices
+    # into them, and per output and term the rules concluding it
+    memberships: tuple[tuple[int, MembershipFunction], ...]
+    rule_memberships: tuple[tuple[int, ...], ...]
+    and_rule_list: tuple[bool, ...]
+    single_antecedents: tuple[int, ...] | None
+    term_rules: tuple[tuple[tuple[int, ...], ...], ...]
 
 
 def _compile(
@@ -437,6 +581,7 @@ def _compile(
     outputs: tuple[Variable, ...],
     rules: tuple[Rule, ...],
     z: int,
+    centroid: str,
 ) -> _Compiled:
     in_index = {v.name: i for i, v in enumerate(inputs)}
     out_index = {v.name: i for i, v in enumerate(outputs)}
@@ -447,32 +592,50 @@ def _compile(
         )
         for r in rules
     )
-    grids, sampled, maps = [], [], []
+    plans, term_rules = [], []
     for j, var in enumerate(outputs):
-        grid = np.linspace(*var.universe, z)
         labels = list(var.terms)
-        grids.append(grid)
-        sampled.append(np.stack([var.terms[t](grid) for t in labels]))
+        grid = np.linspace(*var.universe, z)
         m = np.zeros((len(rules), len(labels)), dtype=bool)
         for k, r in enumerate(rules):
             if out_index[r.consequent[0]] == j:
                 m[k, labels.index(r.consequent[1])] = True
-        maps.append(m)
+        term_rules.append(tuple(tuple(np.flatnonzero(col).tolist()) for col in m.T))
+        traps = [var.terms[t].trapezoid for t in labels]
+        exact = centroid != "sampled" and all(t is not None for t in traps)
+        params = np.array(traps, dtype=float) if exact else None
+        plans.append(
+            _OutputPlan(
+                lo=var.universe[0],
+                hi=var.universe[1],
+                rule_term_map=m,
+                chain=None if params is None else chain_of(params, *var.universe),
+                params=params,
+                grid=grid,
+                sampled=np.stack([var.terms[t](grid) for t in labels]),
+            )
+        )
+    distinct = list(dict.fromkeys(pair for ante in terms for pair in ante))
+    rule_memberships = tuple(
+        tuple(distinct.index(pair) for pair in ante) for ante in terms
+    )
     return _Compiled(
         lo=np.array([v.universe[0] for v in inputs]),
         hi=np.array([v.universe[1] for v in inputs]),
+        lo_list=tuple(v.universe[0] for v in inputs),
+        hi_list=tuple(v.universe[1] for v in inputs),
         terms=terms,
         and_rule=np.array([r.connective == "and" for r in rules]),
-        out_var=np.array([out_index[r.consequent[0]] for r in rules]),
-        out_term=np.array(
-            [
-                list(outputs[out_index[r.consequent[0]]].terms).index(r.consequent[1])
-                for r in rules
-            ]
+        outputs=tuple(plans),
+        memberships=tuple(distinct),
+        rule_memberships=rule_memberships,
+        and_rule_list=tuple(r.connective == "and" for r in rules),
+        single_antecedents=(
+            tuple(ante[0] for ante in rule_memberships)
+            if all(len(ante) == 1 for ante in rule_memberships)
+            else None
         ),
-        grids=tuple(grids),
-        sampled=tuple(sampled),
-        rule_term_map=tuple(maps),
+        term_rules=tuple(term_rules),
     )
 
 
@@ -495,17 +658,27 @@ def _activations(c: _Compiled, x: FloatArray) -> FloatArray:
     return np.stack(strengths, -1)
 
 
-def _defuzzify(c: _Compiled, alpha: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _defuzzify(c: _Compiled, alpha: FloatArray) -> tuple[FloatArray, BoolArray]:
     """Centroid of each output's aggregate, ``(..., n_out)``, and the empty mask."""
     values, empties = [], []
-    for grid, sampled, rmap in zip(c.grids, c.sampled, c.rule_term_map, strict=True):
+    for plan in c.outputs:
         # cut of each output term: max over the rules concluding it (0 if none)
-        cut = np.max(np.where(rmap, alpha[..., :, None], 0.0), axis=-2)  # (..., T)
-        area, moment = _polygon_integrals(grid, sampled, cut)
-        empty = area <= 0.0
-        values.append(np.where(empty, 0.0, moment / np.where(empty, 1.0, area)))
+        cut = np.max(np.where(plan.rule_term_map, alpha[..., :, None], 0.0), axis=-2)
+        value, empty = _centroid(plan, cut)
+        values.append(value)
         empties.append(empty)
     return np.stack(values, -1), np.stack(empties, -1)
+
+
+def _centroid(plan: _OutputPlan, cut: FloatArray) -> tuple[FloatArray, BoolArray]:
+    """Centroid ``(...)`` of one output's aggregate for cuts ``(..., T)``."""
+    if plan.chain is not None:
+        return chain_centroid(plan.chain, cut)
+    if plan.params is not None:
+        return breakpoint_centroid(plan.params, plan.lo, plan.hi, cut)
+    area, moment = _polygon_integrals(plan.grid, plan.sampled, cut)
+    empty = area <= 0.0
+    return np.where(empty, 0.0, moment / np.where(empty, 1.0, area)), empty
 
 
 def _aggregate_at(

@@ -618,7 +618,10 @@ def _warn_straight_segments(result: SimulationResult, deadband: float) -> None:
     lateral = ey if ey.ndim == 1 else ey.max(axis=1)
     blind = straight & (lateral > LATERAL_TOLERANCE)
     dt_rec = float(result.t[1] - result.t[0]) if len(result.t) > 1 else 0.0
-    duration = float(blind.sum()) * dt_rec
+    # a run of k blind records spans (k - 1) intervals: an isolated instant with
+    # omega_r = 0 (a figure-eight's inflection) is no straight segment
+    runs = int(blind[0]) + int(np.count_nonzero(blind[1:] & ~blind[:-1]))
+    duration = float(blind.sum() - runs) * dt_rec
     if duration > LATERAL_WARN_DURATION:
         warnings.warn(
             f"the reference is straight (omega_r = 0) for {duration:.3g} s while "

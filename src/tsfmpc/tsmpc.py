@@ -19,6 +19,7 @@ decoupling, so that ``y_i' = -y_i / h - phi_i`` (used by the fuzzy compensator).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -203,24 +204,40 @@ class TaylorMPC:
             Input ``(v, omega)``.
         """
         q = as_components(q, "q", 3, POSE)
-        return self._input(q, ref, 0.0, 0.0)
+        return self._input(q, ref)
 
     def _input(
-        self, q: FloatArray, ref: ReferenceSample, phi1: Any, phi2: Any
+        self,
+        q: FloatArray,
+        ref: ReferenceSample,
+        compensation: Callable[..., tuple[Any, Any]] | None = None,
     ) -> FloatArray:
-        """Law with output-space compensation ``phi`` (0 for the plain law)."""
+        """Apply the law, with output-space compensation ``phi``.
+
+        ``phi = compensation(e_x, e_y, e_theta, s, v_ref)``, on floats (one
+        robot) or arrays.
+        """
         if q.ndim == 1 and ref.q.ndim == 1:
             # One robot: plain floats through math are ~10x faster than numpy.
             x, y, th = q.tolist()
             x_r, y_r, th_r = ref.q.tolist()
-            e = _tracking_error(x, y, th, x_r, y_r, th_r, SCALAR)
+            ex, ey, eth = _tracking_error(x, y, th, x_r, y_r, th_r, SCALAR)
             w_ref = float(ref.omega)
             s = SCALAR.sign(w_ref, self.omega_deadband, self.sign_at_zero)
-            v, w = _tsmpc_input(*e, float(ref.v), w_ref, s, self.h, SCALAR, phi1, phi2)
-            return np.array((v, w))
-        e = _tracking_error(*_split(q), *_split(ref.q), ARRAY)
+            v_ref = float(ref.v)
+            phi = (
+                (0.0, 0.0)
+                if compensation is None
+                else compensation(ex, ey, eth, s, v_ref)
+            )
+            u = _tsmpc_input(ex, ey, eth, v_ref, w_ref, s, self.h, SCALAR, *phi)
+            return np.array(u)
+        ex, ey, eth = _tracking_error(*_split(q), *_split(ref.q), ARRAY)
         s = ARRAY.sign(ref.omega, self.omega_deadband, self.sign_at_zero)
-        u = _tsmpc_input(*e, ref.v, ref.omega, s, self.h, ARRAY, phi1, phi2)
+        phi = (
+            (0.0, 0.0) if compensation is None else compensation(ex, ey, eth, s, ref.v)
+        )
+        u = _tsmpc_input(ex, ey, eth, ref.v, ref.omega, s, self.h, ARRAY, *phi)
         return np.stack(np.broadcast_arrays(*u), -1)
 
 
