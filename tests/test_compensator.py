@@ -12,6 +12,7 @@ from tsfmpc import (
     circle,
     error_dynamics,
     figure_eight,
+    limacon,
     simulate,
     summarize,
     tracking_error,
@@ -89,23 +90,31 @@ def test_compensation_and_activations_can_be_recorded():
     np.testing.assert_array_equal(phi[-20:], 0.0)  # converged: dead zone
 
 
-def test_benefit_under_actuator_mismatch():
+@pytest.mark.parametrize(
+    ("reference", "q0", "t_final", "dt", "t_start"),
+    [
+        (figure_eight(), [0.0, 2.0, np.pi / 4], 16.0, 2e-3, 8.0),
+        (limacon(), [-20.0, -5.0, np.pi / 3], 60.0, 4e-3, 40.0),
+    ],
+    ids=["maneuver1", "maneuver2"],
+)
+def test_benefit_under_actuator_mismatch(reference, q0, t_final, dt, t_start):
     """Loose, justified bound on the benefit (benchmarks/bench_compensator.py).
 
-    With 20 % under-actuation (k_v = k_omega = 0.8) the plain law's steady error on
-    the figure-eight is ~0.12 m; the benchmark measures a 3.7x reduction at 1 kHz.
-    This shorter, coarser run (dt = 2 ms, 16 s) must show at least 2x, and must not
-    change the nominal case by more than 10 %.
+    At 1 kHz the benchmark measures 3.5x-17x lower steady RMSE under 20 %
+    actuator mismatch on both maneuvers. These shorter, coarser runs measure
+    4.4x/3.9x (maneuver 1) and 3.7x/3.1x (maneuver 2) for k = 0.8 and 1.2; the
+    test asks for 2x, and for the nominal case to be no more than 10 % worse.
     """
-    ref, q0 = figure_eight(), [0.0, 2.0, np.pi / 4]
-    kwargs = {"t_final": 16.0, "dt": 2e-3, "record_every": 5}
+    kwargs = {"t_final": t_final, "dt": dt, "record_every": 5}
     rmse = {}
     for name, ctrl in (("plain", TaylorMPC(h=0.1)), ("fuzzy", TSFMPC(h=0.1))):
-        for plant in (None, PlantMismatch(0.8, 0.8)):
-            res = simulate(ctrl, ref, q0, plant=plant, **kwargs)
-            rmse[name, plant is None] = float(summarize(res, t_start=8.0).rmse_position)
-    assert rmse["plain", False] / rmse["fuzzy", False] >= 2.0, rmse
-    assert rmse["fuzzy", True] <= 1.1 * rmse["plain", True], rmse
+        for k in (1.0, 0.8, 1.2):
+            res = simulate(ctrl, reference, q0, plant=PlantMismatch(k, k), **kwargs)
+            rmse[name, k] = float(summarize(res, t_start=t_start).rmse_position)
+    for k in (0.8, 1.2):
+        assert rmse["plain", k] / rmse["fuzzy", k] >= 2.0, rmse
+    assert rmse["fuzzy", 1.0] <= 1.1 * rmse["plain", 1.0], rmse
 
 
 @pytest.mark.parametrize(

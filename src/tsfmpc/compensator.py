@@ -9,6 +9,12 @@ around zero: ``phi_i = 0`` exactly while ``|y_i| <= deadzone_i`` (the paper's
 exact linear dynamics hold near the reference), and ``y_i phi_i >= 0``
 everywhere (the Lyapunov function ``|y|^2 / 2`` decays at least as fast as
 without compensation). ``|phi_i| <= gain_i``.
+
+A third, lateral channel turns the robot towards the path while ``|e_y|`` is
+outside its dead zone (``phi2 += v_ref K f(e_y / scale)``, Kanayama's lateral
+term shaped by the same rules): the law alone lets ``e_y`` decay only at the
+rate ``|omega_ref|``. It is outside the sector argument; its convergence basin
+is measured instead, and ``lateral_gain=0`` switches it off.
 """
 
 from __future__ import annotations

@@ -7,15 +7,25 @@ drawn as separate lines.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 
 from .simulate import SimulationResult
+from .trajectories import ReferenceSample
 
-__all__ = ["plot_errors", "plot_inputs", "plot_path", "plot_positions"]
+if TYPE_CHECKING:
+    from .compensator import TSFMPC
+
+__all__ = [
+    "plot_compensator_activity",
+    "plot_errors",
+    "plot_inputs",
+    "plot_path",
+    "plot_positions",
+]
 
 REFERENCE_STYLE: dict[str, Any] = {
     "color": "k",
@@ -148,6 +158,75 @@ def plot_inputs(result: SimulationResult, *, axes: Any = None) -> Any:
         ax.step(t, u[:, :, k], where="post", **ROBOT_STYLE)
         ax.set_ylabel(name)
         ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    return axes
+
+
+def plot_compensator_activity(
+    result: SimulationResult, controller: TSFMPC, *, axes: Any = None
+) -> Any:
+    """Plot what the fuzzy compensator did: error, compensation, rule activity.
+
+    The compensation is recomputed from the poses the controller saw
+    (``result.q_measured``); the compensator is static, so this replays it.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A one-robot record of a run of `controller`.
+    controller : TSFMPC
+        The controller of that run.
+    axes : sequence of 3 Axes, optional
+        Axes for the position error, the compensation and the activations.
+
+    Returns
+    -------
+    ndarray of Axes, shape (3,)
+        The axes.
+
+    Raises
+    ------
+    ValueError
+        For a batch result.
+    """
+    if result.q.ndim != 2:
+        raise ValueError(
+            f"`result` must be a one-robot run, got poses of shape {result.q.shape}"
+        )
+    axes = _axes(axes, 3)
+    t = result.t[:-1]
+    sample = ReferenceSample._unchecked(
+        t, result.q_ref[:-1], result.v_ref[:-1], result.omega_ref[:-1]
+    )
+    phi, act = controller.compensation(
+        result.q_measured, sample, return_activations=True
+    )
+    distance = np.hypot(result.e[:, 0], result.e[:, 1])
+    axes[0].semilogy(result.t, np.maximum(distance, 1e-9), **ROBOT_STYLE)
+    axes[0].set_ylabel("position error [m]")
+    axes[1].step(t, phi[:, 0], where="post", label=r"$\phi_1$ [m/s]", **ROBOT_STYLE)
+    axes[1].step(t, phi[:, 1], where="post", label=r"$\phi_2$ [rad/s]", **ROBOT_STYLE)
+    axes[1].set_ylabel("compensation")
+    axes[1].legend(loc="upper right")
+    for ax in axes[:2]:
+        ax.grid(True, alpha=0.3)
+    channels = ("$y_1$", "$y_2$", "$e_y$")
+    labels = [f"{c} {r}" for c in channels for r in ("NB", "NS", "ZE", "PS", "PB")]
+    image = axes[2].imshow(
+        act.reshape(len(t), -1).T,
+        aspect="auto",
+        interpolation="nearest",
+        origin="upper",
+        extent=(float(t[0]), float(result.t[-1]), len(labels) - 0.5, -0.5),
+        cmap="viridis",
+        vmin=0.0,
+        vmax=1.0,
+    )
+    axes[2].set_yticks(range(len(labels)), labels, fontsize=7)
+    axes[2].set_ylabel("rule")
+    # an inset colorbar keeps the three panels' time axes aligned
+    bar = axes[2].inset_axes((1.01, 0.0, 0.015, 1.0))
+    axes[2].figure.colorbar(image, cax=bar, label="activation")
     axes[-1].set_xlabel("t [s]")
     return axes
 

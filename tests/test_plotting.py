@@ -1,0 +1,59 @@
+"""Figures: every function draws on given or new axes, labels units, checks input."""
+
+import numpy as np
+import pytest
+
+from tsfmpc import figure_eight, plotting, simulate
+from tsfmpc.compensator import TSFMPC
+
+
+@pytest.fixture(scope="module")
+def run():
+    ctrl = TSFMPC(h=0.1)
+    res = simulate(ctrl, figure_eight(), [0.0, 2.0, np.pi / 4], t_final=3.0, dt=1e-2)
+    return ctrl, res
+
+
+@pytest.mark.parametrize(
+    ("draw", "n_axes"),
+    [
+        (plotting.plot_positions, 2),
+        (plotting.plot_errors, 3),
+        (plotting.plot_inputs, 2),
+    ],
+)
+def test_time_series_figures_label_units(run, draw, n_axes):
+    _, res = run
+    axes = draw(res)
+    assert axes.shape == (n_axes,)
+    assert all("[" in ax.get_ylabel() for ax in axes)
+    assert axes[-1].get_xlabel() == "t [s]"
+
+
+def test_compensator_activity_shows_the_recorded_activations(run):
+    ctrl, res = run
+    axes = plotting.plot_compensator_activity(res, ctrl)
+    image = axes[2].get_images()[0].get_array()
+    assert image.shape == (15, len(res.t) - 1)  # 3 channels x 5 rules, per sample
+    assert image.min() >= 0.0
+    assert image.max() <= 1.0
+    # every sample fires some rule of every channel (complete rule base)
+    np.testing.assert_array_less(0.0, image.reshape(3, 5, -1).max(axis=1))
+
+
+def test_compensator_activity_refuses_a_batch(run):
+    ctrl, _ = run
+    batch = simulate(ctrl, figure_eight(), [[0, 2, 0], [0, 1, 0]], t_final=0.2, dt=1e-2)
+    with pytest.raises(ValueError, match="one-robot run"):
+        plotting.plot_compensator_activity(batch, ctrl)
+
+
+def test_path_figure_on_given_axes(run):
+    import matplotlib.pyplot as plt
+
+    _, res = run
+    _, ax = plt.subplots()
+    assert plotting.plot_path(res, ax=ax) is ax
+    assert ax.get_xlabel() == "x [m]"
+    with pytest.raises(ValueError, match="must hold 3 Axes"):
+        plotting.plot_errors(res, axes=[ax])
