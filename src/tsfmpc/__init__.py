@@ -1,9 +1,11 @@
 """tsfmpc: Taylor-series fuzzy model predictive control for wheeled robots.
 
 A closed-form, microsecond implementation of the Taylor-series predictive
-tracking law of Yang et al. (2022), with the unicycle model, reference
-trajectories, an RK4 closed-loop simulator with zero-order hold, and metrics.
-Plotting lives in :mod:`tsfmpc.plotting` (imported explicitly).
+tracking law of Yang et al. (2022) and its fuzzy compensator (TS-FMPC), with
+the unicycle model, reference trajectories, baseline controllers, an RK4
+closed-loop simulator with zero-order hold, and metrics. Plotting lives in
+:mod:`tsfmpc.plotting`, the fuzzy engine in :mod:`tsfmpc.fuzzy` (imported
+explicitly).
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ __version__ = "0.1.0"
 
 from ._typing import Controller, Reference
 from .angles import wrap_angle
+from .baselines import Kanayama, LQRTracker, lqr_gain
+from .compensator import TSFMPC, FuzzyCompensator
 from .metrics import Metrics, control_energy, iae, ise, rmse, summarize, time_to_tube
 from .models import (
     error_dynamics,
@@ -34,7 +38,11 @@ from .trajectories import (
 from .tsmpc import TaylorMPC, tsmpc_input, tsmpc_outputs
 
 __all__ = [
+    "TSFMPC",
     "Controller",
+    "FuzzyCompensator",
+    "Kanayama",
+    "LQRTracker",
     "Metrics",
     "PlantMismatch",
     "Reference",
@@ -54,6 +62,7 @@ __all__ = [
     "ise",
     "limacon",
     "line",
+    "lqr_gain",
     "rk4_step",
     "rmse",
     "simulate",
