@@ -91,19 +91,24 @@ class Kanayama:
             Input ``(v, omega)``.
         """
         q = as_components(q, "q", 3, POSE)
-        ops = SCALAR if q.ndim == 1 and ref.q.ndim == 1 else ARRAY
-        if ops is SCALAR:
-            e = _tracking_error(*q.tolist(), *ref.q.tolist(), SCALAR)
+        if q.ndim == 1 and ref.q.ndim == 1:  # one robot: floats through math
+            ex, ey, eth = _scalar_error(q, ref)
             v_r, w_r = float(ref.v), float(ref.omega)
-        else:
-            e = _tracking_error(*_split(q), *_split(ref.q), ARRAY)
-            v_r, w_r = ref.v, ref.omega
-        ex, ey, eth = e
-        v = v_r * ops.cos(eth) + self.k_x * ex
-        omega = w_r + v_r * (self.k_y * ey + self.k_theta * ops.sin(eth))
-        if ops is SCALAR:
+            v = v_r * math.cos(eth) + self.k_x * ex
+            omega = w_r + v_r * (self.k_y * ey + self.k_theta * math.sin(eth))
             return np.array((v, omega))
-        return np.stack(np.broadcast_arrays(v, omega), -1)
+        ex_a, ey_a, eth_a = _tracking_error(*_split(q), *_split(ref.q), ARRAY)
+        v_a = ref.v * np.cos(eth_a) + self.k_x * ex_a
+        omega_a = ref.omega + ref.v * (self.k_y * ey_a + self.k_theta * np.sin(eth_a))
+        return np.stack(np.broadcast_arrays(v_a, omega_a), -1)
+
+
+def _scalar_error(q: FloatArray, ref: ReferenceSample) -> tuple[float, float, float]:
+    """Eq. (3) for one robot, on floats."""
+    x, y, th = q.tolist()
+    x_r, y_r, th_r = ref.q.tolist()
+    ex, ey, eth = _tracking_error(x, y, th, x_r, y_r, th_r, SCALAR)
+    return float(ex), float(ey), float(eth)
 
 
 #: Input matrix of the linearized error model (feedback ``u1 = v - v_r cos e_theta``,
@@ -246,7 +251,7 @@ class LQRTracker:
         """
         q = as_components(q, "q", 3, POSE)
         if q.ndim == 1 and ref.q.ndim == 1:  # one robot: floats through math
-            ex, ey, eth = _tracking_error(*q.tolist(), *ref.q.tolist(), SCALAR)
+            ex, ey, eth = _scalar_error(q, ref)
             v_r, w_r = float(ref.v), float(ref.omega)
             (k1, k2) = self.gain(v_r, w_r).tolist()
             v = v_r * math.cos(eth) - (k1[0] * ex + k1[1] * ey + k1[2] * eth)
@@ -256,14 +261,15 @@ class LQRTracker:
             np.broadcast_arrays(*_tracking_error(*_split(q), *_split(ref.q), ARRAY)),
             -1,
         )
-        v_r, w_r = np.broadcast_arrays(ref.v, ref.omega)
-        if v_r.ndim == 0:
-            feedback = e @ self.gain(v_r, w_r).T
+        v_all, w_all = np.broadcast_arrays(ref.v, ref.omega)
+        if v_all.ndim == 0:
+            feedback = e @ self.gain(float(v_all), float(w_all)).T
         else:  # a reference sample per robot: one gain each
-            gains = np.stack(
-                [self.gain(v, w) for v, w in zip(v_r.ravel(), w_r.ravel(), strict=True)]
-            ).reshape(*v_r.shape, 2, 3)
-            feedback = np.einsum("...ij,...j->...i", gains, e)
-        v = v_r * np.cos(e[..., 2]) - feedback[..., 0]
-        omega = w_r - feedback[..., 1]
-        return np.stack(np.broadcast_arrays(v, omega), -1)
+            pairs = zip(v_all.ravel().tolist(), w_all.ravel().tolist(), strict=True)
+            gains = np.stack([self.gain(v, w) for v, w in pairs])
+            feedback = np.einsum(
+                "...ij,...j->...i", gains.reshape(*v_all.shape, 2, 3), e
+            )
+        v_a = v_all * np.cos(e[..., 2]) - feedback[..., 0]
+        omega_a = w_all - feedback[..., 1]
+        return np.stack(np.broadcast_arrays(v_a, omega_a), -1)
