@@ -32,15 +32,6 @@ def test_readme_usage_runs_as_written():
     assert "(1001, 100, 3)" in out
 
 
-def test_cli_quick_reproduce(tmp_path):
-    from tsfmpc.cli import main
-
-    assert main(["reproduce", "--quick", "--quiet", "--out", str(tmp_path)]) == 0
-    for name in ("summary.md", "table1.md", "table1.json"):
-        assert (tmp_path / name).exists()
-    assert len(list(tmp_path.glob("fig*.png"))) == 8
-
-
 def test_cli_bad_argument_exits_2(capsys):
     from tsfmpc.cli import main
 

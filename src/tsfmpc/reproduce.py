@@ -1,11 +1,14 @@
 """Regenerate the paper's maneuvers: figures, RMSE table and a summary.
 
 Called by ``tsfmpc reproduce``. Every number written comes from a simulation
-run here; the metadata (library version, parameters, seed) goes beside it.
+run here; the metadata (library version, parameters, seed) goes beside it, in
+``table1.json``, in every CSV row and in every PNG's text chunks. The RMSE
+bounds the run must meet are declared here (`BOUNDS`) and checked at the end.
 """
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 from collections.abc import Callable
@@ -16,13 +19,22 @@ from typing import Any
 import numpy as np
 
 from . import __version__
+from ._typing import Controller
+from .baselines import Kanayama, LQRTracker
 from .compensator import TSFMPC
 from .metrics import summarize
 from .simulate import SimulationResult, simulate
 from .trajectories import ReferenceTrajectory, figure_eight, limacon
 from .tsmpc import TaylorMPC
 
-__all__ = ["MANEUVERS", "Maneuver", "reproduce"]
+__all__ = [
+    "BOUNDS",
+    "CONTROLLERS",
+    "MANEUVERS",
+    "Maneuver",
+    "expected_files",
+    "reproduce",
+]
 
 #: White noise on the measured pose (m, m, rad), per control sample: the paper
 #: adds "white noise to the state variables" without a level; this one is ours.
@@ -56,6 +68,69 @@ PAPER_TABLE1 = {
     "maneuver2": {"proposed": 0.0096, "[25]": 0.0108, "[27]": 0.0110},
 }
 
+#: The controllers of Table 1, by the name used in the tables; all at the same
+#: ``h``-matched tuning (see ``docs/reproduction.md``).
+CONTROLLERS: dict[str, Callable[[float], Controller]] = {
+    "TaylorMPC": lambda h: TaylorMPC(h=h),
+    "TS-FMPC": lambda h: TSFMPC(h=h),
+    "Kanayama": lambda h: Kanayama(),
+    "LQR": lambda h: LQRTracker(),
+}
+
+#: Upper bounds on the steady-state position RMSE [m] that a run must meet, per
+#: mode, maneuver and controller: 1.5x the values measured with tsfmpc 0.1.0
+#: (printed by ``tsfmpc reproduce``; see docs/reproduction.md), so that a change
+#: making any controller 50 % worse fails ``test_reproduce``.
+BOUNDS: dict[str, dict[str, dict[str, float]]] = {
+    "full": {
+        "maneuver1": {
+            "TaylorMPC": 1.2e-3,  # measured 7.83e-4
+            "TS-FMPC": 1.2e-3,  # 7.83e-4
+            "Kanayama": 6.1e-4,  # 4.04e-4
+            "LQR": 5.9e-4,  # 3.90e-4
+        },
+        "maneuver2": {
+            "TaylorMPC": 4.0e-4,  # 2.63e-4
+            "TS-FMPC": 4.2e-4,  # 2.80e-4
+            "Kanayama": 1.6e-4,  # 1.02e-4
+            "LQR": 1.6e-4,  # 1.04e-4
+        },
+    },
+    "quick": {
+        "maneuver1": {
+            "TaylorMPC": 1.2e-2,  # 7.79e-3
+            "TS-FMPC": 6.9e-3,  # 4.56e-3
+            "Kanayama": 5.9e-3,  # 3.92e-3
+            "LQR": 5.7e-3,  # 3.74e-3
+        },
+        "maneuver2": {
+            "TaylorMPC": 2.8e-2,  # 1.83e-2: e_y still decaying after 40 s
+            "TS-FMPC": 2.3e-3,  # 1.51e-3
+            "Kanayama": 5.0e-4,  # 3.31e-4
+            "LQR": 5.0e-4,  # 3.32e-4
+        },
+    },
+}
+
+
+def expected_files() -> list[str]:
+    """Return the names of every file `reproduce` writes (tables, figures)."""
+    names = ["summary.md", "table1.md", "table1.csv", "table1.json"]
+    for m in MANEUVERS:
+        f_pos, f_path, f_err = m.figures
+        names += [
+            f"fig{f_pos}_{m.name}_positions.png",
+            f"fig{f_path}_{m.name}_path.png",
+            f"fig{f_err}_{m.name}_errors.png",
+            f"extra_{m.name}_compensator_activity.png",
+        ]
+    names += [
+        "fig7_maneuver1_h_sweep.png",
+        "extra_maneuver2_h_sweep.png",
+        "fig11_maneuver2_initial_poses.png",
+    ]
+    return names
+
 
 def reproduce(
     out: Path,
@@ -72,7 +147,8 @@ def reproduce(
     out : Path
         Output folder (created).
     quick : bool, optional
-        Shorter runs and a coarser step, for smoke tests.
+        Shorter runs (half the time) and a coarser step (10 ms), for smoke
+        tests; checked against the quick `BOUNDS`.
     h : float, optional
         Prediction time in s.
     dt : float, optional
@@ -83,19 +159,39 @@ def reproduce(
     Returns
     -------
     dict
-        The table rows and the metadata written to ``table1.json``.
+        The table rows, the metadata and the bound checks written to
+        ``table1.json``.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from . import plotting
-
     say = progress or (lambda message: None)
     out.mkdir(parents=True, exist_ok=True)
     if quick:
         dt = 1e-2
+    mode = "quick" if quick else "full"
+    metadata = {
+        "version": __version__,
+        "mode": mode,
+        "h": h,
+        "dt": dt,
+        "control_period": dt,
+        "measurement_noise_std": list(NOISE_STD),
+        "seed": SEED,
+        "rmse": RMSE_DEFINITION,
+    }
+    png_info = {
+        "Software": f"tsfmpc {__version__}",
+        "Description": json.dumps(metadata),
+    }
+
+    def save(fig: Any, name: str) -> str:
+        fig.savefig(out / name, dpi=110, metadata=png_info)
+        plt.close(fig)
+        return name
+
     rows: list[dict[str, Any]] = []
     files: list[str] = []
     for m in MANEUVERS:
@@ -103,10 +199,10 @@ def reproduce(
         t_final = m.t_final / (2 if quick else 1)
         t_steady = m.t_steady / (2 if quick else 1)
         results: dict[str, SimulationResult] = {}
-        for label, ctrl in (("TaylorMPC", TaylorMPC(h=h)), ("TS-FMPC", TSFMPC(h=h))):
+        for label, build in CONTROLLERS.items():
             say(f"{m.name}: {label}")
             res = simulate(
-                ctrl,
+                build(h),
                 ref,
                 m.q0,
                 t_final=t_final,
@@ -115,70 +211,49 @@ def reproduce(
                 rng=SEED,
             )
             results[label] = res
-            metrics = summarize(res, t_start=t_steady)
-            rows.append(
-                {
-                    "maneuver": m.name,
-                    "controller": label,
-                    "rmse_position_m": float(metrics.rmse_position),
-                    "rmse_e_x_m": float(metrics.rmse_e[0]),
-                    "rmse_e_y_m": float(metrics.rmse_e[1]),
-                    "rmse_e_theta_rad": float(metrics.rmse_e[2]),
-                    "paper_proposed": PAPER_TABLE1[m.name]["proposed"],
-                }
-            )
-        main = results["TS-FMPC"]
-        f_pos, f_path, f_err = m.figures
-        axes = plotting.plot_positions(main)
-        axes[0].set_title(f"Fig. {f_pos}: {m.name}, positions (TS-FMPC, h = {h} s)")
-        files.append(
-            _save(axes[0].figure, out / f"fig{f_pos}_{m.name}_positions.png", plt)
-        )
-        ax = plotting.plot_path(main)
-        ax.set_title(f"Fig. {f_path}: {m.name}, path")
-        files.append(_save(ax.figure, out / f"fig{f_path}_{m.name}_path.png", plt))
-        axes = plotting.plot_errors(main)
-        axes[0].set_title(f"Fig. {f_err}: {m.name}, tracking errors")
-        files.append(
-            _save(axes[0].figure, out / f"fig{f_err}_{m.name}_errors.png", plt)
-        )
+            rows.append(_row(m, label, res, t_steady, mode))
+        say(f"{m.name}: figures")
+        files += _maneuver_figures(m, results["TS-FMPC"], h, save)
+        files.append(save(_activity_figure(m, results["TS-FMPC"], h), _activity(m)))
         say(f"{m.name}: h sweep")
-        files.append(_h_sweep(m, ref, out, dt, t_final, plt))
-    table = {
-        "rows": rows,
-        "metadata": {
-            "version": __version__,
-            "h": h,
-            "dt": dt,
-            "control_period": dt,
-            "measurement_noise_std": list(NOISE_STD),
-            "seed": SEED,
-            "quick": quick,
-            "rmse": "RMSE of the true position error sqrt(e_x^2 + e_y^2) over every "
-            "simulation step with t >= t_steady (maneuver 1: 10 s, maneuver 2: "
-            "50 s; halved with --quick)",
-        },
-    }
-    (out / "table1.json").write_text(json.dumps(table, indent=2))
-    md = [
-        "| maneuver | controller | RMSE position [m] | paper (proposed) [m] |",
-        "|---|---|---|---|",
-    ]
-    md += [
-        f"| {r['maneuver']} | {r['controller']} | {r['rmse_position_m']:.3g} | "
-        f"{r['paper_proposed']} |"
-        for r in rows
-    ]
+        name = "fig7" if m.name == "maneuver1" else "extra"
+        files.append(
+            save(_h_sweep(m, ref, dt, t_final, plt), f"{name}_{m.name}_h_sweep.png")
+        )
+    say("maneuver2: initial poses near and far (Fig. 11)")
+    files.append(
+        save(
+            _initial_poses_figure(MANEUVERS[1], h, quick, plt),
+            "fig11_maneuver2_initial_poses.png",
+        )
+    )
+    checks = _check_bounds(rows, mode)
+    table = {"rows": rows, "metadata": metadata, "bounds": checks}
+    (out / "table1.json").write_text(json.dumps(table, indent=2) + "\n")
+    _write_csv(out / "table1.csv", rows, metadata)
+    md = _markdown_table(rows)
     (out / "table1.md").write_text("\n".join(md) + "\n")
     summary = [
         "# tsfmpc reproduction",
         "",
-        f"tsfmpc {__version__}; h = {h} s, "
+        f"tsfmpc {__version__}, {mode} run; h = {h} s, "
         f"dt = control period = {dt} s, pose noise std {NOISE_STD}, seed {SEED}.",
         "",
-        RMSE_DEFINITION + ".",
+        RMSE_DEFINITION + ". Paper: Table 1 of Yang et al. (2022), "
+        "'proposed' column; its methods [25] and [27] "
+        f"({PAPER_TABLE1['maneuver1']['[25]']} / {PAPER_TABLE1['maneuver2']['[25]']} "
+        f"and {PAPER_TABLE1['maneuver1']['[27]']} / "
+        f"{PAPER_TABLE1['maneuver2']['[27]']} m) are not described enough to "
+        "rebuild.",
         "",
         *md,
+        "",
+        f"Bounds ({mode}): "
+        + (
+            "all met."
+            if all(c["ok"] for c in checks)
+            else "NOT ALL MET: see table1.json."
+        ),
         "",
         "## Figures",
         "",
@@ -188,14 +263,114 @@ def reproduce(
     return table
 
 
+def _row(
+    m: Maneuver, label: str, res: SimulationResult, t_steady: float, mode: str
+) -> dict[str, Any]:
+    metrics = summarize(res, t_start=t_steady)
+    paper = PAPER_TABLE1[m.name]["proposed"] if label == "TS-FMPC" else None
+    return {
+        "maneuver": m.name,
+        "controller": label,
+        "rmse_position_m": float(metrics.rmse_position),
+        "rmse_e_x_m": float(metrics.rmse_e[0]),
+        "rmse_e_y_m": float(metrics.rmse_e[1]),
+        "rmse_e_theta_rad": float(metrics.rmse_e[2]),
+        "t_steady_s": t_steady,
+        "paper_rmse_m": paper,
+        "bound_m": BOUNDS[mode][m.name][label],
+    }
+
+
+def _check_bounds(rows: list[dict[str, Any]], mode: str) -> list[dict[str, Any]]:
+    return [
+        {
+            "maneuver": r["maneuver"],
+            "controller": r["controller"],
+            "mode": mode,
+            "rmse_position_m": r["rmse_position_m"],
+            "bound_m": r["bound_m"],
+            "ok": bool(r["rmse_position_m"] <= r["bound_m"]),
+        }
+        for r in rows
+    ]
+
+
+def _write_csv(
+    path: Path, rows: list[dict[str, Any]], metadata: dict[str, Any]
+) -> None:
+    """One tidy row per (maneuver, controller), the run's parameters as columns."""
+    fields = [k for k in rows[0] if k != "bound_m"]
+    extra = {
+        "h_s": metadata["h"],
+        "dt_s": metadata["dt"],
+        "noise_std": metadata["measurement_noise_std"][0],
+        "seed": metadata["seed"],
+        "mode": metadata["mode"],
+        "version": metadata["version"],
+    }
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields + list(extra))
+        writer.writeheader()
+        for r in rows:
+            writer.writerow({**{k: r[k] for k in fields}, **extra})
+
+
+def _markdown_table(rows: list[dict[str, Any]]) -> list[str]:
+    md = [
+        "| maneuver | controller | RMSE position [m] | RMSE e_x [m] | RMSE e_y [m] "
+        "| RMSE e_theta [rad] | paper [m] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        paper = "" if r["paper_rmse_m"] is None else f"{r['paper_rmse_m']}"
+        md.append(
+            f"| {r['maneuver']} | {r['controller']} | {r['rmse_position_m']:.3g} | "
+            f"{r['rmse_e_x_m']:.3g} | {r['rmse_e_y_m']:.3g} | "
+            f"{r['rmse_e_theta_rad']:.3g} | {paper} |"
+        )
+    return md
+
+
+def _activity(m: Maneuver) -> str:
+    return f"extra_{m.name}_compensator_activity.png"
+
+
+def _maneuver_figures(
+    m: Maneuver, main: SimulationResult, h: float, save: Callable[[Any, str], str]
+) -> list[str]:
+    from . import plotting
+
+    f_pos, f_path, f_err = m.figures
+    axes = plotting.plot_positions(main)
+    axes[0].set_title(f"Fig. {f_pos}: {m.name}, positions (TS-FMPC, h = {h} s)")
+    names = [save(axes[0].figure, f"fig{f_pos}_{m.name}_positions.png")]
+    ax = plotting.plot_path(main)
+    ax.set_title(f"Fig. {f_path}: {m.name}, path (TS-FMPC)")
+    names.append(save(ax.figure, f"fig{f_path}_{m.name}_path.png"))
+    axes = plotting.plot_errors(main)
+    axes[0].set_title(f"Fig. {f_err}: {m.name}, tracking errors (TS-FMPC)")
+    names.append(save(axes[0].figure, f"fig{f_err}_{m.name}_errors.png"))
+    return names
+
+
+def _activity_figure(m: Maneuver, main: SimulationResult, h: float) -> Any:
+    """Draw the figure the paper lacks: what the fuzzy compensator did."""
+    from . import plotting
+
+    axes = plotting.plot_compensator_activity(main, TSFMPC(h=h))
+    axes[0].set_title(
+        f"{m.name}: fuzzy compensator activity (TS-FMPC, h = {h} s, with pose noise)"
+    )
+    return axes[0].figure
+
+
 def _h_sweep(
     m: Maneuver,
     ref: ReferenceTrajectory,
-    out: Path,
     dt: float,
     t_final: float,
     plt: Any,
-) -> str:
+) -> Any:
     """Fig. 7 (or its maneuver-2 twin): e_theta and control effort against h."""
     fig, (ax_e, ax_u) = plt.subplots(1, 2, figsize=(10, 3.6), layout="constrained")
     t_show = min(t_final, 5.0)
@@ -206,17 +381,57 @@ def _h_sweep(
     ax_e.set_xlabel("t [s]")
     ax_e.set_ylabel(r"$e_\theta$ [rad]")
     ax_u.set_xlabel("t [s]")
-    ax_u.set_ylabel(r"$|u| = \sqrt{v^2 + \omega^2}$")
+    ax_u.set_ylabel(r"$|u| = \sqrt{v^2 + \omega^2}$ [SI]")
     ax_u.set_yscale("log")
     for ax in (ax_e, ax_u):
         ax.grid(True, alpha=0.3)
         ax.legend()
-    fig.suptitle(f"{m.name}: heading error and control effort for several h")
-    name = f"fig{7 if m.name == 'maneuver1' else 11}_{m.name}_h_sweep.png"
-    return _save(fig, out / name, plt)
+    fig.suptitle(
+        f"{m.name}: heading error and control effort for several h (TaylorMPC)"
+    )
+    return fig
 
 
-def _save(fig: Any, path: Path, plt: Any) -> str:
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path.name
+#: Fig. 11's initial poses relative to the reference start (x, y offsets in m,
+#: heading offset in rad): (a) within 1 m, (b) 8-30 m away.
+NEAR_POSES = (
+    (0.5, 0.5, 0.3),
+    (-0.5, 0.5, -0.5),
+    (0.8, -0.4, 1.0),
+    (-0.7, -0.6, -1.2),
+    (0.0, 1.0, 2.0),
+    (1.0, 0.0, -2.5),
+)
+FAR_POSES = (
+    (-20.0, -5.0, math.pi / 3 - math.pi / 2),  # the paper's Fig. 8-10 pose
+    (10.0, 10.0, 0.5),
+    (-15.0, 15.0, -1.5),
+    (20.0, -10.0, 3.0),
+    (5.0, -25.0, 1.0),
+    (-30.0, 0.0, -2.5),
+)
+
+
+def _initial_poses_figure(m: Maneuver, h: float, quick: bool, plt: Any) -> Any:
+    """Fig. 11: TS-FMPC from several poses near (a) and far (b) from the path."""
+    from . import plotting
+
+    ref = m.reference()
+    start = ref(0.0).q
+    t_final = m.t_final / (2 if quick else 1)
+    dt = 1e-2 if quick else 2e-3
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
+    for ax, poses, title in (
+        (axes[0], NEAR_POSES, "(a) initial poses within 1 m"),
+        (axes[1], FAR_POSES, "(b) initial poses 8-30 m away"),
+    ):
+        q0 = start + np.array(poses)
+        res = simulate(TSFMPC(h=h), ref, q0, t_final=t_final, dt=dt, record_every=5)
+        plotting.plot_path(res, ax=ax, label="robots")
+        final = float(np.hypot(res.e[-1, :, 0], res.e[-1, :, 1]).max())
+        ax.set_title(f"{title}; largest final error {final:.1e} m")
+    fig.suptitle(
+        f"Fig. 11: {m.name}, TS-FMPC (h = {h} s) from several initial poses, "
+        f"{t_final:g} s, dt = {dt} s"
+    )
+    return fig
