@@ -32,6 +32,9 @@ def main() -> None:
     print(
         f"TaylorMPC call, one robot:        {t_ctrl * 1e6:8.2f} us  (target <= 10 us)"
     )
+    for name, baseline in (("Kanayama", T.Kanayama()), ("LQRTracker", T.LQRTracker())):
+        t_base = best(lambda c=baseline: c(0.0, q, sample), 5000)
+        print(f"{name + ' call, one robot:':34s}{t_base * 1e6:8.2f} us  (baseline)")
 
     q0 = [0.0, 2.0, np.pi / 4]
     runs = []

@@ -1,5 +1,6 @@
 """Examples are tests: each script runs headless and does what it says."""
 
+import json
 import runpy
 import subprocess
 import sys
@@ -40,3 +41,15 @@ def test_cli_bad_argument_exits_2(capsys):
     with pytest.raises(SystemExit) as info:
         main(["simulate", "--reference", "spiral"])
     assert info.value.code == 2
+
+
+@pytest.mark.parametrize("controller", ["tsmpc", "tsfmpc", "kanayama", "lqr"])
+def test_cli_simulate_every_controller(controller, tmp_path, capsys):
+    from tsfmpc.cli import main
+
+    args = ["simulate", "--controller", controller, "--t-final", "2", "--dt", "0.01"]
+    assert main([*args, "--out", str(tmp_path)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["rmse_position_m"] < 0.5  # 2 m away at the start, closing in
+    assert (tmp_path / "result.npz").exists()
+    assert (tmp_path / "path.png").exists()

@@ -65,3 +65,22 @@ def test_full_run_meets_the_bounds_it_declares(tmp_path):
     """The README's main command (about 35 s); deselect with -m 'not slow'."""
     assert main(["reproduce", "--quiet", "--out", str(tmp_path)]) == 0
     check_run(tmp_path, "full")
+
+
+def test_committed_results_are_the_readme_table_and_meet_the_bounds():
+    """docs/results is `tsfmpc reproduce --out docs/results`; the README quotes it."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    results = root / "docs" / "results"
+    table_md = (results / "table1.md").read_text().strip()
+    assert table_md in (root / "README.md").read_text()
+    assert table_md in (root / "docs" / "reproduction.md").read_text()
+    table = json.loads((results / "table1.json").read_text())
+    assert table["metadata"]["mode"] == "full"
+    for row in table["rows"]:
+        assert (
+            row["rmse_position_m"] <= BOUNDS["full"][row["maneuver"]][row["controller"]]
+        )
+    for name in expected_files():
+        assert (results / name).exists(), name

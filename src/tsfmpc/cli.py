@@ -16,6 +16,8 @@ EPILOG = """examples:
   tsfmpc reproduce --out tsfmpc-results      # the paper's figures and table
   tsfmpc reproduce --quick --out /tmp/quick  # a short smoke run
   tsfmpc simulate --reference figure_eight --h 0.1 --q0 0 2 0.785 --out run1
+  tsfmpc simulate --reference limacon --controller lqr --q0 -20 -5 1.047 \
+      --t-final 80 --kv 0.8 --komega 0.8
 """
 
 
@@ -43,14 +45,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     rep.add_argument("--out", type=Path, default=Path("tsfmpc-results"))
     rep.add_argument("--quick", action="store_true", help="short runs (smoke test)")
     rep.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    rep.add_argument(
+        "--h", type=float, default=0.1, help="prediction time [s] (custom run)"
+    )
+    rep.add_argument(
+        "--dt", type=float, default=1e-3, help="control and integration step [s]"
+    )
     sim = sub.add_parser("simulate", help="simulate one reference and print metrics")
     sim.add_argument(
         "--reference",
         choices=("figure_eight", "limacon", "circle", "line"),
         default="figure_eight",
     )
-    sim.add_argument("--controller", choices=("tsmpc", "tsfmpc"), default="tsmpc")
-    sim.add_argument("--h", type=float, default=0.1, help="prediction time [s]")
+    sim.add_argument(
+        "--controller",
+        choices=("tsmpc", "tsfmpc", "kanayama", "lqr"),
+        default="tsmpc",
+        help="the paper's law, with fuzzy compensation, or a baseline",
+    )
+    sim.add_argument(
+        "--h", type=float, default=0.1, help="prediction time [s] (tsmpc, tsfmpc)"
+    )
     sim.add_argument("--q0", type=float, nargs=3, default=(0.0, 2.0, math.pi / 4))
     sim.add_argument("--t-final", type=float, default=20.0)
     sim.add_argument("--dt", type=float, default=1e-3)
@@ -83,7 +98,9 @@ def _reproduce(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"[tsfmpc] {message}", file=sys.stderr, flush=True)
 
-    table = reproduce(args.out, quick=args.quick, progress=progress)
+    table = reproduce(
+        args.out, quick=args.quick, h=args.h, dt=args.dt, progress=progress
+    )
     for row in table["rows"]:
         print(
             f"{row['maneuver']:10s} {row['controller']:10s} "
@@ -95,13 +112,20 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 def _simulate(args: argparse.Namespace) -> int:
     from . import trajectories
+    from .baselines import Kanayama, LQRTracker
     from .compensator import TSFMPC
     from .metrics import summarize
     from .simulate import PlantMismatch, simulate
     from .tsmpc import TaylorMPC
 
     ref = getattr(trajectories, args.reference)()
-    ctrl = TaylorMPC(h=args.h) if args.controller == "tsmpc" else TSFMPC(h=args.h)
+    builders: dict[str, Any] = {
+        "tsmpc": lambda: TaylorMPC(h=args.h),
+        "tsfmpc": lambda: TSFMPC(h=args.h),
+        "kanayama": Kanayama,
+        "lqr": LQRTracker,
+    }
+    ctrl = builders[args.controller]()
     res = simulate(
         ctrl,
         ref,

@@ -115,7 +115,13 @@ BOUNDS: dict[str, dict[str, dict[str, float]]] = {
 
 def expected_files() -> list[str]:
     """Return the names of every file `reproduce` writes (tables, figures)."""
-    names = ["summary.md", "table1.md", "table1.csv", "table1.json"]
+    names = [
+        "summary.md",
+        "table1.md",
+        "table1.csv",
+        "table1.json",
+        "fig11_initial_poses.md",
+    ]
     for m in MANEUVERS:
         f_pos, f_path, f_err = m.figures
         names += [
@@ -132,12 +138,16 @@ def expected_files() -> list[str]:
     return names
 
 
+DEFAULT_H = 0.1
+DEFAULT_DT = 1e-3
+
+
 def reproduce(
     out: Path,
     *,
     quick: bool = False,
-    h: float = 0.1,
-    dt: float = 1e-3,
+    h: float = DEFAULT_H,
+    dt: float = DEFAULT_DT,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Run the maneuvers, save figures and tables in `out`, return the summary.
@@ -150,9 +160,10 @@ def reproduce(
         Shorter runs (half the time) and a coarser step (10 ms), for smoke
         tests; checked against the quick `BOUNDS`.
     h : float, optional
-        Prediction time in s.
+        Prediction time in s of the Taylor-series controllers.
     dt : float, optional
-        Integration and control step in s.
+        Integration and control step in s. With `h` or `dt` other than the
+        defaults the run is 'custom' and no bounds apply.
     progress : callable, optional
         Called with a short message before each stage.
 
@@ -171,7 +182,8 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     if quick:
         dt = 1e-2
-    mode = "quick" if quick else "full"
+    custom = h != DEFAULT_H or (dt != DEFAULT_DT and not quick)
+    mode = "custom" if custom else ("quick" if quick else "full")
     metadata = {
         "version": __version__,
         "mode": mode,
@@ -221,14 +233,17 @@ def reproduce(
             save(_h_sweep(m, ref, dt, t_final, plt), f"{name}_{m.name}_h_sweep.png")
         )
     say("maneuver2: initial poses near and far (Fig. 11)")
-    files.append(
-        save(
-            _initial_poses_figure(MANEUVERS[1], h, quick, plt),
-            "fig11_maneuver2_initial_poses.png",
-        )
-    )
+    fig11, excursions = _initial_poses_figure(MANEUVERS[1], h, quick, plt)
+    files.append(save(fig11, "fig11_maneuver2_initial_poses.png"))
+    fig11_md = _excursion_table(excursions)
+    (out / "fig11_initial_poses.md").write_text("\n".join(fig11_md) + "\n")
     checks = _check_bounds(rows, mode)
-    table = {"rows": rows, "metadata": metadata, "bounds": checks}
+    table = {
+        "rows": rows,
+        "metadata": metadata,
+        "bounds": checks,
+        "fig11_initial_poses": excursions,
+    }
     (out / "table1.json").write_text(json.dumps(table, indent=2) + "\n")
     _write_csv(out / "table1.csv", rows, metadata)
     md = _markdown_table(rows)
@@ -255,6 +270,12 @@ def reproduce(
             else "NOT ALL MET: see table1.json."
         ),
         "",
+        "## Fig. 11: from several initial poses (maneuver 2, no noise)",
+        "",
+        "Largest distance from the reference during the run, per controller:",
+        "",
+        *fig11_md,
+        "",
         "## Figures",
         "",
     ]
@@ -263,9 +284,18 @@ def reproduce(
     return table
 
 
+def _bounds_line(mode: str, checks: list[dict[str, Any]]) -> str:
+    if not checks:
+        return f"Bounds: none apply to a {mode} run (h or dt changed)."
+    if all(c["ok"] for c in checks):
+        return f"Bounds ({mode}): all met."
+    return f"Bounds ({mode}): NOT ALL MET, see table1.json."
+
+
 def _row(
     m: Maneuver, label: str, res: SimulationResult, t_steady: float, mode: str
 ) -> dict[str, Any]:
+    bounds = BOUNDS.get(mode)
     metrics = summarize(res, t_start=t_steady)
     paper = PAPER_TABLE1[m.name]["proposed"] if label == "TS-FMPC" else None
     return {
@@ -277,11 +307,13 @@ def _row(
         "rmse_e_theta_rad": float(metrics.rmse_e[2]),
         "t_steady_s": t_steady,
         "paper_rmse_m": paper,
-        "bound_m": BOUNDS[mode][m.name][label],
+        "bound_m": None if bounds is None else bounds[m.name][label],
     }
 
 
 def _check_bounds(rows: list[dict[str, Any]], mode: str) -> list[dict[str, Any]]:
+    if mode not in BOUNDS:
+        return []
     return [
         {
             "maneuver": r["maneuver"],
@@ -412,8 +444,14 @@ FAR_POSES = (
 )
 
 
-def _initial_poses_figure(m: Maneuver, h: float, quick: bool, plt: Any) -> Any:
-    """Fig. 11: TS-FMPC from several poses near (a) and far (b) from the path."""
+def _initial_poses_figure(
+    m: Maneuver, h: float, quick: bool, plt: Any
+) -> tuple[Any, list[dict[str, Any]]]:
+    """Fig. 11: TS-FMPC from poses near (a) and far (b) from the path.
+
+    Every controller of Table 1 runs from the same poses (no noise); the rows
+    give each one's largest distance from the reference and its final error.
+    """
     from . import plotting
 
     ref = m.reference()
@@ -421,17 +459,55 @@ def _initial_poses_figure(m: Maneuver, h: float, quick: bool, plt: Any) -> Any:
     t_final = m.t_final / (2 if quick else 1)
     dt = 1e-2 if quick else 2e-3
     fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
-    for ax, poses, title in (
-        (axes[0], NEAR_POSES, "(a) initial poses within 1 m"),
-        (axes[1], FAR_POSES, "(b) initial poses 8-30 m away"),
+    rows: list[dict[str, Any]] = []
+    for ax, group, poses, title in (
+        (axes[0], "near", NEAR_POSES, "(a) initial poses within 1 m"),
+        (axes[1], "far", FAR_POSES, "(b) initial poses 8-30 m away"),
     ):
         q0 = start + np.array(poses)
-        res = simulate(TSFMPC(h=h), ref, q0, t_final=t_final, dt=dt, record_every=5)
-        plotting.plot_path(res, ax=ax, label="robots")
-        final = float(np.hypot(res.e[-1, :, 0], res.e[-1, :, 1]).max())
-        ax.set_title(f"{title}; largest final error {final:.1e} m")
+        for label, build in CONTROLLERS.items():
+            res = simulate(build(h), ref, q0, t_final=t_final, dt=dt, record_every=5)
+            distance = np.hypot(res.e[..., 0], res.e[..., 1])  # (time, robot)
+            rows += [
+                {
+                    "group": group,
+                    "pose_offset": list(pose),
+                    "controller": label,
+                    "max_distance_m": float(distance[:, k].max()),
+                    "final_distance_m": float(distance[-1, k]),
+                }
+                for k, pose in enumerate(poses)
+            ]
+            if label == "TS-FMPC":
+                plotting.plot_path(res, ax=ax, label="robots")
+                final = float(distance[-1].max())
+                ax.set_title(f"{title}; largest final error {final:.1e} m")
     fig.suptitle(
         f"Fig. 11: {m.name}, TS-FMPC (h = {h} s) from several initial poses, "
         f"{t_final:g} s, dt = {dt} s"
     )
-    return fig
+    return fig, rows
+
+
+def _excursion_table(rows: list[dict[str, Any]]) -> list[str]:
+    """Markdown: per initial pose, each controller's largest distance [m]."""
+    labels = list(CONTROLLERS)
+    md = [
+        "| group | initial offset (dx, dy, dtheta) | "
+        + " | ".join(f"{c} max [m]" for c in labels)
+        + " | largest final [m] |",
+        "|---|---|" + "---|" * (len(labels) + 1),
+    ]
+    poses = list(dict.fromkeys((r["group"], tuple(r["pose_offset"])) for r in rows))
+    for group, pose in poses:
+        mine = [
+            r for r in rows if r["group"] == group and tuple(r["pose_offset"]) == pose
+        ]
+        by = {r["controller"]: r for r in mine}
+        final = max(r["final_distance_m"] for r in mine)
+        md.append(
+            f"| {group} | ({pose[0]:g}, {pose[1]:g}, {pose[2]:.3g}) | "
+            + " | ".join(f"{by[c]['max_distance_m']:.3g}" for c in labels)
+            + f" | {final:.1e} |"
+        )
+    return md
