@@ -1,6 +1,7 @@
 """RK4 with zero-order hold: analytic arcs, order, solve_ivp, batching, failures."""
 
 import itertools
+import warnings
 
 import numpy as np
 import pytest
@@ -132,15 +133,19 @@ def test_heading_error_contracts_by_one_minus_ts_over_h_per_sample():
     ref, h = circle(radius=1.0, speed=0.5), 0.2
     for a in (0.5, 1.5, 1.9):
         period = a * h
-        res = simulate(
-            TaylorMPC(h=h),
-            ref,
-            ref(0.0).q + [0, 0, 0.2],
-            t_final=20 * period,
-            dt=period / 10,
-            control_period=period,
-            record_every=10,
-        )
+        # at |omega_r| h = 0.1 the coupled loop's bound is Ts/h < 1.81 (T2): the
+        # heading channel still contracts by 1 - a, but simulate warns at 1.9
+        with warnings.catch_warnings():
+            warnings.simplefilter("error" if a < 1.81 else "ignore")
+            res = simulate(
+                TaylorMPC(h=h),
+                ref,
+                ref(0.0).q + [0, 0, 0.2],
+                t_final=20 * period,
+                dt=period / 10,
+                control_period=period,
+                record_every=10,
+            )
         ratio = res.e[1:, 2] / res.e[:-1, 2]
         np.testing.assert_allclose(ratio[:10], 1 - a, rtol=1e-9)
 
@@ -231,15 +236,16 @@ def test_divergence_raises_and_partial_result_on_request():
 
 def test_sampling_beyond_two_h_diverges():
     ref = circle()
-    res = simulate(
-        TaylorMPC(h=0.1),
-        ref,
-        ref(0.0).q + [0, 0, 0.1],
-        t_final=20.0,
-        dt=0.01,
-        control_period=0.3,
-        ignore_errors=True,
-    )
+    with pytest.warns(UserWarning, match="exceeds the largest stable period"):
+        res = simulate(
+            TaylorMPC(h=0.1),
+            ref,
+            ref(0.0).q + [0, 0, 0.1],
+            t_final=20.0,
+            dt=0.01,
+            control_period=0.3,
+            ignore_errors=True,
+        )
     assert res.status == Status.DIVERGED
 
 

@@ -283,6 +283,14 @@ class TSFMPC:
             self, "law", TaylorMPC(self.h, self.sign_at_zero, self.omega_deadband)
         )
 
+    def max_stable_period(self, omega_ref_max: float) -> float:
+        """Return the law's largest stable control period (s), see TaylorMPC.
+
+        Inside the dead zones the compensator is zero and this is the bound;
+        outside, its extra gain lowers it (``docs/fuzzy.md``).
+        """
+        return self.law.max_stable_period(omega_ref_max)
+
     def __call__(self, t: float, q: npt.ArrayLike, ref: ReferenceSample) -> FloatArray:
         """Return the input for pose(s) `q` tracking the reference sample `ref`.
 

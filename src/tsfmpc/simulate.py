@@ -353,9 +353,12 @@ def simulate(
             "`reference(t)` must return a ReferenceSample with q of shape "
             f"{(n_steps + 1, 3)} for t of shape {t_grid.shape}"
         )
+    ref_seen = _reference_for(controller, reference, ref, t_grid)
+    _warn_sampling_bound(controller, ref, period)
     run = _Run(
         controller,
         ref,
+        ref_seen,
         q0,
         n_steps,
         hold,
@@ -418,6 +421,7 @@ class _Run:
         self,
         controller: Controller,
         ref: ReferenceSample,
+        ref_seen: ReferenceSample,
         q0: FloatArray,
         n_steps: int,
         hold: int,
@@ -429,7 +433,12 @@ class _Run:
         rng: np.random.Generator | None,
         bound: float,
     ) -> None:
-        self.controller, self.ref, self.q0 = controller, ref, q0
+        self.controller, self.ref, self.ref_seen, self.q0 = (
+            controller,
+            ref,
+            ref_seen,
+            q0,
+        )
         self.n_steps, self.hold, self.every, self.dt = n_steps, hold, every, dt
         self.k_v, self.k_omega, self.sigma, self.rng, self.bound = (
             k_v,
@@ -454,7 +463,8 @@ class _Run:
         else:
             x, y, th = (self.q0[:, i].copy() for i in range(3))
         cos_th, sin_th = ops.cos(th), ops.sin(th)
-        ref_q, ref_v, ref_w, t_ref = self.ref.q, self.ref.v, self.ref.omega, self.ref.t
+        ref_q, t_ref = self.ref.q, self.ref.t
+        seen = self.ref_seen
         noise = _NoiseStream(self.rng, self.sigma, self.q0.shape) if self.rng else None
         dt, every = self.dt, self.every
         v: Any = 0.0
@@ -477,7 +487,7 @@ class _Run:
                 if noise is not None:
                     q_seen = q_seen + noise.next()
                 sample = ReferenceSample._unchecked(
-                    t_ref[k], ref_q[k], ref_v[k], ref_w[k]
+                    seen.t[k], seen.q[k], seen.v[k], seen.omega[k]
                 )
                 u = np.asarray(
                     self.controller(float(t_ref[k]), q_seen, sample), dtype=np.float64
@@ -608,6 +618,51 @@ def _version() -> str:
     from . import __version__
 
     return __version__
+
+
+def _reference_for(
+    controller: Controller,
+    reference: Reference,
+    ref: ReferenceSample,
+    t_grid: FloatArray,
+) -> ReferenceSample:
+    """Return the reference samples the controller sees, at ``t + reference_lead``.
+
+    A controller that wants the reference ahead of the measurement time (the
+    mid-sample variant) says so with a ``reference_lead`` attribute in s; a
+    reference with a ``t_max`` is held at its end.
+    """
+    lead = check_finite_float(
+        getattr(controller, "reference_lead", 0.0), "reference_lead"
+    )
+    if lead < 0.0:
+        raise ValueError(f"the controller's `reference_lead` must be >= 0, got {lead}")
+    if lead == 0.0:
+        return ref
+    t_seen = t_grid + lead
+    t_max = getattr(reference, "t_max", None)
+    if t_max is not None:
+        t_seen = np.minimum(t_seen, float(t_max))
+    return reference(t_seen)
+
+
+def _warn_sampling_bound(
+    controller: Controller, ref: ReferenceSample, period: float
+) -> None:
+    """Warn when the control period exceeds the law's sampled stability bound."""
+    bound_of = getattr(controller, "max_stable_period", None)
+    if bound_of is None:
+        return
+    omega_max = float(np.abs(ref.omega).max())
+    bound = float(bound_of(omega_max))
+    if period > bound:
+        warnings.warn(
+            f"control_period = {period:g} s exceeds the largest stable period "
+            f"{bound:.4g} s of this controller for max |omega_r| = {omega_max:.3g} "
+            "rad/s (linearized sampled loop, docs/sampling.md): expect divergence",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 def _warn_straight_segments(result: SimulationResult, deadband: float) -> None:

@@ -186,6 +186,18 @@ class TaylorMPC:
         object.__setattr__(self, "sign_at_zero", s0)
         object.__setattr__(self, "omega_deadband", db)
 
+    def max_stable_period(self, omega_ref_max: float) -> float:
+        """Return the largest stable control period (s) for this ``|omega_r|``.
+
+        The input held over each sample, from the linearized sampled loop
+        (:func:`~tsfmpc.sampled.max_stable_period`): ``2h`` on straight lines,
+        ``0.93 h`` at ``|omega_r| h = 1``. :func:`~tsfmpc.simulate.simulate`
+        warns above it.
+        """
+        from .sampled import max_stable_period
+
+        return self.h * max_stable_period(abs(float(omega_ref_max)) * self.h)
+
     def __call__(self, t: float, q: npt.ArrayLike, ref: ReferenceSample) -> FloatArray:
         """Return the input for pose(s) `q` tracking the reference sample `ref`.
 
