@@ -27,7 +27,7 @@ def test_plain_bound_reproduces_the_t2_table(omega_h, bound):
 
 
 def circle_run(ctrl, omega_h, ratio, h=0.5, samples=300):
-    """A circle with |omega_r| h = omega_h, 1 cm lateral start, Ts = ratio * h."""
+    """Run a circle with |omega_r| h = omega_h, 1 cm lateral start, Ts = ratio h."""
     ref = circle(radius=h / omega_h, speed=1.0)
     start = ref(0.0)
     q0 = start.q + [0.0, 0.0, 0.0]
@@ -119,8 +119,9 @@ def test_mid_sample_variant_meets_the_accuracy_targets(rate, plain_max, target):
 
 
 def test_the_variant_is_second_order_in_the_period():
-    """Halving Ts halves the plain law's error (first order) and quarters the
-    variant's (second order), on maneuver 1 at 50 and 100 Hz.
+    """Halving Ts halves the plain law's error but quarters the variant's.
+
+    Maneuver 1 at 50 and 100 Hz: first order against second order.
     """
     errors = {}
     for name, build in (
