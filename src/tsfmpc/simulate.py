@@ -9,6 +9,7 @@ keeps the integrator's fourth order.
 
 from __future__ import annotations
 
+import collections
 import enum
 import json
 import math
@@ -61,12 +62,14 @@ class Status(str, enum.Enum):
 
 @dataclass(frozen=True)
 class PlantMismatch:
-    """Actuator gains by which the simulated robot differs from the model.
+    """How the simulated robot's actuation differs from the controller's model.
 
-    The plant applies ``(k_v v, k_omega omega)`` for a commanded ``(v, omega)``.
-    With nominal wheel radius ``r_hat`` and track width ``l_hat`` used to turn
-    ``(v, omega)`` into wheel speeds, a robot whose true values are ``r`` and
-    ``l`` has ``k_v = r / r_hat`` and ``k_omega = (r / r_hat)(l_hat / l)``.
+    The plant applies ``v_act = k_v v + v_per_omega omega`` and ``omega_act =
+    k_omega omega + omega_per_v v`` for a commanded ``(v, omega)``: a linear map,
+    which is exactly what wrong wheel radii and track width give (see
+    :meth:`from_wheels`). With equal wheels of radius ``r`` (nominal ``r_hat``)
+    and track ``l`` (nominal ``l_hat``): ``k_v = r / r_hat``, ``k_omega = (r /
+    r_hat)(l_hat / l)`` and no cross terms.
 
     Parameters
     ----------
@@ -75,14 +78,69 @@ class PlantMismatch:
         run then diverges and says so).
     k_omega : float, optional
         Turn-rate gain.
+    omega_per_v : float, optional
+        Turn rate per unit speed (rad/m): a yaw bias from unequal wheel radii.
+    v_per_omega : float, optional
+        Speed per unit turn rate (m/rad), likewise.
     """
 
     k_v: float = 1.0
     k_omega: float = 1.0
+    omega_per_v: float = 0.0
+    v_per_omega: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "k_v", check_finite_float(self.k_v, "k_v"))
-        object.__setattr__(self, "k_omega", check_finite_float(self.k_omega, "k_omega"))
+        for name in ("k_v", "k_omega", "omega_per_v", "v_per_omega"):
+            object.__setattr__(
+                self, name, check_finite_float(getattr(self, name), name)
+            )
+
+    @classmethod
+    def from_wheels(
+        cls,
+        radius_left: float,
+        radius_right: float,
+        track: float,
+        *,
+        nominal_radius: float,
+        nominal_track: float,
+    ) -> PlantMismatch:
+        """Return the mismatch of a differential drive with these true wheels.
+
+        The controller turns ``(v, omega)`` into wheel speeds with the nominal
+        radius and track; the robot's wheels of radii ``radius_left`` and
+        ``radius_right`` at distance ``track`` then give (RELIABILITY P1, P2)::
+
+            v_act = (r_R + r_L) / (2 r_hat) v + (r_R - r_L) l_hat / (4 r_hat) w
+            w_act = (r_R - r_L) / (r_hat l) v + (r_R + r_L) l_hat / (2 r_hat l) w
+
+        Parameters
+        ----------
+        radius_left, radius_right : float
+            True wheel radii in m, positive.
+        track : float
+            True distance between the wheels in m, positive.
+        nominal_radius : float
+            The radius the controller assumes, m.
+        nominal_track : float
+            The track the controller assumes, m.
+
+        Returns
+        -------
+        PlantMismatch
+            The equivalent linear actuation map.
+        """
+        r_l = check_positive(radius_left, "radius_left")
+        r_r = check_positive(radius_right, "radius_right")
+        l_true = check_positive(track, "track")
+        r_hat = check_positive(nominal_radius, "nominal_radius")
+        l_hat = check_positive(nominal_track, "nominal_track")
+        return cls(
+            k_v=(r_r + r_l) / (2.0 * r_hat),
+            k_omega=(r_r + r_l) * l_hat / (2.0 * r_hat * l_true),
+            omega_per_v=(r_r - r_l) / (r_hat * l_true),
+            v_per_omega=(r_r - r_l) * l_hat / (4.0 * r_hat),
+        )
 
 
 @dataclass(frozen=True)
@@ -237,6 +295,7 @@ def simulate(
     control_period: float | None = None,
     measurement_noise: npt.ArrayLike = 0.0,
     plant: PlantMismatch | None = None,
+    measurement_delay: int = 0,
     rng: np.random.Generator | int | None = None,
     record_every: int = 1,
     divergence_bound: float = 1e3,
@@ -270,7 +329,12 @@ def simulate(
         Standard deviation (m, m, rad) of white Gaussian noise added to the pose
         the controller sees, drawn once per control sample. 0 disables it.
     plant : PlantMismatch, optional
-        Actuator gains of the simulated robot (default: the ideal model).
+        Actuation of the simulated robot (default: the ideal model).
+    measurement_delay : int, optional
+        The controller sees the (noisy) pose measured this many control
+        samples earlier (the first measurement until there is one that old),
+        with the reference of the current sample. A one-sample delay halves
+        the heading loop's stable ``Ts/h`` (RELIABILITY T3).
     rng : numpy.random.Generator or int, optional
         Source of the noise (a seed or a generator). Required when noise is on.
     record_every : int, optional
@@ -340,6 +404,16 @@ def simulate(
     elif not isinstance(plant, PlantMismatch):
         raise TypeError(f"`plant` must be a PlantMismatch, got {plant!r}")
     bound = check_positive(divergence_bound, "divergence_bound")
+    delay = (
+        int(measurement_delay)
+        if isinstance(measurement_delay, (int, np.integer))
+        else -1
+    )
+    if isinstance(measurement_delay, bool) or delay < 0:
+        raise ValueError(
+            "`measurement_delay` must be an int >= 0 (samples), "
+            f"got {measurement_delay!r}"
+        )
     noisy = bool(np.any(sigma > 0))
     if noisy and rng is None:
         raise ValueError("`rng` must be given (a seed or Generator) when noise is on")
@@ -364,11 +438,11 @@ def simulate(
         hold,
         every,
         dt,
-        plant.k_v,
-        plant.k_omega,
+        plant,
         np.broadcast_to(sigma, (3,)),
         generator,
         bound,
+        delay,
     )
     n_done, failure = run.loop()
     if failure and not ignore_errors:
@@ -387,6 +461,7 @@ def simulate(
         "control_period": period,
         "measurement_noise": sigma.tolist(),
         "plant": asdict(plant),
+        "measurement_delay": delay,
         "seed": None if seed is None else int(seed),
         "record_every": every,
         "divergence_bound": bound,
@@ -427,11 +502,11 @@ class _Run:
         hold: int,
         every: int,
         dt: float,
-        k_v: float,
-        k_omega: float,
+        plant: PlantMismatch,
         sigma: FloatArray,
         rng: np.random.Generator | None,
         bound: float,
+        delay: int = 0,
     ) -> None:
         self.controller, self.ref, self.ref_seen, self.q0 = (
             controller,
@@ -440,13 +515,13 @@ class _Run:
             q0,
         )
         self.n_steps, self.hold, self.every, self.dt = n_steps, hold, every, dt
-        self.k_v, self.k_omega, self.sigma, self.rng, self.bound = (
-            k_v,
-            k_omega,
+        self.plant, self.sigma, self.rng, self.bound = (
+            plant,
             sigma,
             rng,
             bound,
         )
+        self.delay = delay
         batch = q0.shape[:-1]
         n_rec = n_steps // every
         self.q = np.empty((n_rec + 1, *batch, 3))
@@ -473,6 +548,7 @@ class _Run:
         w_applied: Any = 0.0
         u: FloatArray = np.zeros(2)
         q_seen: Any = None
+        history: collections.deque[Any] = collections.deque(maxlen=self.delay + 1)
         for k in range(self.n_steps):
             if k % self.hold == 0:
                 x_r, y_r = ref_q[k, 0], ref_q[k, 1]
@@ -486,6 +562,10 @@ class _Run:
                 q_seen = np.array((x, y, th)) if single else np.stack((x, y, th), -1)
                 if noise is not None:
                     q_seen = q_seen + noise.next()
+                if self.delay:
+                    # measurements in flight: the controller gets the oldest
+                    history.append(q_seen)
+                    q_seen = history[0]
                 sample = ReferenceSample._unchecked(
                     seen.t[k], seen.q[k], seen.v[k], seen.omega[k]
                 )
@@ -508,7 +588,9 @@ class _Run:
                         f"simulation diverged at t={t_ref[k]:.6g} s: the "
                         f"controller returned a non-finite input"
                     )
-                v_applied, w_applied = self.k_v * v, self.k_omega * w
+                p = self.plant
+                v_applied = p.k_v * v + p.v_per_omega * w
+                w_applied = p.k_omega * w + p.omega_per_v * v
             if k % every == 0:
                 self.u[k // every] = u
                 self.q_measured[k // every] = q_seen
