@@ -16,6 +16,7 @@ from ._typing import Controller, Reference
 from .angles import wrap_angle
 from .baselines import Kanayama, LQRTracker, lqr_gain
 from .compensator import TSFMPC, FuzzyCompensator
+from .limits import TURTLEBOT3_BURGER, ActuatorLimits
 from .metrics import Metrics, control_energy, iae, ise, rmse, summarize, time_to_tube
 from .models import (
     error_dynamics,
@@ -24,6 +25,7 @@ from .models import (
     unicycle_from_wheel_speeds,
     wheel_speeds_from_unicycle,
 )
+from .sampled import SampledTaylorMPC, max_stable_period
 from .simulate import PlantMismatch, SimulationResult, Status, rk4_step, simulate
 from .trajectories import (
     ReferenceSample,
@@ -39,6 +41,8 @@ from .tsmpc import TaylorMPC, tsmpc_input, tsmpc_outputs
 
 __all__ = [
     "TSFMPC",
+    "TURTLEBOT3_BURGER",
+    "ActuatorLimits",
     "Controller",
     "FuzzyCompensator",
     "Kanayama",
@@ -48,6 +52,7 @@ __all__ = [
     "Reference",
     "ReferenceSample",
     "ReferenceTrajectory",
+    "SampledTaylorMPC",
     "SimulationResult",
     "Status",
     "TaylorMPC",
@@ -63,6 +68,7 @@ __all__ = [
     "limacon",
     "line",
     "lqr_gain",
+    "max_stable_period",
     "rk4_step",
     "rmse",
     "simulate",

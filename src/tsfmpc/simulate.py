@@ -32,6 +32,7 @@ from ._validation import (
     check_positive,
     check_positive_int,
 )
+from .limits import ActuatorLimits
 from .models import POSE, tracking_error
 from .trajectories import ReferenceSample
 
@@ -51,6 +52,11 @@ Dynamics = Callable[[float, FloatArray, FloatArray], FloatArray]
 #: zero crossings of omega_ref, as on the figure-eight, are not straights).
 LATERAL_TOLERANCE = 1e-3
 LATERAL_WARN_DURATION = 0.1
+
+
+#: `simulate` warns when actuator limits changed more than this fraction of the
+#: commands.
+SATURATION_WARN = 0.25
 
 
 class Status(str, enum.Enum):
@@ -242,6 +248,11 @@ class SimulationResult:
         )
 
     @property
+    def saturated_fraction(self) -> float:
+        """Fraction of (robot, control sample) commands an actuator limit changed."""
+        return float(self.metadata.get("saturated_fraction", 0.0))
+
+    @property
     def reference(self) -> ReferenceSample:
         """The recorded reference as one :class:`ReferenceSample` over time."""
         return ReferenceSample._unchecked(
@@ -296,6 +307,7 @@ def simulate(
     measurement_noise: npt.ArrayLike = 0.0,
     plant: PlantMismatch | None = None,
     measurement_delay: int = 0,
+    limits: ActuatorLimits | None = None,
     rng: np.random.Generator | int | None = None,
     record_every: int = 1,
     divergence_bound: float = 1e3,
@@ -335,6 +347,10 @@ def simulate(
         samples earlier (the first measurement until there is one that old),
         with the reference of the current sample. A one-sample delay halves
         the heading loop's stable ``Ts/h`` (RELIABILITY T3).
+    limits : ActuatorLimits, optional
+        Bounds applied to every command before the plant; ``u`` records the
+        limited command and ``saturated_fraction`` how often a bound acted
+        (a ``UserWarning`` above 25 %). The first command is not rate-limited.
     rng : numpy.random.Generator or int, optional
         Source of the noise (a seed or a generator). Required when noise is on.
     record_every : int, optional
@@ -404,6 +420,8 @@ def simulate(
     elif not isinstance(plant, PlantMismatch):
         raise TypeError(f"`plant` must be a PlantMismatch, got {plant!r}")
     bound = check_positive(divergence_bound, "divergence_bound")
+    if limits is not None and not isinstance(limits, ActuatorLimits):
+        raise TypeError(f"`limits` must be an ActuatorLimits, got {limits!r}")
     delay = (
         int(measurement_delay)
         if isinstance(measurement_delay, (int, np.integer))
@@ -443,6 +461,7 @@ def simulate(
         generator,
         bound,
         delay,
+        limits,
     )
     n_done, failure = run.loop()
     if failure and not ignore_errors:
@@ -462,6 +481,8 @@ def simulate(
         "measurement_noise": sigma.tolist(),
         "plant": asdict(plant),
         "measurement_delay": delay,
+        "limits": None if limits is None else asdict(limits),
+        "saturated_fraction": run.saturated / max(run.commands, 1),
         "seed": None if seed is None else int(seed),
         "record_every": every,
         "divergence_bound": bound,
@@ -482,6 +503,13 @@ def simulate(
         message=failure or f"completed {n_steps} steps",
         metadata=metadata,
     )
+    if metadata["saturated_fraction"] > SATURATION_WARN:
+        warnings.warn(
+            f"actuator limits acted on {metadata['saturated_fraction']:.0%} of the "
+            "commands: the law's convergence argument does not hold while saturated",
+            UserWarning,
+            stacklevel=2,
+        )
     if not getattr(controller, "controls_lateral_on_straights", True):
         _warn_straight_segments(
             result, float(getattr(controller, "omega_deadband", 0.0))
@@ -507,6 +535,7 @@ class _Run:
         rng: np.random.Generator | None,
         bound: float,
         delay: int = 0,
+        limits: ActuatorLimits | None = None,
     ) -> None:
         self.controller, self.ref, self.ref_seen, self.q0 = (
             controller,
@@ -521,7 +550,8 @@ class _Run:
             rng,
             bound,
         )
-        self.delay = delay
+        self.delay, self.limits = delay, limits
+        self.saturated = self.commands = 0  # robot-samples limited / commanded
         batch = q0.shape[:-1]
         n_rec = n_steps // every
         self.q = np.empty((n_rec + 1, *batch, 3))
@@ -549,6 +579,7 @@ class _Run:
         u: FloatArray = np.zeros(2)
         q_seen: Any = None
         history: collections.deque[Any] = collections.deque(maxlen=self.delay + 1)
+        limited_before: FloatArray | None = None
         for k in range(self.n_steps):
             if k % self.hold == 0:
                 x_r, y_r = ref_q[k, 0], ref_q[k, 1]
@@ -588,6 +619,12 @@ class _Run:
                         f"simulation diverged at t={t_ref[k]:.6g} s: the "
                         f"controller returned a non-finite input"
                     )
+                if self.limits is not None:
+                    u, hit = self.limits.apply(u, limited_before, self.hold * dt)
+                    limited_before = u
+                    self.saturated += int(np.count_nonzero(hit))
+                    self.commands += int(np.size(hit))
+                    v, w = u.tolist() if single else (u[:, 0], u[:, 1])
                 p = self.plant
                 v_applied = p.k_v * v + p.v_per_omega * w
                 w_applied = p.k_omega * w + p.omega_per_v * v
