@@ -196,6 +196,26 @@ def test_deadband_and_sign_at_zero(rng):
     )
 
 
+def test_smooth_sign_removes_the_jump_and_matches_sgn_away_from_zero():
+    """sign_smoothing = eps: s = tanh(omega_ref / eps), continuous in omega_ref."""
+    ey, h, eps = 0.1, 0.2, 0.05
+    e = [0.0, ey, 0.0]
+    w = np.linspace(-1e-6, 1e-6, 101)
+    v = tsmpc_input(np.tile(e, (101, 1)), 0.5, w, h=h, sign_smoothing=eps)[:, 0]
+    # dv/dw = -(ey / h) / eps + ey at 0 (the second from (e_y + s e_x) omega):
+    # a 2e-6 sweep moves v by 2e-5, where sgn jumps by 2 ey / h = 1.0
+    assert np.ptp(v) == pytest.approx(2e-6 * (ey / (h * eps) - ey), rel=1e-6)
+    far = tsmpc_input(e, 0.5, 0.5, h=h, sign_smoothing=1e-3)
+    np.testing.assert_allclose(far, tsmpc_input(e, 0.5, 0.5, h=h), atol=1e-12)
+    ctrl = TaylorMPC(h=h, sign_smoothing=eps)
+    ref = figure_eight()(0.0)  # omega_ref = 0 exactly at the start
+    np.testing.assert_allclose(
+        ctrl(0.0, ref.q, ref), tsmpc_input([0, 0, 0], ref.v, ref.omega, h=h)
+    )
+    with pytest.raises(ValueError, match="sign_smoothing"):
+        TaylorMPC(h=h, sign_smoothing=-1.0)
+
+
 def test_controller_is_stateless_and_recovers_after_error():
     ctrl = TaylorMPC(h=0.1)
     ref = figure_eight()(0.5)

@@ -24,7 +24,7 @@ class Ops(NamedTuple):
     cos: Callable[[Any], Any]
     sin: Callable[[Any], Any]
     wrap: Callable[[Any], Any]
-    sign: Callable[[Any, float, float], Any]
+    sign: Callable[..., Any]
 
 
 def _wrap_scalar(a: float) -> float:
@@ -44,16 +44,19 @@ def _wrap_array(a: Any) -> Any:
     return np.where(outside, np.pi - np.mod(np.pi - a, 2.0 * np.pi), a)
 
 
-def _sign_scalar(w: float, deadband: float, at_zero: float) -> float:
+def _sign_scalar(
+    w: float, deadband: float, at_zero: float, smoothing: float = 0.0
+) -> float:
     if w > deadband:
-        return 1.0
+        return math.tanh(w / smoothing) if smoothing else 1.0
     if w < -deadband:
-        return -1.0
+        return math.tanh(w / smoothing) if smoothing else -1.0
     return at_zero
 
 
-def _sign_array(w: Any, deadband: float, at_zero: float) -> Any:
-    return np.where(np.abs(w) > deadband, np.sign(w), at_zero)
+def _sign_array(w: Any, deadband: float, at_zero: float, smoothing: float = 0.0) -> Any:
+    s = np.tanh(w / smoothing) if smoothing else np.sign(w)
+    return np.where(np.abs(w) > deadband, s, at_zero)
 
 
 SCALAR = Ops(math.cos, math.sin, _wrap_scalar, _sign_scalar)

@@ -48,6 +48,7 @@ def tsmpc_input(
     h: float,
     sign_at_zero: float = 0.0,
     omega_deadband: float = 0.0,
+    sign_smoothing: float = 0.0,
 ) -> FloatArray:
     """Return the Taylor-series MPC input for a tracking error, Eqs. (18)-(19).
 
@@ -74,6 +75,10 @@ def tsmpc_input(
         Turn rates with ``|omega_ref| <= omega_deadband`` (rad/s) count as zero.
         A small deadband (e.g. 1e-9) stops ``sgn`` chattering when
         ``omega_ref`` is zero only up to round-off.
+    sign_smoothing : float, optional
+        With ``eps > 0``, ``s = tanh(omega_ref / eps)`` instead of ``sgn``: no
+        jump of ``v`` where ``omega_ref`` changes sign (an extension, not the
+        paper's; ``y' = -y/h`` then holds up to the term ``-s' e_y``).
 
     Returns
     -------
@@ -102,13 +107,14 @@ def tsmpc_input(
     v_ref = as_finite_array(v_ref, "v_ref")
     omega_ref = as_finite_array(omega_ref, "omega_ref")
     h, s0, db = _check_law_options(h, sign_at_zero, omega_deadband)
+    eps = _check_smoothing(sign_smoothing)
     if e.ndim == 1 and v_ref.ndim == 0 and omega_ref.ndim == 0:
         # One state: floats through math, ~10x faster than numpy on 0-d arrays.
         ex, ey, eth = e.tolist()
         w_ref = float(omega_ref)
-        s = SCALAR.sign(w_ref, db, s0)
+        s = SCALAR.sign(w_ref, db, s0, eps)
         return np.array(_tsmpc_input(ex, ey, eth, float(v_ref), w_ref, s, h, SCALAR))
-    s = ARRAY.sign(omega_ref, db, s0)
+    s = ARRAY.sign(omega_ref, db, s0, eps)
     u = _tsmpc_input(*_split(e), v_ref, omega_ref, s, h, ARRAY)
     return np.stack(np.broadcast_arrays(*u), -1)
 
@@ -162,6 +168,8 @@ class TaylorMPC:
         ``sgn(0)``, see :func:`tsmpc_input`.
     omega_deadband : float, optional
         Deadband on ``omega_ref`` for ``sgn``, see :func:`tsmpc_input`.
+    sign_smoothing : float, optional
+        ``s = tanh(omega_ref / eps)`` with ``eps > 0``, see :func:`tsmpc_input`.
 
     Examples
     --------
@@ -175,6 +183,7 @@ class TaylorMPC:
     h: float
     sign_at_zero: float = 0.0
     omega_deadband: float = 0.0
+    sign_smoothing: float = 0.0
 
     #: The paper's law leaves ``e_y`` uncontrolled where ``omega_ref = 0``;
     #: :func:`~tsfmpc.simulate.simulate` warns when that happens.
@@ -185,6 +194,9 @@ class TaylorMPC:
         object.__setattr__(self, "h", h)
         object.__setattr__(self, "sign_at_zero", s0)
         object.__setattr__(self, "omega_deadband", db)
+        object.__setattr__(
+            self, "sign_smoothing", _check_smoothing(self.sign_smoothing)
+        )
 
     def max_stable_period(self, omega_ref_max: float) -> float:
         """Return the largest stable control period (s) for this ``|omega_r|``.
@@ -235,7 +247,9 @@ class TaylorMPC:
             x_r, y_r, th_r = ref.q.tolist()
             ex, ey, eth = _tracking_error(x, y, th, x_r, y_r, th_r, SCALAR)
             w_ref = float(ref.omega)
-            s = SCALAR.sign(w_ref, self.omega_deadband, self.sign_at_zero)
+            s = SCALAR.sign(
+                w_ref, self.omega_deadband, self.sign_at_zero, self.sign_smoothing
+            )
             v_ref = float(ref.v)
             phi = (
                 (0.0, 0.0)
@@ -245,12 +259,21 @@ class TaylorMPC:
             u = _tsmpc_input(ex, ey, eth, v_ref, w_ref, s, self.h, SCALAR, *phi)
             return np.array(u)
         ex, ey, eth = _tracking_error(*_split(q), *_split(ref.q), ARRAY)
-        s = ARRAY.sign(ref.omega, self.omega_deadband, self.sign_at_zero)
+        s = ARRAY.sign(
+            ref.omega, self.omega_deadband, self.sign_at_zero, self.sign_smoothing
+        )
         phi = (
             (0.0, 0.0) if compensation is None else compensation(ex, ey, eth, s, ref.v)
         )
         u = _tsmpc_input(ex, ey, eth, ref.v, ref.omega, s, self.h, ARRAY, *phi)
         return np.stack(np.broadcast_arrays(*u), -1)
+
+
+def _check_smoothing(sign_smoothing: Any) -> float:
+    eps = check_finite_float(sign_smoothing, "sign_smoothing")
+    if eps < 0.0:
+        raise ValueError(f"`sign_smoothing` must be >= 0, got {eps}")
+    return eps
 
 
 def _check_law_options(
