@@ -270,6 +270,7 @@ def test_save_and_load_round_trip(tmp_path):
         "h": 0.1,
         "sign_at_zero": 0.0,
         "omega_deadband": 0.0,
+        "sign_smoothing": 0.0,
     }
     assert back.status == res.status
 
