@@ -84,6 +84,27 @@ checks.append(
     )
 )
 
+# Look-ahead output (tsfmpc.lookahead): P = p + b (cos th, sin th) and its
+# reference; y = P_r - P in the world frame with the law
+# (v, b w) = R(th)^T (P_r' + y / h) gives y' + y/h = 0 for any b != 0.
+px, py, th, thr, vr_, b = sp.symbols("p_x p_y theta theta_r v_r b", real=True)
+xr_, yr_ = sp.symbols("x_r y_r", real=True)
+c_, s_ = sp.cos(th), sp.sin(th)
+ya = sp.Matrix(
+    [xr_ + b * sp.cos(thr) - px - b * c_, yr_ + b * sp.sin(thr) - py - b * s_]
+)
+dPr = sp.Matrix(
+    [vr_ * sp.cos(thr) - b * wr * sp.sin(thr), vr_ * sp.sin(thr) + b * wr * sp.cos(thr)]
+)
+target = dPr + ya / h
+v_la = c_ * target[0] + s_ * target[1]
+w_la = (c_ * target[1] - s_ * target[0]) / b
+dP = sp.Matrix([v_la * c_ - b * w_la * s_, v_la * s_ + b * w_la * c_])
+for i, name in enumerate(("x", "y")):
+    checks.append(
+        (f"look-ahead: y_{name}' + y_{name}/h = 0", (dPr - dP)[i] + ya[i] / h)
+    )
+
 failed = 0
 for name, expr in checks:
     ok = sp.simplify(sp.expand(expr)) == 0

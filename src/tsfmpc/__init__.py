@@ -17,6 +17,7 @@ from .angles import wrap_angle
 from .baselines import Kanayama, LQRTracker, lqr_gain
 from .compensator import TSFMPC, FuzzyCompensator
 from .limits import TURTLEBOT3_BURGER, ActuatorLimits
+from .lookahead import LookaheadTaylorMPC
 from .metrics import Metrics, control_energy, iae, ise, rmse, summarize, time_to_tube
 from .models import (
     error_dynamics,
@@ -47,6 +48,7 @@ __all__ = [
     "FuzzyCompensator",
     "Kanayama",
     "LQRTracker",
+    "LookaheadTaylorMPC",
     "Metrics",
     "PlantMismatch",
     "Reference",

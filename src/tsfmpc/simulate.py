@@ -778,7 +778,7 @@ def _warn_sampling_bound(
         warnings.warn(
             f"control_period = {period:g} s exceeds the largest stable period "
             f"{bound:.4g} s of this controller for max |omega_r| = {omega_max:.3g} "
-            "rad/s (linearized sampled loop, docs/sampling.md): expect divergence",
+            "rad/s (linearized sampled loop, docs/real_robot.md): expect divergence",
             UserWarning,
             stacklevel=3,
         )

@@ -1,0 +1,176 @@
+"""The real-robot extensions, measured: sampled control, straight lines, limits.
+
+Run: ``python benchmarks/bench_real_robot.py [OUTDIR]`` (about a minute). Prints
+the tables quoted in ``docs/real_robot.md``; with OUTDIR, saves its figures.
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+import tsfmpc as T
+from tsfmpc.lookahead import LookaheadTaylorMPC
+
+Q0_M1 = (0.0, 2.0, np.pi / 4)
+Q0_M2 = (-20.0, -5.0, np.pi / 3)
+
+
+def steady_rmse(ctrl, ref, q0, t_final, t_start, period, **kwargs) -> float:
+    dt = min(period, 1e-3)
+    res = T.simulate(
+        ctrl,
+        ref,
+        q0,
+        t_final=t_final,
+        dt=dt,
+        control_period=period,
+        record_every=round(period / dt),
+        **kwargs,
+    )
+    return float(T.summarize(res, t_start=t_start).rmse_position)
+
+
+def sampled_accuracy() -> dict[str, list[float]]:
+    print("## Maneuver 1, h = 0.1 s, steady-state RMSE [m] against the control rate")
+    print("| rate [Hz] | TaylorMPC | SampledTaylorMPC | ratio |")
+    print("|---|---|---|---|")
+    rates = [1000, 200, 100, 50, 20]
+    out: dict[str, list[float]] = {"rate": rates, "plain": [], "mid": []}
+    for rate in rates:
+        period = 1.0 / rate
+        plain = steady_rmse(
+            T.TaylorMPC(h=0.1), T.figure_eight(), Q0_M1, 20.0, 10.0, period
+        )
+        mid = steady_rmse(
+            T.SampledTaylorMPC(h=0.1, period=period),
+            T.figure_eight(),
+            Q0_M1,
+            20.0,
+            10.0,
+            period,
+        )
+        out["plain"].append(plain)
+        out["mid"].append(mid)
+        print(f"| {rate} | {plain:.3g} | {mid:.3g} | {plain / mid:.1f} |")
+    return out
+
+
+def stability_bounds() -> dict[str, list[float]]:
+    print("\n## Largest stable Ts/h against |omega_r| h (linearized sampled loop)")
+    print("| \\|omega_r\\| h | TaylorMPC | SampledTaylorMPC |")
+    print("|---|---|---|")
+    grid = [0.0, 0.01, 0.05, 0.1, 0.25, 0.5, 1.0, 2.0]
+    out: dict[str, list[float]] = {"omega_h": grid, "plain": [], "mid": []}
+    for wh in grid:
+        plain, mid = T.max_stable_period(wh), T.max_stable_period(wh, "midpoint")
+        out["plain"].append(plain)
+        out["mid"].append(mid)
+        print(f"| {wh} | {plain:.3f} | {mid:.3f} |")
+    return out
+
+
+def straight_line() -> dict[str, T.SimulationResult]:
+    print("\n## 1 m lateral offset on a straight line (1 m/s), |e_y| after 10 s [m]")
+    print("| controller | \\|e_y(10 s)\\| |")
+    print("|---|---|")
+    ref = T.line(speed=1.0)
+    q0 = ref(0.0).q + [0.0, 1.0, 0.0]
+    results = {}
+    for name, ctrl in (
+        ("TaylorMPC (paper)", T.TaylorMPC(h=0.2)),
+        ("LookaheadTaylorMPC b = 0.2 m", LookaheadTaylorMPC(h=0.2, lookahead=0.2)),
+        ("Kanayama", T.Kanayama()),
+    ):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # the paper's law warns
+            res = T.simulate(ctrl, ref, q0, t_final=10.0, dt=1e-3, record_every=10)
+        results[name] = res
+        print(f"| {name} | {abs(res.e[-1, 1]):.3g} |")
+    return results
+
+
+def lookahead_on_the_maneuvers() -> None:
+    print("\n## The look-ahead output against the paper's law on its maneuvers")
+    print("(h = 0.1 s, 1 kHz, pose noise 1e-3, seed 2022; steady-state RMSE [m])")
+    print("| maneuver | TaylorMPC | LookaheadTaylorMPC b = 0.2 m |")
+    print("|---|---|---|")
+    for name, ref, q0, t_final, t_start in (
+        ("maneuver1", T.figure_eight(), Q0_M1, 20.0, 10.0),
+        ("maneuver2", T.limacon(), Q0_M2, 80.0, 50.0),
+    ):
+        row = [
+            steady_rmse(
+                ctrl, ref, q0, t_final, t_start, 1e-3, measurement_noise=1e-3, rng=2022
+            )
+            for ctrl in (T.TaylorMPC(h=0.1), LookaheadTaylorMPC(h=0.1, lookahead=0.2))
+        ]
+        print(f"| {name} | {row[0]:.3g} | {row[1]:.3g} |")
+
+
+def figures(out: Path, accuracy, bounds, lines) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_a, ax_b) = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+    periods = 1.0 / np.array(accuracy["rate"])
+    ax_a.loglog(periods, accuracy["plain"], "o-", label="TaylorMPC (paper)")
+    ax_a.loglog(periods, accuracy["mid"], "s-", label="SampledTaylorMPC")
+    ax_a.loglog(
+        periods,
+        accuracy["plain"][0] * periods / periods[0],
+        "k:",
+        lw=0.8,
+        label="slope 1",
+    )
+    ax_a.loglog(
+        periods,
+        accuracy["mid"][0] * (periods / periods[0]) ** 2,
+        "k--",
+        lw=0.8,
+        label="slope 2",
+    )
+    ax_a.set_xlabel("control period Ts [s]")
+    ax_a.set_ylabel("steady-state position RMSE [m]")
+    ax_a.set_title("maneuver 1, h = 0.1 s")
+    ax_b.plot(bounds["omega_h"], bounds["plain"], "o-", label="TaylorMPC (paper)")
+    ax_b.plot(bounds["omega_h"], bounds["mid"], "s-", label="SampledTaylorMPC")
+    ax_b.axhline(2.0, color="k", lw=0.6, ls=":")
+    ax_b.axhline(1.0, color="k", lw=0.6, ls="--")
+    ax_b.set_xlabel(r"$|\omega_r| h$")
+    ax_b.set_ylabel("largest stable Ts / h")
+    ax_b.set_title("linearized sampled loop (circle)")
+    for ax in (ax_a, ax_b):
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+    fig.savefig(out / "sampled_control.png", dpi=110)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(7, 3.5), layout="constrained")
+    for name, res in lines.items():
+        ax.plot(res.t, res.e[:, 1], label=name)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("$e_y$ [m]")
+    ax.set_title("1 m lateral offset on a straight line at 1 m/s")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.savefig(out / "straight_line.png", dpi=110)
+    plt.close(fig)
+
+
+def main(out: Path | None = None) -> None:
+    accuracy = sampled_accuracy()
+    bounds = stability_bounds()
+    lines = straight_line()
+    lookahead_on_the_maneuvers()
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        figures(out, accuracy, bounds, lines)
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else None)
