@@ -1,6 +1,7 @@
-"""The real-robot extensions, measured: sampled control, straight lines, limits.
+"""The real-robot extensions, measured: sampled control, straight lines, sign
+switches, wheel mismatch and delay.
 
-Run: ``python benchmarks/bench_real_robot.py [OUTDIR]`` (about a minute). Prints
+Run: ``python benchmarks/bench_real_robot.py [OUTDIR]`` (about 10 s). Prints
 the tables quoted in ``docs/real_robot.md``; with OUTDIR, saves its figures.
 """
 
@@ -111,7 +112,89 @@ def lookahead_on_the_maneuvers() -> None:
         print(f"| {name} | {row[0]:.3g} | {row[1]:.3g} |")
 
 
-def figures(out: Path, accuracy, bounds, lines) -> None:
+def sign_switches() -> dict[str, np.ndarray]:
+    """v through a flip of sgn(omega_r) and under round-off omega_r, per option."""
+    print("\n## Sign switches (e_y = 0.1 m, h = 0.2 s, v_r = 0.5 m/s)")
+    print(
+        "| option | v jump across omega_r = +-1e-9 [m/s] | ptp(v), round-off omega_r [m/s] |"
+    )
+    print("|---|---|---|")
+    e = np.array([0.0, 0.1, 0.0])
+    sweep = np.linspace(-0.05, 0.05, 401)
+    noise = np.random.default_rng(0).choice([-1.0, 1.0], 200) * 1e-15
+    curves = {"omega": sweep}
+    for name, opts in (
+        ("sgn (paper)", {}),
+        ("omega_deadband = 1e-9", {"omega_deadband": 1e-9}),
+        ("sign_smoothing = 0.01", {"sign_smoothing": 0.01}),
+    ):
+        jump = (
+            T.tsmpc_input(e, 0.5, 1e-9, h=0.2, **opts)[0]
+            - T.tsmpc_input(e, 0.5, -1e-9, h=0.2, **opts)[0]
+        )
+        chatter = np.ptp(T.tsmpc_input(e, 0.5, noise, h=0.2, **opts)[:, 0])
+        curves[name] = T.tsmpc_input(e, 0.5, sweep, h=0.2, **opts)[:, 0]
+        print(f"| {name} | {jump:.3g} | {chatter:.3g} |")
+    return curves
+
+
+def mismatch_and_delay() -> dict[str, T.SimulationResult]:
+    """Unequal wheels (+-1 %) on a line and a circle; heading loop with delay."""
+    print(
+        "\n## Unequal wheel radii (+-1 %, h = 0.5 s, 0.5 m/s): e_y at 30 s and 60 s [m]"
+    )
+    print("| reference | e_y(30 s) | e_y(60 s) |")
+    print("|---|---|---|")
+    plant = T.PlantMismatch.from_wheels(
+        0.0495, 0.0505, 0.3, nominal_radius=0.05, nominal_track=0.3
+    )
+    runs = {}
+    for name, ref in (
+        ("line", T.line(speed=0.5)),
+        ("circle", T.circle(radius=1.0, speed=0.5)),
+    ):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # the straight-line warning
+            res = T.simulate(
+                T.TaylorMPC(h=0.5),
+                ref,
+                ref(0.0).q,
+                t_final=60.0,
+                dt=1e-2,
+                plant=plant,
+                record_every=10,
+            )
+        runs[f"wheels, {name}"] = res
+        k30, k60 = np.searchsorted(res.t, [30.0, 60.0])
+        print(f"| {name} | {res.e[k30, 1]:.4g} | {res.e[k60, 1]:.4g} |")
+    print(
+        "\n## One-sample measurement delay: |e_theta| after 100 samples (start 0.1 rad)"
+    )
+    print("| Ts / h | d = 0 | d = 1 |")
+    print("|---|---|---|")
+    ref = T.line(speed=1.0)
+    for ratio in (0.95, 1.05):
+        row = []
+        for delay in (0, 1):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                res = T.simulate(
+                    T.TaylorMPC(h=0.2),
+                    ref,
+                    ref(0.0).q + [0, 0, 0.1],
+                    t_final=100 * ratio * 0.2,
+                    dt=ratio * 0.2,
+                    measurement_delay=delay,
+                    divergence_bound=1e6,
+                    ignore_errors=True,
+                )
+            runs[f"delay {delay}, Ts/h = {ratio}"] = res
+            row.append(abs(res.e[-1, 2]))
+        print(f"| {ratio} | {row[0]:.3g} | {row[1]:.3g} |")
+    return runs
+
+
+def figures(out: Path, accuracy, bounds, lines, signs, mismatch) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -160,6 +243,36 @@ def figures(out: Path, accuracy, bounds, lines) -> None:
     ax.legend()
     fig.savefig(out / "straight_line.png", dpi=110)
     plt.close(fig)
+    fig, ax = plt.subplots(figsize=(7, 3.5), layout="constrained")
+    for name, v in signs.items():
+        if name != "omega":
+            ax.plot(signs["omega"], v, label=name)
+    ax.set_xlabel(r"$\omega_r$ [rad/s]")
+    ax.set_ylabel("v [m/s]")
+    ax.set_title(r"the law's $v$ through a sign switch ($e_y$ = 0.1 m, h = 0.2 s)")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.savefig(out / "sign_switches.png", dpi=110)
+    plt.close(fig)
+    fig, (ax_w, ax_d) = plt.subplots(1, 2, figsize=(11, 3.8), layout="constrained")
+    for name, res in mismatch.items():
+        if name.startswith("wheels"):
+            ax_w.plot(res.t, res.e[:, 1], label=name)
+        else:
+            samples = np.arange(len(res.t))
+            ax_d.semilogy(samples, np.abs(res.e[:, 2]) + 1e-16, label=name)
+    ax_w.set_xlabel("t [s]")
+    ax_w.set_ylabel("$e_y$ [m]")
+    ax_w.set_title("wheel radii +-1 %: drift on a line, offset on a circle")
+    ax_d.set_xlabel("control sample")
+    ax_d.set_ylabel(r"$|e_\theta|$ [rad]")
+    ax_d.set_title("heading loop with a measurement delay of d samples")
+    ax_d.set_ylim(1e-8, 10.0)  # d = 0 reaches round-off within 15 samples
+    for ax in (ax_w, ax_d):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.savefig(out / "mismatch_delay.png", dpi=110)
+    plt.close(fig)
 
 
 def main(out: Path | None = None) -> None:
@@ -167,9 +280,11 @@ def main(out: Path | None = None) -> None:
     bounds = stability_bounds()
     lines = straight_line()
     lookahead_on_the_maneuvers()
+    signs = sign_switches()
+    mismatch = mismatch_and_delay()
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        figures(out, accuracy, bounds, lines)
+        figures(out, accuracy, bounds, lines, signs, mismatch)
 
 
 if __name__ == "__main__":
