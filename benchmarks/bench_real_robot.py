@@ -1,5 +1,6 @@
-"""The real-robot extensions, measured: sampled control, straight lines, sign
-switches, wheel mismatch and delay.
+"""The real-robot extensions, measured.
+
+Sampled control, straight lines, sign switches, wheel mismatch and delay.
 
 Run: ``python benchmarks/bench_real_robot.py [OUTDIR]`` (about 10 s). Prints
 the tables quoted in ``docs/real_robot.md``; with OUTDIR, saves its figures.
@@ -113,7 +114,7 @@ def lookahead_on_the_maneuvers() -> None:
 
 
 def sign_switches() -> dict[str, np.ndarray]:
-    """v through a flip of sgn(omega_r) and under round-off omega_r, per option."""
+    """Measure v through a flip of sgn(omega_r) and under round-off, per option."""
     print("\n## Sign switches (e_y = 0.1 m, h = 0.2 s, v_r = 0.5 m/s)")
     print(
         "| option | v jump across omega_r = +-1e-9 [m/s] | ptp(v), round-off omega_r [m/s] |"
@@ -139,7 +140,7 @@ def sign_switches() -> dict[str, np.ndarray]:
 
 
 def mismatch_and_delay() -> dict[str, T.SimulationResult]:
-    """Unequal wheels (+-1 %) on a line and a circle; heading loop with delay."""
+    """Run unequal wheels (+-1 %) on a line and a circle; the loop with delay."""
     print(
         "\n## Unequal wheel radii (+-1 %, h = 0.5 s, 0.5 m/s): e_y at 30 s and 60 s [m]"
     )
