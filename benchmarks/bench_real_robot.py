@@ -117,7 +117,8 @@ def sign_switches() -> dict[str, np.ndarray]:
     """Measure v through a flip of sgn(omega_r) and under round-off, per option."""
     print("\n## Sign switches (e_y = 0.1 m, h = 0.2 s, v_r = 0.5 m/s)")
     print(
-        "| option | v jump across omega_r = +-1e-9 [m/s] | ptp(v), round-off omega_r [m/s] |"
+        "| option | v jump across omega_r = +-1e-9 [m/s] "
+        "| ptp(v), round-off omega_r [m/s] |"
     )
     print("|---|---|---|")
     e = np.array([0.0, 0.1, 0.0])
