@@ -51,6 +51,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     rep.add_argument(
         "--dt", type=float, default=1e-3, help="control and integration step [s]"
     )
+    study = sub.add_parser(
+        "study", help="run a robustness study (saves its table and figure)"
+    )
+    study.add_argument("name", choices=("basin",), help="R1: convergence basin")
+    study.add_argument("--out", type=Path, default=Path("tsfmpc-studies"))
+    study.add_argument("--n", type=int, default=1000, help="robots per case")
+    study.add_argument("--seed", type=int, default=2022)
+    study.add_argument("--quick", action="store_true", help="short runs (smoke test)")
+    study.add_argument(
+        "--workers", type=int, default=0, help="processes (0: in this process)"
+    )
+    study.add_argument("--quiet", action="store_true", help="no progress on stderr")
     sim = sub.add_parser("simulate", help="simulate one reference and print metrics")
     sim.add_argument(
         "--reference",
@@ -85,6 +97,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "reproduce":
             return _reproduce(args)
+        if args.command == "study":
+            return _study(args)
         return _simulate(args)
     except (ValueError, TypeError) as exc:
         print(f"tsfmpc: error: {exc}", file=sys.stderr)
@@ -107,6 +121,37 @@ def _reproduce(args: argparse.Namespace) -> int:
             f"RMSE {row['rmse_position_m']:.4g} m"
         )
     print(f"wrote {args.out / 'summary.md'}")
+    return 0
+
+
+def _study(args: argparse.Namespace) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from .studies import STUDIES
+
+    def progress(message: str) -> None:
+        if not args.quiet:
+            print(f"[tsfmpc] {message}", file=sys.stderr, flush=True)
+
+    if args.workers < 0:
+        raise ValueError(f"`--workers` must be >= 0, got {args.workers}")
+    run = STUDIES[args.name]
+    kwargs = {"n": args.n, "seed": args.seed, "quick": args.quick, "progress": progress}
+    if args.workers:
+        with ProcessPoolExecutor(args.workers) as pool:
+            table = run(args.out, executor=pool, **kwargs)
+    else:
+        table = run(args.out, **kwargs)
+    for row in table.summary(
+        "tail_max_error", by=("reference", "controller", "saturation")
+    ):
+        print(
+            f"{row['reference']:20s} {row['controller']:10s} {row['saturation']:16s} "
+            f"converged {row['converged']:6.1%} "
+            f"[{row['converged_low']:.3f}, {row['converged_high']:.3f}]  "
+            f"e_x, e_theta only {row['converged_x_theta']:6.1%}"
+        )
+    print(f"wrote {args.out / (args.name + '.csv')} and .png")
     return 0
 
 

@@ -140,6 +140,20 @@ class ReferenceTrajectory:
     params: dict[str, Any] = field(default_factory=dict)
     t_max: float | None = None
 
+    def __reduce__(self) -> Any:
+        """Pickle a built-in reference by its builder and parameters.
+
+        The analytic curves are closures, which pickle cannot carry; the
+        built-ins (figure-eight, limacon, circle, line) are rebuilt from their
+        name and `params` instead, so that they reach process pools.
+        """
+        if self.name in _BUILDERS:
+            return (_rebuild, (self.name, dict(self.params)))
+        raise TypeError(
+            f"reference {self.name!r} cannot be pickled: only the built-in "
+            f"{sorted(_BUILDERS)} can (build it inside the worker instead)"
+        )
+
     def __call__(self, t: npt.ArrayLike, /) -> ReferenceSample:
         """Evaluate the reference at time(s) `t`.
 
@@ -534,3 +548,15 @@ def from_waypoints(
         params={"points": pts.tolist(), "speed": v, "bc_type": bc_type},
         t_max=float(times[-1]),
     )
+
+
+_BUILDERS: dict[str, Callable[..., ReferenceTrajectory]] = {
+    "figure_eight": figure_eight,
+    "limacon": limacon,
+    "circle": circle,
+    "line": line,
+}
+
+
+def _rebuild(name: str, params: dict[str, Any]) -> ReferenceTrajectory:
+    return _BUILDERS[name](**params)

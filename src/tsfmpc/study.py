@@ -1,0 +1,450 @@
+"""Monte Carlo studies over many robots at once, with tidy results.
+
+:func:`monte_carlo` runs one controller on one reference from many initial
+errors: the robots are split into chunks, each chunk is one batched
+:func:`~tsfmpc.simulate.simulate` call (not a Python loop over robots), and the
+chunks run in process or through any :class:`concurrent.futures.Executor` the
+caller passes (a process pool, a ``dask.distributed`` client's executor, Ray's).
+Every chunk draws its noise from its own child of one ``SeedSequence``, so the
+same seed gives the same table whatever the executor. The result is a
+:class:`StudyTable`: one row per robot, a column per parameter and metric,
+saved as CSV and loaded again.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ._typing import Controller, FloatArray, Reference
+from ._validation import as_components, check_positive, check_positive_int
+from .limits import ActuatorLimits
+from .simulate import PlantMismatch, simulate
+
+__all__ = [
+    "StudyTable",
+    "monte_carlo",
+    "poses_from_errors",
+    "random_initial_errors",
+    "wilson_interval",
+]
+
+
+def wilson_interval(
+    successes: int, trials: int, z: float = 1.959964
+) -> tuple[float, float]:
+    """Return the Wilson score interval of a binomial proportion (95 % default).
+
+    Parameters
+    ----------
+    successes, trials : int
+        Counts, ``0 <= successes <= trials``, ``trials >= 1``.
+    z : float, optional
+        Normal quantile of the confidence level.
+
+    Returns
+    -------
+    tuple of float
+        ``(low, high)`` in [0, 1].
+
+    Examples
+    --------
+    >>> [round(v, 4) for v in wilson_interval(8, 10)]
+    [0.4902, 0.9433]
+    """
+    n = check_positive_int(trials, "trials")
+    k = int(successes)
+    if not 0 <= k <= n:
+        raise ValueError(f"`successes` must be in [0, {n}], got {successes}")
+    p = k / n
+    denominator = 1.0 + z * z / n
+    center = (p + z * z / (2 * n)) / denominator
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denominator
+    return max(0.0, center - half), min(1.0, center + half)
+
+
+def random_initial_errors(
+    n: int,
+    rng: np.random.Generator | int,
+    bounds: tuple[float, float, float] = (1.0, 1.0, math.pi),
+) -> FloatArray:
+    """Return `n` uniform initial errors (RELIABILITY R1's protocol).
+
+    ``|e_x| <= b_x``, ``|e_y| <= b_y`` and ``|e_theta| <= b_theta``.
+
+    Parameters
+    ----------
+    n : int
+        Number of robots.
+    rng : numpy.random.Generator or int
+        The source (or a seed).
+    bounds : tuple of float, optional
+        ``(b_x, b_y, b_theta)`` in m, m, rad.
+
+    Returns
+    -------
+    ndarray, shape (n, 3)
+        Robot-frame errors ``(e_x, e_y, e_theta)``.
+    """
+    n = check_positive_int(n, "n")
+    gen = np.random.default_rng(rng)
+    b = np.array([check_positive(v, "bounds") for v in bounds])
+    return np.asarray((2.0 * gen.random((n, 3)) - 1.0) * b, dtype=np.float64)
+
+
+def poses_from_errors(
+    reference_pose: npt.ArrayLike, errors: npt.ArrayLike
+) -> FloatArray:
+    """Return the robot poses whose robot-frame tracking errors are `errors`.
+
+    Inverts Eq. (3): ``theta = theta_r - e_theta`` and
+    ``p = p_r - R(theta) (e_x, e_y)``.
+
+    Parameters
+    ----------
+    reference_pose : array_like, shape (3,)
+        The reference pose ``(x_r, y_r, theta_r)``.
+    errors : array_like, shape (..., 3)
+        The wanted errors.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        Poses.
+    """
+    ref = as_components(reference_pose, "reference_pose", 3, ("x_r", "y_r", "theta_r"))
+    e = as_components(errors, "errors", 3, ("e_x", "e_y", "e_theta"))
+    th = ref[2] - e[..., 2]
+    c, s = np.cos(th), np.sin(th)
+    return np.stack(
+        [
+            ref[0] - (c * e[..., 0] - s * e[..., 1]),
+            ref[1] - (s * e[..., 0] + c * e[..., 1]),
+            th,
+        ],
+        -1,
+    )
+
+
+@dataclass(frozen=True)
+class StudyTable:
+    """A tidy table: one row per run, one column per parameter or metric.
+
+    Parameters
+    ----------
+    columns : dict of str to ndarray
+        Equal-length 1-d columns.
+    metadata : dict, optional
+        How the table was made (JSON-serializable); saved beside the CSV.
+    """
+
+    columns: dict[str, np.ndarray]
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        cols = {str(k): np.asarray(v) for k, v in self.columns.items()}
+        lengths = {k: v.shape for k, v in cols.items()}
+        if len({v.shape for v in cols.values()}) > 1 or any(
+            v.ndim != 1 for v in cols.values()
+        ):
+            raise ValueError(f"columns must be 1-d and of equal length, got {lengths}")
+        object.__setattr__(self, "columns", cols)
+
+    def __len__(self) -> int:
+        """Return the number of rows."""
+        return len(next(iter(self.columns.values()))) if self.columns else 0
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """Return the column `name`."""
+        return self.columns[name]
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the table as CSV and its metadata as JSON beside it.
+
+        Parameters
+        ----------
+        path : str or Path
+            The CSV file; the metadata goes to the same name with ``.json``.
+
+        Returns
+        -------
+        Path
+            The CSV path.
+        """
+        path = Path(path)
+        names = list(self.columns)
+        with path.open("w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(names)
+            for row in zip(*(self.columns[n].tolist() for n in names), strict=True):
+                writer.writerow([repr(v) if isinstance(v, float) else v for v in row])
+        dtypes = {n: self.columns[n].dtype.str for n in names}
+        meta = {"metadata": self.metadata, "dtypes": dtypes}
+        path.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n")
+        return path
+
+    @classmethod
+    def from_csv(cls, path: str | Path) -> StudyTable:
+        """Read a table written by :meth:`to_csv` (types from its JSON)."""
+        path = Path(path)
+        meta = json.loads(path.with_suffix(".json").read_text())
+        with path.open(newline="") as f:
+            rows = list(csv.reader(f))
+        names, body = rows[0], rows[1:]
+        columns = {}
+        for i, name in enumerate(names):
+            dtype = np.dtype(meta["dtypes"][name])
+            values = [r[i] for r in body]
+            if dtype.kind == "b":
+                columns[name] = np.array([v == "True" for v in values], dtype=bool)
+            else:
+                columns[name] = np.array(values).astype(dtype)
+        return cls(columns, meta["metadata"])
+
+    def summary(self, metric: str, by: Sequence[str] = ()) -> list[dict[str, Any]]:
+        """Median and 5-95 % band of `metric`, and the converged fraction, per group.
+
+        Parameters
+        ----------
+        metric : str
+            A numeric column.
+        by : sequence of str, optional
+            Columns to group by.
+
+        Returns
+        -------
+        list of dict
+            One dict per group: the group keys, ``n``, ``median``, ``p05``,
+            ``p95``, ``converged`` (fraction) and its Wilson 95 % interval,
+            ``converged_x_theta`` (fraction, if the column exists).
+        """
+        keys = (
+            list(zip(*(self.columns[b].tolist() for b in by), strict=True))
+            if by
+            else [()] * len(self)
+        )
+        out = []
+        for group in dict.fromkeys(keys):
+            mask = np.array([k == group for k in keys])
+            values = self.columns[metric][mask].astype(float)
+            n = int(mask.sum())
+            converged = int(self.columns["converged"][mask].sum())
+            low, high = wilson_interval(converged, n)
+            partial = self.columns.get("converged_x_theta")
+            out.append(
+                {
+                    **dict(zip(by, group, strict=True)),
+                    "n": n,
+                    "median": float(np.median(values)),
+                    "p05": float(np.percentile(values, 5)),
+                    "p95": float(np.percentile(values, 95)),
+                    "converged": converged / n,
+                    "converged_low": low,
+                    "converged_high": high,
+                    "converged_x_theta": (
+                        float(partial[mask].mean())
+                        if partial is not None
+                        else float("nan")
+                    ),
+                }
+            )
+        return out
+
+
+def monte_carlo(
+    controller: Controller,
+    reference: Reference,
+    initial_errors: npt.ArrayLike,
+    *,
+    t_final: float,
+    dt: float,
+    control_period: float | None = None,
+    measurement_noise: npt.ArrayLike = 0.0,
+    plant: PlantMismatch | None = None,
+    limits: ActuatorLimits | None = None,
+    seed: int = 0,
+    chunk_size: int = 1000,
+    executor: Executor | None = None,
+    tolerance: float = 1e-3,
+    labels: dict[str, Any] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> StudyTable:
+    """Run `controller` on `reference` from many initial errors; one row each.
+
+    Parameters
+    ----------
+    controller : Controller
+        Any controller; picklable if `executor` runs in other processes.
+    reference : callable
+        The reference (the built-ins pickle).
+    initial_errors : array_like, shape (N, 3)
+        Robot-frame errors ``(e_x, e_y, e_theta)`` at ``t = 0``.
+    t_final, dt, control_period, measurement_noise, plant, limits
+        As for :func:`~tsfmpc.simulate.simulate`.
+    seed : int, optional
+        Seeds the noise: chunk ``i`` uses child ``i`` of ``SeedSequence(seed)``.
+    chunk_size : int, optional
+        Robots per batched simulation.
+    executor : concurrent.futures.Executor, optional
+        Runs the chunks (``executor.map``); default: in this process.
+    tolerance : float, optional
+        "Converged": over the last 10 % of the horizon, every error component
+        within `tolerance` (m, rad) of the error of a robot started on the
+        reference (simulated in every chunk). Against that robot rather than
+        against zero, so that the law's own sampled-data error (4e-3 m on the
+        figure-eight at 200 Hz) does not count as non-convergence; the absolute
+        tail error is the column ``tail_max_error``.
+    labels : dict, optional
+        Constant columns to add (e.g. the controller's and the study's names).
+    progress : callable, optional
+        Called with a message per finished chunk.
+
+    Returns
+    -------
+    StudyTable
+        Columns ``robot, e0_x, e0_y, e0_theta, converged, converged_x_theta
+        (e_x and e_theta only: what the paper's law achieves on straight lines),
+        diverged, tail_max_error, tail_deviation, tail_rmse_position, final_e_x,
+        final_e_y, final_e_theta, saturated_fraction`` (of the whole chunk) and
+        the labels.
+    """
+    e0 = as_components(initial_errors, "initial_errors", 3, ("e_x", "e_y", "e_theta"))
+    if e0.ndim != 2:
+        raise ValueError(f"`initial_errors` must have shape (N, 3), got {e0.shape}")
+    size = check_positive_int(chunk_size, "chunk_size")
+    starts = range(0, len(e0), size)
+    children = np.random.SeedSequence(int(seed)).spawn(len(starts))
+    sim = {
+        "t_final": t_final,
+        "dt": dt,
+        "control_period": control_period,
+        "measurement_noise": measurement_noise,
+        "plant": plant,
+        "limits": limits,
+    }
+    q_start = np.asarray(reference(0.0).q)
+    jobs = [
+        (
+            controller,
+            reference,
+            # first robot on the reference: the nominal one of the chunk
+            poses_from_errors(q_start, np.vstack([np.zeros(3), e0[i : i + size]])),
+            child,
+            sim,
+            tolerance,
+        )
+        for i, child in zip(starts, children, strict=True)
+    ]
+    mapper: Callable[..., Iterable[dict[str, FloatArray]]] = (
+        executor.map if executor is not None else map
+    )
+    parts = []
+    for k, part in enumerate(mapper(_chunk_job, jobs)):
+        parts.append(part)
+        if progress is not None:
+            progress(f"chunk {k + 1}/{len(jobs)} done")
+    metrics = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
+    columns: dict[str, np.ndarray] = {
+        "robot": np.arange(len(e0)),
+        "e0_x": e0[:, 0],
+        "e0_y": e0[:, 1],
+        "e0_theta": e0[:, 2],
+        **metrics,
+    }
+    for name, value in (labels or {}).items():
+        columns[name] = np.full(len(e0), value)
+    metadata = {
+        "seed": int(seed),
+        "chunk_size": size,
+        "tolerance": tolerance,
+        "t_final": t_final,
+        "dt": dt,
+        "control_period": control_period,
+        "measurement_noise": np.asarray(measurement_noise).tolist(),
+        "labels": labels or {},
+    }
+    return StudyTable(columns, metadata)
+
+
+def _chunk_job(job: tuple[Any, ...]) -> dict[str, FloatArray]:
+    """Simulate one chunk (its first robot starts on the reference)."""
+    controller, reference, q0, child, sim, tolerance = job
+    return _batch_metrics(controller, reference, q0, child, sim, tolerance)
+
+
+def _batch_metrics(
+    controller: Controller,
+    reference: Reference,
+    q0: FloatArray,
+    child: np.random.SeedSequence,
+    sim: dict[str, Any],
+    tolerance: float,
+) -> dict[str, FloatArray]:
+    """Metrics of robots ``q0[1:]``; ``q0[0]`` is the nominal robot."""
+    n_steps = round(sim["t_final"] / sim["dt"])
+    every = math.gcd(n_steps, max(1, n_steps // 200))  # about 200 records per run
+    res = simulate(
+        controller,
+        reference,
+        q0,
+        rng=np.random.default_rng(child),
+        record_every=every,
+        ignore_errors=True,
+        **sim,
+    )
+    if not res.success:
+        # one robot left the divergence bound and stopped the batch: halve it
+        # (keeping the nominal robot in both halves) until the robot runs alone
+        if len(q0) == 2:
+            return _diverged(res.saturated_fraction)
+        half = 1 + (len(q0) - 1) // 2
+        left, right = child.spawn(2)
+        a = _batch_metrics(controller, reference, q0[:half], left, sim, tolerance)
+        b = _batch_metrics(
+            controller, reference, np.vstack([q0[:1], q0[half:]]), right, sim, tolerance
+        )
+        return {k: np.concatenate([a[k], b[k]]) for k in a}
+    tail = res.t >= 0.9 * res.t[-1]
+    e = res.e[tail]  # (time, robot, 3); robot 0 is the nominal one
+    deviation = np.abs(e[:, 1:] - e[:, :1]).max(axis=0)  # (robot, 3)
+    worst = np.abs(e[:, 1:]).max(axis=(0, 2))
+    n = len(q0) - 1
+    return {
+        "converged": deviation.max(axis=-1) < tolerance,
+        "converged_x_theta": np.maximum(deviation[:, 0], deviation[:, 2]) < tolerance,
+        "diverged": np.zeros(n, dtype=bool),
+        "tail_max_error": worst,
+        "tail_deviation": deviation.max(axis=-1),
+        "tail_rmse_position": np.sqrt(
+            np.mean(e[:, 1:, 0] ** 2 + e[:, 1:, 1] ** 2, axis=0)
+        ),
+        "final_e_x": res.e[-1, 1:, 0],
+        "final_e_y": res.e[-1, 1:, 1],
+        "final_e_theta": res.e[-1, 1:, 2],
+        "saturated_fraction": np.full(n, res.saturated_fraction),
+    }
+
+
+def _diverged(saturated: float) -> dict[str, FloatArray]:
+    nan = np.array([np.nan])
+    return {
+        "converged": np.array([False]),
+        "converged_x_theta": np.array([False]),
+        "diverged": np.array([True]),
+        "tail_max_error": np.array([np.inf]),
+        "tail_deviation": np.array([np.inf]),
+        "tail_rmse_position": np.array([np.inf]),
+        "final_e_x": nan,
+        "final_e_y": nan,
+        "final_e_theta": nan,
+        "saturated_fraction": np.array([saturated]),
+    }

@@ -1,0 +1,160 @@
+"""Monte Carlo studies: deterministic, chunk- and executor-independent, tidy."""
+
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+from tsfmpc import TSFMPC, TaylorMPC, circle, figure_eight, tracking_error
+from tsfmpc.study import (
+    StudyTable,
+    monte_carlo,
+    poses_from_errors,
+    random_initial_errors,
+    wilson_interval,
+)
+
+
+def test_wilson_interval_known_values_and_edges():
+    assert wilson_interval(8, 10) == pytest.approx((0.4902, 0.9433), abs=1e-4)
+    low, high = wilson_interval(0, 50)
+    assert low == 0.0
+    assert high == pytest.approx(0.0714, abs=1e-4)
+    assert wilson_interval(50, 50)[1] == pytest.approx(1.0, abs=1e-15)
+    with pytest.raises(ValueError, match="successes"):
+        wilson_interval(11, 10)
+    with pytest.raises(ValueError, match="trials"):
+        wilson_interval(0, 0)
+
+
+def test_poses_from_errors_inverts_the_tracking_error(rng):
+    ref = figure_eight()(0.7).q
+    e0 = random_initial_errors(200, rng)
+    np.testing.assert_allclose(
+        tracking_error(poses_from_errors(ref, e0), ref), e0, atol=1e-12
+    )
+
+
+def test_table_does_not_depend_on_chunking(rng):
+    e0 = random_initial_errors(23, rng, (0.5, 0.5, 1.0))
+    kwargs = {"t_final": 4.0, "dt": 1e-2, "seed": 3}
+    a = monte_carlo(TaylorMPC(h=0.1), circle(), e0, chunk_size=1000, **kwargs)
+    b = monte_carlo(TaylorMPC(h=0.1), circle(), e0, chunk_size=5, **kwargs)
+    for name in a.columns:
+        np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-12)
+    assert len(a) == 23
+
+
+def test_same_seed_same_table_in_process_or_in_a_process_pool(rng):
+    e0 = random_initial_errors(40, rng, (0.5, 0.5, 1.0))
+    kwargs = {
+        "t_final": 3.0,
+        "dt": 1e-2,
+        "measurement_noise": 1e-3,
+        "seed": 11,
+        "chunk_size": 10,
+    }
+    here = monte_carlo(TSFMPC(h=0.1), figure_eight(), e0, **kwargs)
+    again = monte_carlo(TSFMPC(h=0.1), figure_eight(), e0, **kwargs)
+    with ProcessPoolExecutor(2) as pool:
+        there = monte_carlo(TSFMPC(h=0.1), figure_eight(), e0, executor=pool, **kwargs)
+    for name in here.columns:
+        np.testing.assert_array_equal(here[name], again[name])
+        np.testing.assert_array_equal(here[name], there[name])
+    other = monte_carlo(TSFMPC(h=0.1), figure_eight(), e0, **{**kwargs, "seed": 12})
+    assert not np.array_equal(here["tail_max_error"], other["tail_max_error"])
+
+
+class BlowsUpAboveTheLine:
+    """A controller that diverges for robots starting at y > 0.3."""
+
+    def __init__(self):
+        self.law = TaylorMPC(h=0.1)
+
+    def __call__(self, t, q, ref):
+        u = np.atleast_2d(self.law(t, q, ref)).copy()
+        if t < 0.05:  # a kick at the start sends them beyond the bound
+            u[np.atleast_1d(q[..., 1] > 0.3), 0] = 1e6
+        return u.reshape(np.shape(q)[:-1] + (2,))
+
+
+def test_diverging_robots_are_flagged_and_do_not_stop_the_others():
+    ref = circle(radius=1.0, speed=1.0)  # starts at (1, 0) heading +y
+    # e_x < 0 puts the robot ahead of the reference, at y = -e_x
+    e0 = np.array(
+        [
+            [0.0, 0.0, 0.1],
+            [-0.6, 0.0, 0.0],
+            [0.0, 0.1, 0.0],
+            [-0.8, 0.1, 0.0],
+            [0.2, 0.0, 0.0],
+        ]
+    )
+    q0 = poses_from_errors(ref(0.0).q, e0)
+    table = monte_carlo(
+        BlowsUpAboveTheLine(), ref, e0, t_final=8.0, dt=1e-2, chunk_size=5
+    )
+    assert len(table) == 5
+    expected = q0[:, 1] > 0.3
+    assert expected.sum() >= 1  # the test bites
+    np.testing.assert_array_equal(table["diverged"], expected)
+    assert np.all(table["converged"][~expected])
+    assert not np.any(table["converged"][expected])
+
+
+def test_csv_round_trip_and_summary(tmp_path, rng):
+    e0 = random_initial_errors(30, rng, (0.5, 0.5, 1.0))
+    table = monte_carlo(
+        TaylorMPC(h=0.1),
+        circle(),
+        e0,
+        t_final=3.0,
+        dt=1e-2,
+        labels={"controller": "TaylorMPC", "case": "a"},
+    )
+    path = table.to_csv(tmp_path / "runs.csv")
+    back = StudyTable.from_csv(path)
+    assert back.metadata == table.metadata
+    for name in table.columns:
+        assert back[name].dtype == table[name].dtype
+        np.testing.assert_array_equal(back[name], table[name])
+    (row,) = table.summary("tail_max_error", by=("controller",))
+    values = table["tail_max_error"]
+    assert row["median"] == pytest.approx(np.median(values))
+    assert row["p05"] == pytest.approx(np.percentile(values, 5))
+    assert row["converged"] == pytest.approx(table["converged"].mean())
+    assert row["converged_low"] <= row["converged"] <= row["converged_high"]
+
+
+def test_bad_study_arguments_raise():
+    with pytest.raises(ValueError, match="initial_errors"):
+        monte_carlo(TaylorMPC(h=0.1), circle(), [0.0, 0.0, 0.0], t_final=1.0, dt=0.1)
+    with pytest.raises(ValueError, match="chunk_size"):
+        monte_carlo(
+            TaylorMPC(h=0.1),
+            circle(),
+            np.zeros((2, 3)),
+            t_final=1.0,
+            dt=0.1,
+            chunk_size=0,
+        )
+    with pytest.raises(ValueError, match="equal length"):
+        StudyTable({"a": np.zeros(2), "b": np.zeros(3)})
+
+
+def test_cli_basin_study_quick(tmp_path, capsys):
+    from tsfmpc.cli import main
+
+    assert main(["study", "basin", "--quick", "--quiet", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "basin.csv").exists()
+    assert (tmp_path / "basin.png").exists()
+    table = StudyTable.from_csv(tmp_path / "basin.csv")
+    assert len(table) == 100 * 16
+    out = capsys.readouterr().out
+    assert "straight line" in out
+    # the paper's law leaves e_y on the straight line (C1): no robot converges
+    line = (table["reference"] == "straight line") & (
+        table["controller"] == "TaylorMPC"
+    )
+    assert table["converged"][line].mean() < 0.05
+    assert table["converged_x_theta"][line].mean() > 0.9
