@@ -9,6 +9,10 @@ from tsfmpc import PlantMismatch, TaylorMPC, circle, line, simulate
 from tsfmpc.sampled import SampledTaylorMPC
 
 H, V_R, W_R = 0.5, 0.5, 0.5  # |omega_r| h = 0.25
+# RELIABILITY P2's robot: wheel radii 5 cm +-1 %, track 0.3 m
+UNEQUAL_WHEELS = PlantMismatch.from_wheels(
+    0.0495, 0.0505, 0.3, nominal_radius=0.05, nominal_track=0.3
+)
 
 
 def settled_error(plant, t_final=40.0):
@@ -88,9 +92,7 @@ def test_unequal_wheels_make_e_y_drift_on_a_straight_line():
     e_theta settles at -h b / k_w and e_y then grows at v_r sin(e_theta)
     (8.3 mm/s here), since the law has no lateral feedback there (C1).
     """
-    plant = PlantMismatch.from_wheels(
-        0.0495, 0.0505, 0.3, nominal_radius=0.05, nominal_track=0.3
-    )
+    plant = UNEQUAL_WHEELS
     b = plant.omega_per_v * V_R
     ref = line(speed=V_R)
     with pytest.warns(UserWarning, match="straight"):
@@ -112,9 +114,6 @@ def test_unequal_wheels_make_e_y_drift_on_a_straight_line():
 
 
 def test_unequal_wheels_leave_a_bounded_offset_on_a_circle():
-    plant = PlantMismatch.from_wheels(
-        0.0495, 0.0505, 0.3, nominal_radius=0.05, nominal_track=0.3
-    )
     ref = circle(radius=V_R / W_R, speed=V_R)
     res = simulate(
         TaylorMPC(h=H),
@@ -122,7 +121,7 @@ def test_unequal_wheels_leave_a_bounded_offset_on_a_circle():
         ref(0.0).q,
         t_final=60.0,
         dt=1e-2,
-        plant=plant,
+        plant=UNEQUAL_WHEELS,
         record_every=10,
     )
     k30, k60 = np.searchsorted(res.t, [30.0, 60.0])

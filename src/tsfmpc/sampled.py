@@ -31,7 +31,7 @@ from ._typing import FloatArray
 from ._validation import as_components, check_positive, check_positive_int
 from .models import POSE, _split, _tracking_error
 from .trajectories import ReferenceSample
-from .tsmpc import _check_law_options, _tsmpc_input
+from .tsmpc import _set_law_options, _tsmpc_input
 
 __all__ = ["SampledTaylorMPC", "max_stable_period"]
 
@@ -94,10 +94,7 @@ class SampledTaylorMPC:
     controls_lateral_on_straights: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
-        h, s0, db = _check_law_options(self.h, self.sign_at_zero, self.omega_deadband)
-        object.__setattr__(self, "h", h)
-        object.__setattr__(self, "sign_at_zero", s0)
-        object.__setattr__(self, "omega_deadband", db)
+        _set_law_options(self)
         object.__setattr__(self, "period", check_positive(self.period, "period"))
         object.__setattr__(self, "passes", check_positive_int(self.passes, "passes"))
 

@@ -127,7 +127,29 @@ def basin(
     )
     table.to_csv(out / "basin.csv")
     _basin_figure(table, out / "basin.png")
+    (out / "basin.md").write_text(_basin_markdown(table))
     return table
+
+
+def _basin_markdown(table: StudyTable) -> str:
+    rows = table.summary("tail_max_error", by=("reference", "controller", "saturation"))
+    lines = [
+        f"R1 convergence basin: {rows[0]['n']} robots per case, seed "
+        f"{table.metadata['seed']}, h = {table.metadata['h']} s, "
+        f"{1 / table.metadata['dt']:.0f} Hz, {table.metadata['t_final']:g} s.",
+        "",
+        "| reference | controller | saturation | converged | Wilson 95 % "
+        "| e_x, e_theta converged | median tail error [m] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['reference']} | {r['controller']} | {r['saturation']} "
+            f"| {r['converged']:.1%} | [{r['converged_low']:.3f}, "
+            f"{r['converged_high']:.3f}] | {r['converged_x_theta']:.1%} "
+            f"| {r['median']:.2g} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def _stack(tables: list[StudyTable], metadata: dict[str, Any]) -> StudyTable:
@@ -160,11 +182,14 @@ def _basin_figure(table: StudyTable, path: Path) -> None:
         ]
         x = np.arange(len(refs)) + (j - (len(variants) - 1) / 2) * width
         frac = np.array([r["converged"] for r in mine])
-        err = np.array(
+        # Wilson bounds can sit 1e-16 inside the estimate at 0 % or 100 %
+        err = np.clip(
             [
                 [r["converged"] - r["converged_low"] for r in mine],
                 [r["converged_high"] - r["converged"] for r in mine],
-            ]
+            ],
+            0.0,
+            None,
         )
         ax.bar(x, frac, width, yerr=err, capsize=3, label=f"{ctrl}, saturation: {sat}")
     ax.set_xticks(np.arange(len(refs)), refs)

@@ -190,10 +190,7 @@ class TaylorMPC:
     controls_lateral_on_straights: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
-        h, s0, db = _check_law_options(self.h, self.sign_at_zero, self.omega_deadband)
-        object.__setattr__(self, "h", h)
-        object.__setattr__(self, "sign_at_zero", s0)
-        object.__setattr__(self, "omega_deadband", db)
+        _set_law_options(self)
         object.__setattr__(
             self, "sign_smoothing", _check_smoothing(self.sign_smoothing)
         )
@@ -267,6 +264,14 @@ class TaylorMPC:
         )
         u = _tsmpc_input(ex, ey, eth, ref.v, ref.omega, s, self.h, ARRAY, *phi)
         return np.stack(np.broadcast_arrays(*u), -1)
+
+
+def _set_law_options(law: Any) -> None:
+    """Validate and store ``h``, ``sign_at_zero``, ``omega_deadband`` of a law."""
+    h, s0, db = _check_law_options(law.h, law.sign_at_zero, law.omega_deadband)
+    object.__setattr__(law, "h", h)
+    object.__setattr__(law, "sign_at_zero", s0)
+    object.__setattr__(law, "omega_deadband", db)
 
 
 def _check_smoothing(sign_smoothing: Any) -> float:
