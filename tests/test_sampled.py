@@ -26,6 +26,28 @@ def test_plain_bound_reproduces_the_t2_table(omega_h, bound):
     assert max_stable_period(omega_h) == pytest.approx(bound, abs=0.01)
 
 
+@pytest.mark.parametrize(
+    ("k_v", "k_omega", "bound"),
+    [(1.1, 1.0, 1.44), (0.9, 0.9, 1.76), (1.2, 1.5, 1.31)],
+)
+def test_bound_under_actuator_mismatch_matches_p1(k_v, k_omega, bound):
+    """RELIABILITY P1's checked values at |omega_r| h = 0.25 (to 0.01)."""
+    assert max_stable_period(0.25, k_v=k_v, k_omega=k_omega) == pytest.approx(
+        bound, abs=0.01
+    )
+
+
+def test_on_straight_lines_the_bound_is_two_over_the_larger_gain():
+    """With omega_r = 0 the e_x and e_theta channels decouple.
+
+    Each is e+ = (1 - k a) e: stable for a < 2 / k_v and a < 2 / k_omega.
+    """
+    for k_v, k_omega in ((1.0, 0.8), (1.0, 1.25), (1.0, 2.0), (1.6, 1.0)):
+        expected = min(2.0 / k_v, 2.0 / k_omega)
+        got = max_stable_period(0.0, k_v=k_v, k_omega=k_omega)
+        assert got == pytest.approx(expected, abs=1e-6)
+
+
 def circle_run(ctrl, omega_h, ratio, h=0.5, samples=300):
     """Run a circle with |omega_r| h = omega_h, 1 cm lateral start, Ts = ratio h."""
     ref = circle(radius=h / omega_h, speed=1.0)

@@ -157,13 +157,18 @@ class SampledTaylorMPC:
 
 
 def _one_sample_map(
-    e: FloatArray, a: float, omega_h: float, variant: str
+    e: FloatArray,
+    a: float,
+    omega_h: float,
+    variant: str,
+    k_v: float = 1.0,
+    k_omega: float = 1.0,
 ) -> FloatArray:
     """Return the error after one held sample on a circle (``h = 1``, ``v_r = 1``).
 
     Time is in units of ``h``: ``Ts = a``, ``omega_r = omega_h``. The
     reference starts at the origin heading along x; the robot at the pose whose
-    robot-frame error is `e`.
+    robot-frame error is `e`; it applies ``(k_v v, k_omega omega)``.
     """
     ex, ey, eth = (float(v) for v in e)
     th = -eth
@@ -175,20 +180,22 @@ def _one_sample_map(
         x_m, y_m, th_m = _arc(0.0, 0.0, 0.0, 1.0, omega_h, 0.5 * a, SCALAR)
         law = SampledTaylorMPC(h=1.0, period=a)
         v, w = law._input(x, y, th, x_m, y_m, th_m, 1.0, omega_h, SCALAR)
-    x1, y1, th1 = _arc(x, y, th, v, w, a, SCALAR)
+    x1, y1, th1 = _arc(x, y, th, k_v * v, k_omega * w, a, SCALAR)
     x_r, y_r, th_r = _arc(0.0, 0.0, 0.0, 1.0, omega_h, a, SCALAR)
     return np.array(_tracking_error(x1, y1, th1, x_r, y_r, th_r, SCALAR))
 
 
-def _spectral_radius(a: float, omega_h: float, variant: str) -> float:
+def _spectral_radius(
+    a: float, omega_h: float, variant: str, gains: tuple[float, float] = (1.0, 1.0)
+) -> float:
     step = 1e-6
     jac = np.empty((3, 3))
     for j in range(3):
         d = np.zeros(3)
         d[j] = step
         jac[:, j] = (
-            _one_sample_map(d, a, omega_h, variant)
-            - _one_sample_map(-d, a, omega_h, variant)
+            _one_sample_map(d, a, omega_h, variant, *gains)
+            - _one_sample_map(-d, a, omega_h, variant, *gains)
         ) / (2 * step)
     return float(np.abs(np.linalg.eigvals(jac)).max())
 
@@ -200,23 +207,31 @@ _MARGIN = 1.0 + 1e-8
 
 
 @functools.lru_cache(maxsize=1024)
-def _max_ratio(omega_h: float, variant: str) -> float:
+def _max_ratio(omega_h: float, variant: str, gains: tuple[float, float]) -> float:
     grid = np.linspace(0.01, 4.0, 400)
-    unstable = [a for a in grid if _spectral_radius(a, omega_h, variant) > _MARGIN]
+    unstable = [
+        a for a in grid if _spectral_radius(a, omega_h, variant, gains) > _MARGIN
+    ]
     if not unstable:
         return float(grid[-1])
     hi = float(unstable[0])
     lo = hi - float(grid[1] - grid[0])
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        if _spectral_radius(mid, omega_h, variant) > _MARGIN:
+        if _spectral_radius(mid, omega_h, variant, gains) > _MARGIN:
             hi = mid
         else:
             lo = mid
     return lo
 
 
-def max_stable_period(omega_h: float, variant: str = "plain") -> float:
+def max_stable_period(
+    omega_h: float,
+    variant: str = "plain",
+    *,
+    k_v: float = 1.0,
+    k_omega: float = 1.0,
+) -> float:
     """Return the largest stable ``Ts / h`` for a given ``|omega_r| h``.
 
     From the spectral radius of the one-sample error map of the closed loop,
@@ -231,6 +246,9 @@ def max_stable_period(omega_h: float, variant: str = "plain") -> float:
     variant : {'plain', 'midpoint'}, optional
         The paper's law (:class:`~tsfmpc.TaylorMPC`) or the mid-sample variant
         (:class:`SampledTaylorMPC`, one pass).
+    k_v, k_omega : float, optional
+        Actuator gains of the plant (RELIABILITY P1), linearized at zero error:
+        the heading loop alone then needs ``Ts/h < 2 / k_omega``.
 
     Returns
     -------
@@ -245,4 +263,5 @@ def max_stable_period(omega_h: float, variant: str = "plain") -> float:
     w = check_positive(omega_h, "omega_h") if omega_h != 0 else 0.0
     if variant not in ("plain", "midpoint"):
         raise ValueError(f"`variant` must be 'plain' or 'midpoint', got {variant!r}")
-    return _max_ratio(round(float(w), 9), variant)
+    gains = (check_positive(k_v, "k_v"), check_positive(k_omega, "k_omega"))
+    return _max_ratio(round(float(w), 9), variant, gains)
