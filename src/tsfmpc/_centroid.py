@@ -53,6 +53,9 @@ class Chain(NamedTuple):
     triangles: FloatArray  # (P, 4): the overlap triangle (a, apex, d, height)
     rows: tuple[tuple[float, float, float, float], ...]  # params as floats
     triangle_of: tuple[tuple[float, float, float, float] | None, ...]  # by k + 1
+    # area and moment as polynomials in the cut: see _polygon_coefficients
+    term_polynomials: FloatArray  # (3K, 2)
+    overlap_polynomials: FloatArray  # (3P, 2)
 
 
 def chain_of(params: FloatArray, lo: float, hi: float) -> Chain | None:
@@ -83,7 +86,43 @@ def chain_of(params: FloatArray, lo: float, hi: float) -> Chain | None:
     triangle_of: list[tuple[float, float, float, float] | None] = [None] * len(p)
     for n, (lo_t, apex_t, hi_t, height_t) in zip(k, triangles.tolist(), strict=True):
         triangle_of[n + 1] = (lo_t, apex_t, hi_t, height_t)
-    return Chain(order, p, k, triangles, rows, tuple(triangle_of))
+    return Chain(
+        order,
+        p,
+        k,
+        triangles,
+        rows,
+        tuple(triangle_of),
+        _polygon_coefficients(a, b, c, d, np.ones_like(a)),
+        _polygon_coefficients(
+            triangles[:, 0],
+            triangles[:, 1],
+            triangles[:, 1],
+            triangles[:, 2],
+            triangles[:, 3],
+        ),
+    )
+
+
+def _polygon_coefficients(
+    a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray, height: FloatArray
+) -> FloatArray:
+    """Coefficients of `_polygon` as polynomials in the cut ``z`` (rows, per set).
+
+    With ``A = b - a``, ``D = d - c``, ``W = d - a`` and ``t = z / H``, the
+    clipped polygon has ``area = z W - z t (A + D) / 2`` and ``moment = z (m0 +
+    m1 t + m2 t^2)`` where ``m0 = W (a + d) / 2``, ``m1 = (a A + d D + W (A - D)
+    - (A + D)(a + d)) / 2`` and ``m2 = -(A^2 - D^2) / 6``. Returned as the
+    coefficients of ``z, z^2, z^3`` for (area, moment), so that a batch needs a
+    single matrix product.
+    """
+    rise, fall, width = b - a, d - c, d - a
+    m0 = width * (a + d) / 2.0
+    m1 = (a * rise + d * fall + width * (rise - fall) - (rise + fall) * (a + d)) / 2.0
+    m2 = -(rise**2 - fall**2) / 6.0
+    area = np.concatenate([width, -(rise + fall) / (2.0 * height), 0.0 * width])
+    moment = np.concatenate([m0, m1 / height, m2 / height**2])
+    return np.stack([area, moment], -1)  # (3K, 2): rows for z, z^2, z^3
 
 
 def _polygon(a: Any, b: Any, c: Any, d: Any, z: Any, height: Any = 1.0) -> Any:
@@ -112,18 +151,26 @@ def chain_centroid(chain: Chain, cut: FloatArray) -> tuple[FloatArray, BoolArray
     Returns the centroid (0 where nothing fired) and the empty mask.
     """
     z = np.clip(cut[..., list(chain.order)], 0.0, 1.0)
-    a, b, c, d = chain.params.T
-    area, moment = _polygon(a, b, c, d, z)
-    area, moment = area.sum(-1), moment.sum(-1)
+    area, moment = _polynomial_integrals(z, chain.term_polynomials)
     k = chain.overlapping
     if len(k):
-        low, apex, high, height = chain.triangles.T
+        height = chain.triangles[:, 3]
         gamma = np.minimum(np.minimum(z[..., k], z[..., k + 1]), height)
-        area_o, moment_o = _polygon(low, apex, apex, high, gamma, height)
-        area = area - area_o.sum(-1)
-        moment = moment - moment_o.sum(-1)
+        area_o, moment_o = _polynomial_integrals(gamma, chain.overlap_polynomials)
+        area = area - area_o
+        moment = moment - moment_o
     empty = ~np.any(z > 0.0, axis=-1)
     return moment / (area + empty) * ~empty, empty
+
+
+def _polynomial_integrals(
+    z: FloatArray, coefficients: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Return the summed area and moment of clipped polygons at cuts ``z``."""
+    z2 = z * z
+    powers = np.concatenate([z, z2, z2 * z], axis=-1)  # (..., 3K)
+    integrals = powers @ coefficients  # one matrix product: (..., 2)
+    return integrals[..., 0], integrals[..., 1]
 
 
 def chain_centroid_one(chain: Chain, cut: list[float]) -> float | None:

@@ -550,6 +550,7 @@ class _OutputPlan:
     lo: float
     hi: float
     rule_term_map: FloatArray  # (R, T) bool: rule r concludes term t
+    rule_of_term: npt.NDArray[np.intp] | None  # (T,) when each term has one rule
     chain: Chain | None  # exact, polygon sums
     params: FloatArray | None  # (T, 4) trapezoids: exact, breakpoints
     grid: FloatArray  # (Z,) sampled
@@ -609,6 +610,9 @@ def _compile(
                 lo=var.universe[0],
                 hi=var.universe[1],
                 rule_term_map=m,
+                rule_of_term=(
+                    np.argmax(m, axis=0) if np.all(m.sum(axis=0) == 1) else None
+                ),
                 chain=None if params is None else chain_of(params, *var.universe),
                 params=params,
                 grid=grid,
@@ -663,7 +667,12 @@ def _defuzzify(c: _Compiled, alpha: FloatArray) -> tuple[FloatArray, BoolArray]:
     values, empties = [], []
     for plan in c.outputs:
         # cut of each output term: max over the rules concluding it (0 if none)
-        cut = np.max(np.where(plan.rule_term_map, alpha[..., :, None], 0.0), axis=-2)
+        if plan.rule_of_term is not None:  # one rule per term: a gather
+            cut = alpha[..., plan.rule_of_term]
+        else:
+            cut = np.max(
+                np.where(plan.rule_term_map, alpha[..., :, None], 0.0), axis=-2
+            )
         value, empty = _centroid(plan, cut)
         values.append(value)
         empties.append(empty)
