@@ -158,3 +158,59 @@ def test_cli_basin_study_quick(tmp_path, capsys):
     )
     assert table["converged"][line].mean() < 0.05
     assert table["converged_x_theta"][line].mean() > 0.9
+
+
+def test_sampling_study_bisection_agrees_with_the_linearized_bound(tmp_path):
+    from tsfmpc.sampled import max_stable_period
+    from tsfmpc.studies import sampling
+
+    table = sampling(tmp_path, quick=True)
+    sim = table["source"] == "simulation"
+    for variant, omega_h, bound in zip(
+        table["variant"][sim], table["omega_h"][sim], table["bound"][sim], strict=True
+    ):
+        theory = max_stable_period(float(omega_h), str(variant))
+        # the finite-run criterion lands a little inside the bound (docstring);
+        # measured 0.007-0.011 below it
+        assert theory - 0.03 < bound <= theory + 0.01, (variant, omega_h, bound)
+    assert (tmp_path / "sampling.png").exists()
+
+
+def test_noise_study_matches_the_heading_theory(tmp_path):
+    """Heading std sigma sqrt(a / (2 - a)) (RELIABILITY N1) within 15 %.
+
+    The heading error is AR(1) with correlation time 1/a samples, so the 8
+    robots of the quick run give an effective sample size of ~150 at the
+    smallest a = 0.02: 15 % is about 3 standard errors there.
+    """
+    from tsfmpc.studies import noise
+
+    table = noise(tmp_path, quick=True)
+    ratio = table["heading_std"] / table["heading_std_theory"]
+    assert np.all(np.abs(ratio - 1.0) < 0.15), ratio
+    for h in (0.1, 0.25, 0.5, 1.0):
+        m = table["h"] == h
+        slope = np.polyfit(
+            np.log(table["sigma"][m]), np.log(table["rmse_position"][m]), 1
+        )[0]
+        assert slope == pytest.approx(1.0, abs=0.1)
+
+
+def test_saturation_study_counts_more_saturation_for_tighter_limits(tmp_path):
+    from tsfmpc.studies import saturation
+
+    table = saturation(tmp_path, quick=True)
+    for ref in ("circle, |w|h = 0.1", "figure-eight"):
+        for mode in ("scale", "clip"):
+            fractions = [
+                table["saturated_fraction"][
+                    (table["reference"] == ref)
+                    & (table["mode"] == mode)
+                    & (table["ratio"] == r)
+                ].mean()
+                for r in (1.1, 1.5, 2.0, 4.0)
+            ]
+            assert fractions == sorted(fractions, reverse=True), (ref, mode, fractions)
+        free = (table["reference"] == ref) & (table["mode"] == "none")
+        assert table["saturated_fraction"][free].max() == 0.0
+    assert (tmp_path / "saturation.md").read_text().count("|") > 50

@@ -54,9 +54,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     study = sub.add_parser(
         "study", help="run a robustness study (saves its table and figure)"
     )
-    study.add_argument("name", choices=("basin",), help="R1: convergence basin")
+    study.add_argument(
+        "name",
+        choices=("basin", "sampling", "noise", "saturation"),
+        help="basin (R1), sampling (R4), noise (R2) or saturation (R9)",
+    )
     study.add_argument("--out", type=Path, default=Path("tsfmpc-studies"))
-    study.add_argument("--n", type=int, default=1000, help="robots per case")
+    study.add_argument(
+        "--n", type=int, default=None, help="robots per case (the study's default)"
+    )
     study.add_argument("--seed", type=int, default=2022)
     study.add_argument("--quick", action="store_true", help="short runs (smoke test)")
     study.add_argument(
@@ -136,22 +142,18 @@ def _study(args: argparse.Namespace) -> int:
     if args.workers < 0:
         raise ValueError(f"`--workers` must be >= 0, got {args.workers}")
     run = STUDIES[args.name]
-    kwargs = {"n": args.n, "seed": args.seed, "quick": args.quick, "progress": progress}
+    kwargs: dict[str, Any] = {"seed": args.seed, "quick": args.quick}
+    kwargs["progress"] = progress
+    if args.n is not None:
+        kwargs["n"] = args.n
     if args.workers:
         with ProcessPoolExecutor(args.workers) as pool:
             table = run(args.out, executor=pool, **kwargs)
     else:
         table = run(args.out, **kwargs)
-    for row in table.summary(
-        "tail_max_error", by=("reference", "controller", "saturation")
-    ):
-        print(
-            f"{row['reference']:20s} {row['controller']:10s} {row['saturation']:16s} "
-            f"converged {row['converged']:6.1%} "
-            f"[{row['converged_low']:.3f}, {row['converged_high']:.3f}]  "
-            f"e_x, e_theta only {row['converged_x_theta']:6.1%}"
-        )
-    print(f"wrote {args.out / (args.name + '.csv')} and .png")
+    del table  # the study wrote its Markdown summary beside the CSV
+    print((args.out / f"{args.name}.md").read_text(), end="")
+    print(f"wrote {args.out / args.name}.csv, .json, .md and .png")
     return 0
 
 

@@ -20,7 +20,7 @@ from .study import StudyTable, monte_carlo, random_initial_errors
 from .trajectories import ReferenceTrajectory, circle, figure_eight, line
 from .tsmpc import TaylorMPC
 
-__all__ = ["STUDIES", "basin"]
+__all__ = ["STUDIES", "basin", "noise", "sampling", "saturation"]
 
 H = 0.1
 
@@ -206,4 +206,467 @@ def _basin_figure(table: StudyTable, path: Path) -> None:
     plt.close(fig)
 
 
-STUDIES: dict[str, Callable[..., StudyTable]] = {"basin": basin}
+def sampling(
+    out: Path,
+    *,
+    n: int = 0,
+    seed: int = 2022,
+    quick: bool = False,
+    executor: Executor | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> StudyTable:
+    """R4: the largest stable ``Ts/h`` against ``|omega_r| h``, theory and simulation.
+
+    Theory: :func:`~tsfmpc.sampled.max_stable_period` for the paper's law, the
+    mid-sample variant and the paper's law with ``k_omega`` in {0.8, 1.25}.
+    Simulation: a bisection over ``Ts`` on the full nonlinear loop (1 cm lateral
+    start on a circle; stable when it shrinks below 1 mm in 1000 samples,
+    unstable when it does not or leaves 10 m). `n`, `seed` and `executor` are
+    unused (deterministic).
+    """
+    from .sampled import SampledTaylorMPC, max_stable_period
+
+    out.mkdir(parents=True, exist_ok=True)
+    grid = np.linspace(0.0, 2.0, 9 if quick else 41)
+    cases = (("plain", 1.0), ("midpoint", 1.0), ("plain", 0.8), ("plain", 1.25))
+    rows: dict[str, list[Any]] = {
+        "omega_h": [],
+        "variant": [],
+        "k_omega": [],
+        "source": [],
+        "bound": [],
+    }
+
+    def add(omega_h: float, variant: str, k: float, source: str, bound: float) -> None:
+        for key, value in zip(rows, (omega_h, variant, k, source, bound), strict=True):
+            rows[key].append(value)
+
+    for variant, k in cases:
+        if progress is not None:
+            progress(f"sampling: theory, {variant}, k_omega = {k}")
+        for omega_h in grid:
+            add(
+                float(omega_h),
+                variant,
+                k,
+                "theory",
+                max_stable_period(float(omega_h), variant, k_omega=k),
+            )
+    builders = {
+        "plain": lambda period: TaylorMPC(h=0.5),
+        "midpoint": lambda period: SampledTaylorMPC(h=0.5, period=period),
+    }
+    for variant, build in builders.items():
+        for omega_h in (0.25, 1.0) if quick else (0.1, 0.25, 0.5, 1.0, 1.5):
+            if progress is not None:
+                progress(f"sampling: bisection, {variant}, |w|h = {omega_h}")
+            add(
+                omega_h,
+                variant,
+                1.0,
+                "simulation",
+                _bisect_stable_ratio(build, omega_h, 8 if quick else 12),
+            )
+    table = StudyTable(
+        {key: np.asarray(values) for key, values in rows.items()},
+        {"study": "sampling", "quick": quick, "h_simulation": 0.5},
+    )
+    table.to_csv(out / "sampling.csv")
+    _sampling_figure(table, out / "sampling.png")
+    sim = table["source"] == "simulation"
+    lines = [
+        "R4: largest stable Ts/h, linearized theory against a bisection on the "
+        "nonlinear loop (h = 0.5 s, 1 cm lateral start on a circle, stable: "
+        "below 1 mm after 1000 samples).",
+        "",
+        "| variant | \\|omega_r\\| h | theory | nonlinear bisection |",
+        "|---|---|---|---|",
+    ]
+    for variant, omega_h, bound in zip(
+        table["variant"][sim], table["omega_h"][sim], table["bound"][sim], strict=True
+    ):
+        theory = max_stable_period(float(omega_h), str(variant))
+        lines.append(f"| {variant} | {omega_h:g} | {theory:.3f} | {bound:.3f} |")
+    (out / "sampling.md").write_text("\n".join(lines) + "\n")
+    return table
+
+
+def _bisect_stable_ratio(
+    build: Callable[[float], Any], omega_h: float, iterations: int
+) -> float:
+    """Largest ``Ts/h`` at which a 1 cm lateral error dies out (h = 0.5 s)."""
+    import warnings
+
+    from .simulate import simulate
+
+    h = 0.5
+    ref = circle(radius=h / omega_h, speed=1.0)
+    start = ref(0.0)
+    q0 = start.q + 0.01 * np.array(
+        [np.cos(start.q[2] + np.pi / 2), np.sin(start.q[2] + np.pi / 2), 0.0]
+    )
+
+    def stable(ratio: float) -> bool:
+        # shrinking tenfold over 1000 samples: spectral radius below 0.9977, so
+        # the bisection lands a little inside the true bound (slow decay near
+        # it is not told apart from growth in a finite run)
+        period = ratio * h
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # the bound warning
+            res = simulate(
+                build(period),
+                ref,
+                q0,
+                t_final=1000 * period,
+                dt=period / 4,
+                control_period=period,
+                record_every=4,
+                divergence_bound=10.0,
+                ignore_errors=True,
+            )
+        return bool(res.success and np.abs(res.e[-1]).max() < 1e-3)
+
+    lo, hi = 0.05, 2.5
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
+
+
+def _sampling_figure(table: StudyTable, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.5), layout="constrained")
+    theory = table["source"] == "theory"
+    for variant, k, style in (
+        ("plain", 1.0, "-"),
+        ("midpoint", 1.0, "-"),
+        ("plain", 0.8, "--"),
+        ("plain", 1.25, "--"),
+    ):
+        m = theory & (table["variant"] == variant) & (table["k_omega"] == k)
+        name = "TaylorMPC" if variant == "plain" else "SampledTaylorMPC"
+        label = name + ("" if k == 1.0 else f", k_omega = {k}")
+        (line,) = ax.plot(table["omega_h"][m], table["bound"][m], style, label=label)
+        sim = (table["source"] == "simulation") & (table["variant"] == variant)
+        if k == 1.0:
+            ax.plot(
+                table["omega_h"][sim],
+                table["bound"][sim],
+                "o",
+                color=line.get_color(),
+                label=f"{name}, nonlinear bisection",
+            )
+    for value, text in (
+        (2.0, "heading loop alone"),
+        (1.0, "deadbeat / d = 1"),
+        (0.618, "heading loop, d = 2"),
+    ):
+        ax.axhline(value, color="k", lw=0.6, ls=":")
+        ax.text(2.0, value, text, ha="right", va="bottom", fontsize=7)
+    ax.set_xlabel(r"$|\omega_r| h$")
+    ax.set_ylabel("largest stable $T_s / h$")
+    ax.set_title("R4: sampling-stability map (input held over each sample)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def noise(
+    out: Path,
+    *,
+    n: int = 30,
+    seed: int = 2022,
+    quick: bool = False,
+    executor: Executor | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> StudyTable:
+    """R2: tracking error against pose noise, with the heading theory overlaid.
+
+    `n` robots (each its own noise) start on a circle (radius 5 m, 1 m/s) and
+    run 40 s at 50 Hz (``quick``: 8 robots, 20 s) for each noise std ``sigma``
+    (the same on x, y, theta) and each ``h``; the std of the true heading error
+    after ``10 h`` is compared with ``sigma sqrt(a / (2 - a))``, ``a = Ts/h``
+    (RELIABILITY N1), and the position RMSE is reported.
+    """
+    from .simulate import simulate
+
+    out.mkdir(parents=True, exist_ok=True)
+    n = 8 if quick else n
+    t_final = 20.0 if quick else 40.0
+    period = 0.02
+    ref = circle(radius=5.0, speed=1.0)
+    q0 = np.repeat(ref(0.0).q[None, :], n, axis=0)
+    rows: dict[str, list[Any]] = {
+        "h": [],
+        "sigma": [],
+        "a": [],
+        "heading_std": [],
+        "heading_std_theory": [],
+        "rmse_position": [],
+        "converged": [],
+    }
+    for h in (0.1, 0.25, 0.5, 1.0):
+        for k, sigma in enumerate((1e-3, 3e-3, 1e-2, 3e-2, 1e-1)):
+            if progress is not None:
+                progress(f"noise: h = {h}, sigma = {sigma}")
+            res = simulate(
+                TaylorMPC(h=h),
+                ref,
+                q0,
+                t_final=t_final,
+                dt=period,
+                measurement_noise=sigma,
+                rng=seed + 100 * k + int(10 * h),
+            )
+            late = res.t >= 10.0 * h
+            a = period / h
+            values = (
+                h,
+                sigma,
+                a,
+                float(np.std(res.e[late, :, 2])),
+                sigma * math.sqrt(a / (2.0 - a)),
+                float(
+                    np.sqrt(np.mean(res.e[late, :, 0] ** 2 + res.e[late, :, 1] ** 2))
+                ),
+                True,
+            )
+            for key, value in zip(rows, values, strict=True):
+                rows[key].append(value)
+    table = StudyTable(
+        {key: np.asarray(values) for key, values in rows.items()},
+        {
+            "study": "noise",
+            "n": n,
+            "seed": seed,
+            "quick": quick,
+            "period": period,
+            "t_final": t_final,
+            "reference": "circle r = 5 m, 1 m/s",
+        },
+    )
+    table.to_csv(out / "noise.csv")
+    _noise_figure(table, out / "noise.png")
+    lines = [
+        f"R2: {n} robots per cell on a circle (r = 5 m, 1 m/s), 50 Hz, "
+        f"{t_final:g} s, seed {seed}; statistics after 10 h.",
+        "",
+        "| h [s] | sigma | std e_theta | theory | ratio | position RMSE [m] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for h, sigma, std, theory, rmse in zip(
+        table["h"],
+        table["sigma"],
+        table["heading_std"],
+        table["heading_std_theory"],
+        table["rmse_position"],
+        strict=True,
+    ):
+        lines.append(
+            f"| {h:g} | {sigma:g} | {std:.3g} | {theory:.3g} | {std / theory:.3f} "
+            f"| {rmse:.3g} |"
+        )
+    lines.append("")
+    for h in dict.fromkeys(table["h"].tolist()):
+        m = table["h"] == h
+        slope = np.polyfit(
+            np.log(table["sigma"][m]), np.log(table["rmse_position"][m]), 1
+        )[0]
+        lines.append(f"log-log slope of the position RMSE at h = {h:g} s: {slope:.3f}")
+    (out / "noise.md").write_text("\n".join(lines) + "\n")
+    return table
+
+
+def _noise_figure(table: StudyTable, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_h, ax_p) = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+    for h in dict.fromkeys(table["h"].tolist()):
+        m = table["h"] == h
+        (line,) = ax_h.loglog(
+            table["sigma"][m], table["heading_std"][m], "o", label=f"h = {h} s"
+        )
+        ax_h.loglog(
+            table["sigma"][m],
+            table["heading_std_theory"][m],
+            "-",
+            color=line.get_color(),
+        )
+        ax_p.loglog(
+            table["sigma"][m],
+            table["rmse_position"][m],
+            "o-",
+            color=line.get_color(),
+            label=f"h = {h} s",
+        )
+    ax_h.set_title(r"heading error std: simulated (o), $\sigma\sqrt{a/(2-a)}$ (line)")
+    ax_h.set_xlabel(r"pose noise std $\sigma$ [m, rad]")
+    ax_h.set_ylabel(r"std of $e_\theta$ [rad]")
+    ax_p.set_title("position RMSE (true error)")
+    ax_p.set_xlabel(r"pose noise std $\sigma$ [m, rad]")
+    ax_p.set_ylabel("RMSE [m]")
+    for ax in (ax_h, ax_p):
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def saturation(
+    out: Path,
+    *,
+    n: int = 300,
+    seed: int = 2022,
+    quick: bool = False,
+    executor: Executor | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> StudyTable:
+    """R9: convergence and tracking under actuator limits.
+
+    Limits at ``ratio`` times the reference's largest ``|v_r|`` and ``|omega_r|``
+    (ratio in {1.1, 1.5, 2, 4, inf}), scaled or clipped, for TaylorMPC (h = 0.1 s)
+    from `n` R1 initial errors on a circle (|omega_r| h = 0.1) and on the
+    figure-eight, 200 Hz, 20 s (``quick``: 50 robots, 10 s).
+    """
+    import warnings
+
+    out.mkdir(parents=True, exist_ok=True)
+    n = 50 if quick else n
+    t_final = 10.0 if quick else 20.0
+    e0 = random_initial_errors(n, seed, (1.0, 1.0, math.pi))
+    references = {
+        "circle, |w|h = 0.1": circle(radius=1.0, speed=1.0),
+        "figure-eight": figure_eight(),
+    }
+    tables = []
+    for ref_name, ref in references.items():
+        sample = ref(np.linspace(0.0, t_final, 2001))
+        v_max = float(np.abs(sample.v).max())
+        w_max = max(float(np.abs(sample.omega).max()), 0.5)
+        for ratio in (1.1, 1.5, 2.0, 4.0, math.inf):
+            for mode in ("scale", "clip") if math.isfinite(ratio) else ("none",):
+                if progress is not None:
+                    progress(f"saturation: {ref_name}, {ratio}x, {mode}")
+                limits = (
+                    ActuatorLimits(
+                        v_max=ratio * v_max, omega_max=ratio * w_max, mode=mode
+                    )
+                    if math.isfinite(ratio)
+                    else None
+                )
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", UserWarning)
+                    tables.append(
+                        monte_carlo(
+                            TaylorMPC(h=H),
+                            ref,
+                            e0,
+                            t_final=t_final,
+                            dt=5e-3,
+                            limits=limits,
+                            seed=seed,
+                            executor=executor,
+                            labels={
+                                "reference": ref_name,
+                                "ratio": ratio,
+                                "mode": mode,
+                            },
+                        )
+                    )
+    table = _stack(
+        tables,
+        {
+            "study": "saturation",
+            "n": n,
+            "seed": seed,
+            "quick": quick,
+            "h": H,
+            "dt": 5e-3,
+            "t_final": t_final,
+        },
+    )
+    table.to_csv(out / "saturation.csv")
+    _saturation_figure(table, out / "saturation.png")
+    lines = [
+        f"R9: {n} robots per case (R1 initial errors), TaylorMPC h = {H} s, 200 Hz, "
+        f"{t_final:g} s, seed {seed}.",
+        "",
+        "| reference | limit / feed-forward | mode | converged | Wilson 95 % "
+        "| median tail RMSE [m] | saturated commands |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    sat = table["saturated_fraction"]
+    for r in table.summary("tail_rmse_position", by=("reference", "ratio", "mode")):
+        mask = (
+            (table["reference"] == r["reference"])
+            & (table["ratio"] == r["ratio"])
+            & (table["mode"] == r["mode"])
+        )
+        lines.append(
+            f"| {r['reference']} | {r['ratio']:g} | {r['mode']} | {r['converged']:.1%} "
+            f"| [{r['converged_low']:.3f}, {r['converged_high']:.3f}] "
+            f"| {r['median']:.3g} | {float(np.mean(sat[mask])):.1%} |"
+        )
+    (out / "saturation.md").write_text("\n".join(lines) + "\n")
+    return table
+
+
+def _saturation_figure(table: StudyTable, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = table.summary("tail_rmse_position", by=("reference", "ratio", "mode"))
+    fig, (ax_c, ax_s) = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+    for ref in dict.fromkeys(r["reference"] for r in rows):
+        for mode, marker in (("scale", "o-"), ("clip", "s--")):
+            mine = [r for r in rows if r["reference"] == ref and r["mode"] == mode]
+            free = next(
+                r for r in rows if r["reference"] == ref and r["mode"] == "none"
+            )
+            ratios = [r["ratio"] for r in mine] + [8.0]
+            frac = [r["converged"] for r in mine] + [free["converged"]]
+            ax_c.plot(ratios, frac, marker, label=f"{ref}, {mode}")
+            sat = table["saturated_fraction"]
+            fractions = [
+                float(
+                    np.mean(
+                        sat[
+                            (table["reference"] == ref)
+                            & (table["mode"] == mode)
+                            & (table["ratio"] == r["ratio"])
+                        ]
+                    )
+                )
+                for r in mine
+            ]
+            ax_s.plot(ratios[:-1], fractions, marker, label=f"{ref}, {mode}")
+    ax_c.set_xscale("log", base=2)
+    ax_s.set_xscale("log", base=2)
+    ax_c.set_xlabel("limit / largest feed-forward (8 = no limit)")
+    ax_c.set_ylabel("fraction converged")
+    ax_s.set_xlabel("limit / largest feed-forward")
+    ax_s.set_ylabel("fraction of saturated commands")
+    ax_c.set_title(f"R9: convergence under actuator limits ({rows[0]['n']} robots)")
+    for ax in (ax_c, ax_s):
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+STUDIES: dict[str, Callable[..., StudyTable]] = {
+    "basin": basin,
+    "sampling": sampling,
+    "noise": noise,
+    "saturation": saturation,
+}
