@@ -200,7 +200,7 @@ def test_saturation_study_counts_more_saturation_for_tighter_limits(tmp_path):
     from tsfmpc.studies import saturation
 
     table = saturation(tmp_path, quick=True)
-    for ref in ("circle, |w|h = 0.1", "figure-eight"):
+    for ref in ("circle, omega_r h = 0.1", "figure-eight"):
         for mode in ("scale", "clip"):
             fractions = [
                 table["saturated_fraction"][

@@ -404,6 +404,10 @@ def simulate(
         else check_positive(control_period, "control_period")
     )
     hold = _steps(period, dt, "control_period")
+    if hold > n_steps:
+        raise ValueError(
+            f"`control_period` must be <= t_final = {t_final:g} s, got {period:g}"
+        )
     every = check_positive_int(record_every, "record_every")
     if n_steps % every:
         raise ValueError(
@@ -511,10 +515,30 @@ def simulate(
             stacklevel=2,
         )
     if not getattr(controller, "controls_lateral_on_straights", True):
-        _warn_straight_segments(
-            result, float(getattr(controller, "omega_deadband", 0.0))
-        )
+        deadband = float(getattr(controller, "omega_deadband", 0.0))
+        _warn_straight_segments(result, deadband)
+        _warn_sign_chatter(ref, deadband, t_final)
     return result
+
+
+#: More sign changes of omega_ref per second than this, outside the deadband,
+#: count as round-off chatter (a figure-eight has 2 per period).
+CHATTER_RATE = 10.0
+
+
+def _warn_sign_chatter(ref: ReferenceSample, deadband: float, t_final: float) -> None:
+    """Warn when sgn(omega_ref) flips often: v then jumps by 2 e_y / h each time."""
+    s = np.sign(ref.omega) * (np.abs(ref.omega) > deadband)
+    nonzero = s[s != 0]
+    flips = int(np.count_nonzero(nonzero[1:] != nonzero[:-1]))
+    if flips > CHATTER_RATE * t_final:
+        warnings.warn(
+            f"sgn(omega_ref) changes sign {flips / t_final:.3g} times per second: "
+            "the law's v jumps by 2 e_y / h at each change (round-off chatter?); "
+            "set omega_deadband (e.g. 1e-9) or sign_smoothing",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 class _Run:

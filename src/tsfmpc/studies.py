@@ -28,8 +28,8 @@ H = 0.1
 def _basin_references() -> dict[str, ReferenceTrajectory]:
     """R1's references at h = 0.1 s: circles at |omega_r| h = 0.1 and 0.5."""
     return {
-        "circle, |w|h = 0.1": circle(radius=1.0, speed=1.0),
-        "circle, |w|h = 0.5": circle(radius=0.2, speed=1.0),
+        "circle, omega_r h = 0.1": circle(radius=1.0, speed=1.0),
+        "circle, omega_r h = 0.5": circle(radius=0.2, speed=1.0),
         "figure-eight": figure_eight(),
         "straight line": line(speed=1.0),
     }
@@ -543,7 +543,7 @@ def saturation(
     t_final = 10.0 if quick else 20.0
     e0 = random_initial_errors(n, seed, (1.0, 1.0, math.pi))
     references = {
-        "circle, |w|h = 0.1": circle(radius=1.0, speed=1.0),
+        "circle, omega_r h = 0.1": circle(radius=1.0, speed=1.0),
         "figure-eight": figure_eight(),
     }
     tables = []
