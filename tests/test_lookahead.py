@@ -5,8 +5,9 @@ import warnings
 import numpy as np
 import pytest
 
-from tsfmpc import figure_eight, limacon, line, simulate, unicycle
+from tsfmpc import TaylorMPC, figure_eight, limacon, line, simulate, unicycle
 from tsfmpc.lookahead import LookaheadTaylorMPC
+from tsfmpc.trajectories import spin
 
 
 @pytest.mark.parametrize("b", [0.2, -0.3, 1.0])
@@ -89,3 +90,21 @@ def test_batch_equals_single_robots(rng):
 def test_bad_parameters_raise(kwargs, match):
     with pytest.raises(ValueError, match=match):
         LookaheadTaylorMPC(**kwargs)
+
+
+def test_turning_on_the_spot():
+    """v_r = 0, omega_r = 0.5 (RELIABILITY C7), from a 36 cm, 0.4 rad offset.
+
+    The paper's law converges to round-off. The look-ahead point converges
+    (2e-7 m), but the heading, no output, is only marginally restored at v_r = 0
+    (its internal dynamics is e_theta' = omega_r (1 - cos e_theta) + ...): after
+    40 s e_theta is still ~0.09 rad, and the axle ~2 cm off.
+    """
+    ref = spin(center=(1.0, 2.0), heading=0.3, rate=0.5)
+    q0 = ref(0.0).q + [0.2, -0.3, 0.4]
+    paper = simulate(TaylorMPC(h=0.2), ref, q0, t_final=40.0, dt=1e-2)
+    assert np.abs(paper.e[-1]).max() < 1e-8
+    ctrl = LookaheadTaylorMPC(h=0.2, lookahead=0.2)
+    ahead = simulate(ctrl, ref, q0, t_final=40.0, dt=1e-2)
+    assert np.abs(ctrl.outputs(ahead.q[-1], ref(40.0))).max() < 1e-6
+    assert 0.05 < abs(ahead.e[-1, 2]) < 0.15  # pinned: the heading lags

@@ -40,6 +40,7 @@ __all__ = [
     "from_waypoints",
     "limacon",
     "line",
+    "spin",
 ]
 
 CurveFunction = Callable[[FloatArray], FloatArray]
@@ -548,6 +549,60 @@ def from_waypoints(
         params={"points": pts.tolist(), "speed": v, "bc_type": bc_type},
         t_max=float(times[-1]),
     )
+
+
+@dataclass(frozen=True)
+class SpinReference:
+    """A reference turning on the spot: ``v_r = 0``, ``omega_r`` constant.
+
+    Its heading is given, not derived from a velocity, so the speed may vanish
+    (the curves of :class:`ReferenceTrajectory` refuse that). Build it with
+    :func:`spin`.
+    """
+
+    center: tuple[float, float]
+    heading: float
+    rate: float
+    name: str = "spin"
+
+    def __call__(self, t: npt.ArrayLike, /) -> ReferenceSample:
+        """Evaluate the reference at time(s) `t`."""
+        t = as_finite_array(t, "t")
+        x = np.full(t.shape, self.center[0])
+        y = np.full(t.shape, self.center[1])
+        q = np.stack([x, y, self.heading + self.rate * t], -1)
+        return ReferenceSample._unchecked(
+            t, q, np.zeros(t.shape), np.full(t.shape, self.rate)
+        )
+
+
+def spin(
+    *, center: tuple[float, float] = (0.0, 0.0), heading: float = 0.0, rate: float = 0.5
+) -> SpinReference:
+    """Return a reference that turns on the spot at `rate` rad/s (RELIABILITY C7).
+
+    Parameters
+    ----------
+    center : tuple of float, optional
+        The fixed position in m.
+    heading : float, optional
+        The heading at ``t = 0`` in rad.
+    rate : float, optional
+        ``omega_r`` in rad/s, non-zero (a stationary reference is a documented
+        non-goal: no smooth static feedback stabilizes a unicycle to a pose).
+
+    Returns
+    -------
+    SpinReference
+        The reference.
+    """
+    x, y = (check_finite_float(v, "center") for v in center)
+    w = check_finite_float(rate, "rate")
+    if w == 0.0:
+        raise ValueError(
+            "`rate` must be non-zero: a stationary reference is a non-goal"
+        )
+    return SpinReference((x, y), check_finite_float(heading, "heading"), w)
 
 
 _BUILDERS: dict[str, Callable[..., ReferenceTrajectory]] = {
