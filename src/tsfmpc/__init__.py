@@ -37,6 +37,7 @@ from .trajectories import (
     from_waypoints,
     limacon,
     line,
+    spin,
 )
 from .tsmpc import TaylorMPC, tsmpc_input, tsmpc_outputs
 
@@ -74,6 +75,7 @@ __all__ = [
     "rk4_step",
     "rmse",
     "simulate",
+    "spin",
     "summarize",
     "time_to_tube",
     "tracking_error",
