@@ -214,3 +214,31 @@ def test_saturation_study_counts_more_saturation_for_tighter_limits(tmp_path):
         free = (table["reference"] == ref) & (table["mode"] == "none")
         assert table["saturated_fraction"][free].max() == 0.0
     assert (tmp_path / "saturation.md").read_text().count("|") > 50
+
+
+def test_a_dask_client_executor_gives_the_same_table(rng):
+    """dask.distributed is an optional extra (``pip install -e ".[dask]"``)."""
+    distributed = pytest.importorskip(
+        "distributed", reason="dask.distributed is not installed (optional extra)"
+    )
+    e0 = random_initial_errors(20, rng, (0.5, 0.5, 1.0))
+    kwargs = {
+        "t_final": 2.0,
+        "dt": 1e-2,
+        "seed": 3,
+        "chunk_size": 5,
+        "measurement_noise": 1e-3,
+    }
+    here = monte_carlo(TaylorMPC(h=0.1), figure_eight(), e0, **kwargs)
+    with distributed.Client(
+        processes=False, n_workers=1, threads_per_worker=2, dashboard_address=None
+    ) as client:
+        there = monte_carlo(
+            TaylorMPC(h=0.1),
+            figure_eight(),
+            e0,
+            executor=client.get_executor(),
+            **kwargs,
+        )
+    for name in here.columns:
+        np.testing.assert_array_equal(here[name], there[name])
