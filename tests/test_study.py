@@ -242,3 +242,19 @@ def test_a_dask_client_executor_gives_the_same_table(rng):
         )
     for name in here.columns:
         np.testing.assert_array_equal(here[name], there[name])
+
+
+def test_mismatch_study_drift_matches_p2_and_nominal_cell_is_the_best(tmp_path):
+    from tsfmpc.studies import mismatch
+
+    table = mismatch(tmp_path, quick=True)
+    line = (table["panel"] == "asymmetry") & (table["reference"] == "straight line")
+    np.testing.assert_allclose(
+        table["value"][line], table["theory"][line], rtol=0.01, atol=1e-6
+    )
+    grid = table["panel"] == "radius-track"
+    for case in dict.fromkeys(table["reference"][grid].tolist()):
+        m = grid & (table["reference"] == case)
+        nominal = m & (table["radius_ratio"] == 1.0) & (table["track_ratio"] == 1.0)
+        assert table["value"][nominal][0] == table["value"][m].min(), case
+    assert (tmp_path / "mismatch.png").exists()

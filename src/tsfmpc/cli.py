@@ -56,8 +56,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     study.add_argument(
         "name",
-        choices=("basin", "sampling", "noise", "saturation"),
-        help="basin (R1), sampling (R4), noise (R2) or saturation (R9)",
+        choices=("basin", "sampling", "noise", "saturation", "mismatch"),
+        help="basin (R1), sampling (R4), noise (R2), saturation (R9), mismatch (R5)",
     )
     study.add_argument("--out", type=Path, default=Path("tsfmpc-studies"))
     study.add_argument(

@@ -6,6 +6,7 @@ CSV (with its JSON metadata) and a figure, and returns the table.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from concurrent.futures import Executor
@@ -14,13 +15,14 @@ from typing import Any
 
 import numpy as np
 
+from ._typing import FloatArray
 from .compensator import TSFMPC
 from .limits import ActuatorLimits
 from .study import StudyTable, monte_carlo, random_initial_errors
 from .trajectories import ReferenceTrajectory, circle, figure_eight, line
 from .tsmpc import TaylorMPC
 
-__all__ = ["STUDIES", "basin", "noise", "sampling", "saturation"]
+__all__ = ["STUDIES", "basin", "mismatch", "noise", "sampling", "saturation"]
 
 H = 0.1
 
@@ -664,9 +666,288 @@ def _saturation_figure(table: StudyTable, path: Path) -> None:
     plt.close(fig)
 
 
+def mismatch(
+    out: Path,
+    *,
+    n: int = 13,
+    seed: int = 2022,
+    quick: bool = False,
+    executor: Executor | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> StudyTable:
+    """R5: steady-state RMSE over wheel-radius and track errors, and wheel asymmetry.
+
+    (a) A robot whose wheels have radius ``r`` and track ``l`` while the
+    controller assumes ``r_hat`` and ``l_hat``: ``r / r_hat`` and ``l / l_hat`` on an
+    ``n x n`` grid over [0.7, 1.3] (``quick``: 5 x 5), TaylorMPC (h = 0.1 s) at
+    100 Hz from the reference's start with the paper-like pose noise (1e-3, seeded),
+    RMSE over the second half of 20 s, on a circle (|omega_r| h = 0.1) and on the
+    figure-eight. (b) Unequal radii
+    ``(r_R - r_L) / r_hat`` in [-5 %, 5 %] (h = 0.5 s, 0.5 m/s): the drift of
+    ``e_y`` on a straight line against ``v_r sin(h b / k_omega)`` (RELIABILITY
+    P2) and the offset on a circle. `executor` is unused.
+    """
+    import warnings
+
+    from .simulate import PlantMismatch, simulate
+
+    out.mkdir(parents=True, exist_ok=True)
+    n = 5 if quick else n
+    grid = np.linspace(0.7, 1.3, n)
+    rows: dict[str, list[Any]] = {
+        "panel": [],
+        "reference": [],
+        "radius_ratio": [],
+        "track_ratio": [],
+        "asymmetry": [],
+        "value": [],
+        "theory": [],
+        "converged": [],
+    }
+
+    def add(*values: Any) -> None:
+        for key, value in zip(rows, values, strict=True):
+            rows[key].append(value)
+
+    references = {
+        "circle, omega_r h = 0.1": circle(radius=1.0, speed=1.0),
+        "figure-eight": figure_eight(),
+    }
+    controllers: dict[str, Any] = {"TaylorMPC": TaylorMPC(h=H), "TS-FMPC": TSFMPC(h=H)}
+    for (ref_name, ref), (ctrl_name, ctrl) in itertools.product(
+        references.items(), controllers.items()
+    ):
+        if progress is not None:
+            progress(f"mismatch: {ref_name}, {ctrl_name}, {n} x {n} plants")
+        for r in grid:
+            for ell in grid:
+                plant = PlantMismatch.from_wheels(
+                    r, r, ell, nominal_radius=1.0, nominal_track=1.0
+                )
+                res = simulate(
+                    ctrl,
+                    ref,
+                    ref(0.0).q,
+                    t_final=20.0,
+                    dt=0.01,
+                    plant=plant,
+                    measurement_noise=1e-3,
+                    rng=seed,
+                    record_every=10,
+                    ignore_errors=True,
+                )
+                late = res.t >= 10.0
+                rmse = (
+                    float(np.sqrt(np.mean(res.e[late, 0] ** 2 + res.e[late, 1] ** 2)))
+                    if res.success
+                    else math.inf
+                )
+                add(
+                    "radius-track",
+                    f"{ref_name}, {ctrl_name}",
+                    float(r),
+                    float(ell),
+                    0.0,
+                    rmse,
+                    math.nan,
+                    res.success,
+                )
+    if progress is not None:
+        progress("mismatch: unequal wheel radii")
+    for asym in np.linspace(-0.05, 0.05, 5 if quick else 11):
+        plant = PlantMismatch.from_wheels(
+            0.05 * (1 - asym / 2),
+            0.05 * (1 + asym / 2),
+            0.3,
+            nominal_radius=0.05,
+            nominal_track=0.3,
+        )
+        b = plant.omega_per_v * 0.5
+        theta = -0.5 * b / plant.k_omega
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # the straight-line warning
+            res = simulate(
+                TaylorMPC(h=0.5),
+                line(speed=0.5),
+                line(speed=0.5)(0.0).q,
+                t_final=40.0,
+                dt=0.01,
+                plant=plant,
+                record_every=10,
+            )
+        late = res.t >= 20.0
+        drift = float(np.polyfit(res.t[late], res.e[late, 1], 1)[0])
+        add(
+            "asymmetry",
+            "straight line",
+            1.0,
+            1.0,
+            float(asym),
+            drift,
+            0.5 * math.sin(theta),
+            True,
+        )
+        ref = circle(radius=1.0, speed=0.5)
+        res = simulate(
+            TaylorMPC(h=0.5),
+            ref,
+            ref(0.0).q,
+            t_final=40.0,
+            dt=0.01,
+            plant=plant,
+            record_every=10,
+        )
+        add(
+            "asymmetry",
+            "circle, 0.5 m/s",
+            1.0,
+            1.0,
+            float(asym),
+            float(res.e[-1, 1]),
+            math.nan,
+            True,
+        )
+    table = StudyTable(
+        {key: np.asarray(values) for key, values in rows.items()},
+        {"study": "mismatch", "n": n, "quick": quick, "h": H, "dt": 0.01},
+    )
+    table.to_csv(out / "mismatch.csv")
+    lines = _mismatch_figure(table, out / "mismatch.png")
+    (out / "mismatch.md").write_text("\n".join(lines) + "\n")
+    return table
+
+
+def _tolerated_box(ratios: FloatArray, ok: FloatArray) -> float:
+    """Largest half-width d with every grid cell in [1 - d, 1 + d]^2 ok."""
+    best = 0.0
+    for d in sorted({abs(float(v) - 1.0) for v in ratios}):
+        inside = (np.abs(ratios[:, None] - 1.0) <= d + 1e-12) & (
+            np.abs(ratios[None, :] - 1.0) <= d + 1e-12
+        )
+        if np.all(ok[inside]):
+            best = d
+        else:
+            break
+    return best
+
+
+def _mismatch_figure(table: StudyTable, path: Path) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    fig, grid_axes = plt.subplots(2, 3, figsize=(15, 8.4), layout="constrained")
+    axes = grid_axes.ravel()
+    axes[5].axis("off")
+    lines = [
+        "R5: TaylorMPC (h = 0.1 s, 100 Hz, pose noise 1e-3) with true wheel radius r "
+        "and track l against the nominal ones; steady-state position RMSE (second "
+        "half of 20 s).",
+        "",
+        "| reference, controller | nominal RMSE [m] | box with RMSE <= 2x nominal "
+        "| box with RMSE <= 1 cm | worst RMSE in the grid [m] | diverged cells |",
+        "|---|---|---|---|---|---|",
+    ]
+    panel = table["panel"] == "radius-track"
+    values = table["value"][panel]
+    low = float(np.log10(values[np.isfinite(values)].min()))
+    high = float(np.log10(values[np.isfinite(values)].max()))
+    cases = list(dict.fromkeys(table["reference"][panel].tolist()))
+    for ax, ref in zip(axes[: len(cases)], cases, strict=True):
+        m = panel & (table["reference"] == ref)
+        r, ell = table["radius_ratio"][m], table["track_ratio"][m]
+        ratios = np.unique(r)
+        z = np.full((len(ratios), len(ratios)), np.nan)
+        for a, b, v in zip(r, ell, table["value"][m], strict=True):
+            z[np.searchsorted(ratios, a), np.searchsorted(ratios, b)] = v
+        nominal = float(
+            z[np.argmin(np.abs(ratios - 1.0))][np.argmin(np.abs(ratios - 1.0))]
+        )
+        finite = np.where(np.isfinite(z), z, np.nan)
+        # one color scale for every panel, so that they compare at a glance
+        image = ax.pcolormesh(
+            ratios,
+            ratios,
+            np.log10(finite).T,
+            shading="nearest",
+            cmap="viridis",
+            vmin=low,
+            vmax=high,
+        )
+        diverged = ~np.isfinite(z)
+        if diverged.any():
+            ax.contourf(
+                ratios,
+                ratios,
+                diverged.T.astype(float),
+                levels=[0.5, 1.5],
+                hatches=["//"],
+                colors="none",
+            )
+        ok = np.isfinite(z) & (z <= 2.0 * nominal)
+        ax.contour(ratios, ratios, ok.T.astype(float), levels=[0.5], colors="w")
+        d = _tolerated_box(ratios, ok)
+        within_cm = _tolerated_box(ratios, np.isfinite(z) & (z <= 0.01))
+        ax.add_patch(Rectangle((1 - d, 1 - d), 2 * d, 2 * d, fill=False, ec="r"))
+        fig.colorbar(image, ax=ax, label="log10 RMSE [m]")
+        ax.set_xlabel("r / r_hat (wheel radius)")
+        ax.set_ylabel("l / l_hat (track)")
+        step = float(np.diff(ratios).min())
+
+        def box_text(half: float, step: float = step) -> str:
+            return f"+-{half:.0%}" if half > 0 else f"< +-{step:.0%} (grid step)"
+
+        box = box_text(d)
+        ax.set_title(f"{ref}\nwhite: RMSE = 2x nominal; red box: {box}", fontsize=9)
+        lines.append(
+            f"| {ref} | {nominal:.3g} | {box} | {box_text(within_cm)} "
+            f"| {np.nanmax(finite):.3g} | {int(diverged.sum())} of {diverged.size} |"
+        )
+    ax = axes[4]
+    asym = table["panel"] == "asymmetry"
+    line_m = asym & (table["reference"] == "straight line")
+    circle_m = asym & (table["reference"] != "straight line")
+    ax.plot(
+        100 * table["asymmetry"][line_m],
+        1e3 * table["value"][line_m],
+        "o",
+        label="straight line: e_y drift [mm/s]",
+    )
+    ax.plot(
+        100 * table["asymmetry"][line_m],
+        1e3 * table["theory"][line_m],
+        "-",
+        label=r"theory $v_r \sin(h b / k_\omega)$",
+    )
+    ax.plot(
+        100 * table["asymmetry"][circle_m],
+        1e3 * table["value"][circle_m],
+        "s--",
+        label="circle: e_y offset [mm]",
+    )
+    ax.set_xlabel("(r_R - r_L) / r_hat [%]")
+    ax.set_title("unequal wheels (h = 0.5 s, 0.5 m/s)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    err = np.abs(table["value"][line_m] - table["theory"][line_m])
+    scale = np.abs(table["theory"][line_m]).max()
+    lines += [
+        "",
+        "Unequal wheel radii, straight line: e_y drift against "
+        f"v_r sin(h b / k_omega); largest difference {err.max():.2g} m/s "
+        f"({err.max() / scale:.1%} of the largest drift).",
+    ]
+    return lines
+
+
 STUDIES: dict[str, Callable[..., StudyTable]] = {
     "basin": basin,
     "sampling": sampling,
     "noise": noise,
     "saturation": saturation,
+    "mismatch": mismatch,
 }
