@@ -150,27 +150,37 @@ def chain_centroid(chain: Chain, cut: FloatArray) -> tuple[FloatArray, BoolArray
 
     Returns the centroid (0 where nothing fired) and the empty mask.
     """
-    z = np.clip(cut[..., list(chain.order)], 0.0, 1.0)
+    lead = cut.shape[:-1]
+    # 2-d so that the products below are single BLAS calls (a stacked matmul
+    # over several leading axes is several times slower)
+    z = np.clip(cut.reshape(-1, cut.shape[-1])[:, list(chain.order)], 0.0, 1.0)
     area, moment = _polynomial_integrals(z, chain.term_polynomials)
     k = chain.overlapping
     if len(k):
         height = chain.triangles[:, 3]
-        gamma = np.minimum(np.minimum(z[..., k], z[..., k + 1]), height)
+        gamma = np.minimum(np.minimum(z[:, k], z[:, k + 1]), height)
         area_o, moment_o = _polynomial_integrals(gamma, chain.overlap_polynomials)
         area = area - area_o
         moment = moment - moment_o
-    empty = ~np.any(z > 0.0, axis=-1)
-    return moment / (area + empty) * ~empty, empty
+    # every set has a positive width, so the area is positive iff a set fired
+    empty = area <= 0.0
+    value = moment / (area + empty) * ~empty
+    return value.reshape(lead), empty.reshape(lead)
 
 
 def _polynomial_integrals(
     z: FloatArray, coefficients: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     """Return the summed area and moment of clipped polygons at cuts ``z``."""
+    k = z.shape[-1]
     z2 = z * z
-    powers = np.concatenate([z, z2, z2 * z], axis=-1)  # (..., 3K)
-    integrals = powers @ coefficients  # one matrix product: (..., 2)
-    return integrals[..., 0], integrals[..., 1]
+    # three (N, K) @ (K, 2) products: faster than one on concatenated powers
+    integrals = (
+        z @ coefficients[:k]
+        + z2 @ coefficients[k : 2 * k]
+        + (z2 * z) @ coefficients[2 * k :]
+    )
+    return integrals[:, 0], integrals[:, 1]
 
 
 def chain_centroid_one(chain: Chain, cut: list[float]) -> float | None:
