@@ -146,12 +146,12 @@ def _study(args: argparse.Namespace) -> int:
     kwargs["progress"] = progress
     if args.n is not None:
         kwargs["n"] = args.n
+    # each study writes its CSV, JSON, figure and a Markdown summary, printed here
     if args.workers:
         with ProcessPoolExecutor(args.workers) as pool:
-            table = run(args.out, executor=pool, **kwargs)
+            run(args.out, executor=pool, **kwargs)
     else:
-        table = run(args.out, **kwargs)
-    del table  # the study wrote its Markdown summary beside the CSV
+        run(args.out, **kwargs)
     print((args.out / f"{args.name}.md").read_text(), end="")
     print(f"wrote {args.out / args.name}.csv, .json, .md and .png")
     return 0

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import warnings
 from collections.abc import Callable
 from concurrent.futures import Executor
 from pathlib import Path
@@ -18,6 +19,7 @@ import numpy as np
 from ._typing import FloatArray
 from .compensator import TSFMPC
 from .limits import ActuatorLimits
+from .simulate import PlantMismatch, simulate
 from .study import StudyTable, monte_carlo, random_initial_errors
 from .trajectories import ReferenceTrajectory, circle, figure_eight, line
 from .tsmpc import TaylorMPC
@@ -93,8 +95,6 @@ def basin(
             for saturation, lim in (("none", None), ("2x feed-forward", limits)):
                 if progress is not None:
                     progress(f"basin: {ref_name}, {ctrl_name}, saturation {saturation}")
-                import warnings
-
                 with warnings.catch_warnings():
                     # the straight-line and saturation warnings are the finding
                     warnings.simplefilter("ignore", UserWarning)
@@ -297,10 +297,6 @@ def _bisect_stable_ratio(
     build: Callable[[float], Any], omega_h: float, iterations: int
 ) -> float:
     """Largest ``Ts/h`` at which a 1 cm lateral error dies out (h = 0.5 s)."""
-    import warnings
-
-    from .simulate import simulate
-
     h = 0.5
     ref = circle(radius=h / omega_h, speed=1.0)
     start = ref(0.0)
@@ -395,8 +391,6 @@ def noise(
     after ``10 h`` is compared with ``sigma sqrt(a / (2 - a))``, ``a = Ts/h``
     (RELIABILITY N1), and the position RMSE is reported.
     """
-    from .simulate import simulate
-
     out.mkdir(parents=True, exist_ok=True)
     n = 8 if quick else n
     t_final = 20.0 if quick else 40.0
@@ -538,8 +532,6 @@ def saturation(
     from `n` R1 initial errors on a circle (|omega_r| h = 0.1) and on the
     figure-eight, 200 Hz, 20 s (``quick``: 50 robots, 10 s).
     """
-    import warnings
-
     out.mkdir(parents=True, exist_ok=True)
     n = 50 if quick else n
     t_final = 10.0 if quick else 20.0
@@ -687,10 +679,6 @@ def mismatch(
     ``e_y`` on a straight line against ``v_r sin(h b / k_omega)`` (RELIABILITY
     P2) and the offset on a circle. `executor` is unused.
     """
-    import warnings
-
-    from .simulate import PlantMismatch, simulate
-
     out.mkdir(parents=True, exist_ok=True)
     n = 5 if quick else n
     grid = np.linspace(0.7, 1.3, n)
