@@ -53,7 +53,8 @@ def basin(
     ``n`` initial errors uniform in ``|e_x|, |e_y| <= 1 m``, ``|e_theta| <= pi``,
     the same for every case; TaylorMPC and TS-FMPC (h = 0.1 s), each without
     and with saturation at twice the reference's largest ``|v_r|`` and
-    ``|omega_r|`` (scaled, curvature kept); 200 Hz, 20 s (``quick``: 100
+    ``|omega_r|`` (the latter at least 0.5 rad/s, for the straight line; scaled,
+    curvature kept); 200 Hz, 20 s (``quick``: 100
     robots, 10 s). Converged: every error below 1e-3 over the last 10 %.
 
     Parameters
@@ -528,6 +529,7 @@ def saturation(
     """R9: convergence and tracking under actuator limits.
 
     Limits at ``ratio`` times the reference's largest ``|v_r|`` and ``|omega_r|``
+    (the latter at least 0.5 rad/s)
     (ratio in {1.1, 1.5, 2, 4, inf}), scaled or clipped, for TaylorMPC (h = 0.1 s)
     from `n` R1 initial errors on a circle (|omega_r| h = 0.1) and on the
     figure-eight, 200 Hz, 20 s (``quick``: 50 robots, 10 s).
