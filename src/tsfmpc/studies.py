@@ -529,7 +529,8 @@ def saturation(
     """R9: convergence and tracking under actuator limits.
 
     Limits at ``ratio`` times the reference's largest ``|v_r|`` and ``|omega_r|``
-    (the latter at least 0.5 rad/s; ratio in {1.1, 1.5, 2, 4, inf}), scaled or clipped, for TaylorMPC (h = 0.1 s)
+    (the latter at least 0.5 rad/s; ratio in {1.1, 1.5, 2, 4, inf}), scaled or
+    clipped, for TaylorMPC (h = 0.1 s)
     from `n` R1 initial errors on a circle (|omega_r| h = 0.1) and on the
     figure-eight, 200 Hz, 20 s (``quick``: 50 robots, 10 s).
     """
