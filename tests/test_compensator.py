@@ -222,3 +222,27 @@ def test_compensator_properties_hold_everywhere(y, e_y, v_ref, delta):
     assert abs(lateral_step[1]) <= lateral_slope * delta + 1e-12
     assert lateral_step[0] == 0.0
     np.testing.assert_array_equal(comp(np.zeros(2), 0.0, v_ref), 0.0)
+
+
+def test_the_dead_zone_short_cut_is_exact(rng):
+    """Inside the dead zone the compensator skips the engine: same numbers."""
+    comp = FuzzyCompensator()
+    d = comp.deadzone * np.array([*comp.scale, comp.lateral_scale])
+    # half the samples inside the dead zone (and its edges), half outside
+    x = rng.uniform(-1, 1, (400, 3)) * np.where(rng.random((400, 1)) < 0.5, d, 20 * d)
+    x[:3] = [d, -d, 0.0 * d]
+    v_ref = rng.uniform(0.5, 3.0, 400)
+    fast = comp(x[:, :2], x[:, 2], v_ref)
+    full, act = comp(x[:, :2], x[:, 2], v_ref, return_activations=True)
+    np.testing.assert_array_equal(fast, full)
+    singles = np.stack(
+        [comp(xi[:2], xi[2], vi) for xi, vi in zip(x, v_ref, strict=True)]
+    )
+    np.testing.assert_allclose(singles, full, rtol=0, atol=1e-14)
+    one_act = np.stack(
+        [
+            comp(xi[:2], xi[2], vi, return_activations=True)[1]
+            for xi, vi in zip(x, v_ref, strict=True)
+        ]
+    )
+    np.testing.assert_array_equal(one_act, act)

@@ -160,6 +160,8 @@ class FuzzyCompensator:
         return self.gain
 
     def _f(self, x: float) -> tuple[float, list[float]]:
+        if abs(x) <= self.deadzone:  # only ZE fires: f = 0 exactly (see _batch)
+            return 0.0, [0.0, 0.0, 1.0, 0.0, 0.0]
         value, strengths, _, _ = self.system._evaluate_one([x])
         return value[0], strengths
 
@@ -184,11 +186,21 @@ class FuzzyCompensator:
                 y1 / self.scale[0], y2 / self.scale[1], e_y / self.lateral_scale
             ),
             -1,
-        )[..., None]  # channels as a batch axis
-        out = self.system.evaluate(x, return_activations=return_activations)
-        f = out.value[..., 0]
+        )  # (..., 3): the channels
+        if return_activations:
+            out = self.system.evaluate(x[..., None], return_activations=True)
+            f, activations = out.value[..., 0], out.activations
+        else:
+            # Inside the dead zone only ZE fires and f is exactly 0 (its centroid):
+            # evaluate only the channels outside it, which near the reference
+            # (a converged fleet) is almost none of them.
+            f = np.zeros(x.shape)
+            outside = np.abs(x) > self.deadzone
+            if np.any(outside):
+                f[outside] = self.system.evaluate(x[outside][:, None]).value[:, 0]
+            activations = None
         phi2 = f[..., 1] * self.gain[1] + v_ref * self.lateral_gain * f[..., 2]
-        return (f[..., 0] * self.gain[0], phi2), out.activations
+        return (f[..., 0] * self.gain[0], phi2), activations
 
     def _phi(self, ex: Any, ey: Any, eth: Any, s: Any, v_ref: Any) -> tuple[Any, Any]:
         """``(phi1, phi2)`` from the tracking error, as floats or as arrays."""
