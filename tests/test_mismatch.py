@@ -191,3 +191,35 @@ def test_delay_is_validated_and_recorded():
     # the controller saw the first measurement for the first 3 samples
     np.testing.assert_array_equal(res.q_measured[:3], np.repeat(res.q[:1], 3, 0))
     np.testing.assert_array_equal(res.q_measured[3], res.q[1])
+
+
+def test_per_robot_plants_in_one_batch_equal_separate_runs():
+    """A sweep over mismatch is one batched simulation: gains of shape (N,)."""
+    ref = circle(radius=V_R / W_R, speed=V_R)
+    k_v, k_omega = np.array([0.8, 1.0, 1.2]), np.array([1.1, 0.9, 1.0])
+    q0 = np.repeat(ref(0.0).q[None, :], 3, axis=0)
+    batch = simulate(
+        TaylorMPC(h=H), ref, q0, t_final=5.0, dt=1e-2, plant=PlantMismatch(k_v, k_omega)
+    )
+    for i in range(3):
+        one = simulate(
+            TaylorMPC(h=H),
+            ref,
+            q0[i],
+            t_final=5.0,
+            dt=1e-2,
+            plant=PlantMismatch(float(k_v[i]), float(k_omega[i])),
+        )
+        np.testing.assert_allclose(batch.e[:, i], one.e, rtol=0, atol=1e-12)
+    assert batch.metadata["plant"]["k_v"] == [0.8, 1.0, 1.2]
+    with pytest.raises(ValueError, match="per-robot gains"):
+        simulate(
+            TaylorMPC(h=H),
+            ref,
+            q0[0],
+            t_final=1.0,
+            dt=1e-2,
+            plant=PlantMismatch(k_v, k_omega),
+        )
+    with pytest.raises(ValueError, match="1-d array"):
+        PlantMismatch(np.ones((2, 2)))

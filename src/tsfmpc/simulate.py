@@ -77,9 +77,12 @@ class PlantMismatch:
     and track ``l`` (nominal ``l_hat``): ``k_v = r / r_hat``, ``k_omega = (r /
     r_hat)(l_hat / l)`` and no cross terms.
 
+    Each gain may also be an array of shape ``(N,)``: one plant per robot of a
+    batch, so that a sweep over mismatch is one batched simulation.
+
     Parameters
     ----------
-    k_v : float, optional
+    k_v : float or ndarray, optional
         Speed gain, positive or negative (a negative gain is a wiring fault; the
         run then diverges and says so).
     k_omega : float, optional
@@ -90,16 +93,24 @@ class PlantMismatch:
         Speed per unit turn rate (m/rad), likewise.
     """
 
-    k_v: float = 1.0
-    k_omega: float = 1.0
-    omega_per_v: float = 0.0
-    v_per_omega: float = 0.0
+    k_v: float | FloatArray = 1.0
+    k_omega: float | FloatArray = 1.0
+    omega_per_v: float | FloatArray = 0.0
+    v_per_omega: float | FloatArray = 0.0
 
     def __post_init__(self) -> None:
         for name in ("k_v", "k_omega", "omega_per_v", "v_per_omega"):
-            object.__setattr__(
-                self, name, check_finite_float(getattr(self, name), name)
-            )
+            value = getattr(self, name)
+            if np.ndim(value) == 0:
+                object.__setattr__(self, name, check_finite_float(value, name))
+            else:  # one value per robot of a batch (shape (N,))
+                arr = as_finite_array(value, name)
+                if arr.ndim != 1:
+                    raise ValueError(
+                        f"`{name}` must be a float or a 1-d array (one per robot), "
+                        f"got shape {arr.shape}"
+                    )
+                object.__setattr__(self, name, arr)
 
     @classmethod
     def from_wheels(
@@ -423,6 +434,12 @@ def simulate(
         plant = PlantMismatch()
     elif not isinstance(plant, PlantMismatch):
         raise TypeError(f"`plant` must be a PlantMismatch, got {plant!r}")
+    for name, gain in asdict(plant).items():
+        if np.ndim(gain) and (q0.ndim != 2 or np.shape(gain) != q0.shape[:1]):
+            raise ValueError(
+                f"`plant.{name}` has shape {np.shape(gain)}: per-robot gains need a "
+                f"batch q0 of {np.shape(gain)[0]} robots, got q0 of shape {q0.shape}"
+            )
     bound = check_positive(divergence_bound, "divergence_bound")
     if limits is not None and not isinstance(limits, ActuatorLimits):
         raise TypeError(f"`limits` must be an ActuatorLimits, got {limits!r}")
@@ -483,7 +500,7 @@ def simulate(
         "dt": dt,
         "control_period": period,
         "measurement_noise": sigma.tolist(),
-        "plant": asdict(plant),
+        "plant": {k: np.asarray(v).tolist() for k, v in asdict(plant).items()},
         "measurement_delay": delay,
         "limits": None if limits is None else asdict(limits),
         "saturated_fraction": run.saturated / max(run.commands, 1),

@@ -11,6 +11,7 @@ import math
 import warnings
 from collections.abc import Callable
 from concurrent.futures import Executor
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -709,39 +710,26 @@ def mismatch(
     ):
         if progress is not None:
             progress(f"mismatch: {ref_name}, {ctrl_name}, {n} x {n} plants")
-        for r in grid:
-            for ell in grid:
-                plant = PlantMismatch.from_wheels(
-                    r, r, ell, nominal_radius=1.0, nominal_track=1.0
-                )
-                res = simulate(
-                    ctrl,
-                    ref,
-                    ref(0.0).q,
-                    t_final=20.0,
-                    dt=0.01,
-                    plant=plant,
-                    measurement_noise=1e-3,
-                    rng=seed,
-                    record_every=10,
-                    ignore_errors=True,
-                )
-                late = res.t >= 10.0
-                rmse = (
-                    float(np.sqrt(np.mean(res.e[late, 0] ** 2 + res.e[late, 1] ** 2)))
-                    if res.success
-                    else math.inf
-                )
-                add(
-                    "radius-track",
-                    f"{ref_name}, {ctrl_name}",
-                    float(r),
-                    float(ell),
-                    0.0,
-                    rmse,
-                    math.nan,
-                    res.success,
-                )
+        # every plant is one robot of a single batched run (per-robot gains);
+        # equal wheels of radius r and track l: k_v = r, k_omega = r / l
+        r_all, l_all = (v.ravel() for v in np.meshgrid(grid, grid, indexing="ij"))
+        q0 = np.repeat(ref(0.0).q[None, :], len(r_all), axis=0)
+        for rmse, r, ell in zip(
+            _steady_rmse(ctrl, ref, q0, PlantMismatch(r_all, r_all / l_all), seed),
+            r_all,
+            l_all,
+            strict=True,
+        ):
+            add(
+                "radius-track",
+                f"{ref_name}, {ctrl_name}",
+                float(r),
+                float(ell),
+                0.0,
+                rmse,
+                math.nan,
+                bool(np.isfinite(rmse)),
+            )
     if progress is not None:
         progress("mismatch: unequal wheel radii")
     for asym in np.linspace(-0.05, 0.05, 5 if quick else 11):
@@ -805,6 +793,40 @@ def mismatch(
     lines = _mismatch_figure(table, out / "mismatch.png")
     (out / "mismatch.md").write_text("\n".join(lines) + "\n")
     return table
+
+
+def _steady_rmse(
+    ctrl: Any, ref: Any, q0: FloatArray, plant: PlantMismatch, seed: int
+) -> list[float]:
+    """Position RMSE over the second half of 20 s at 100 Hz, one per robot.
+
+    One batched run; if a robot diverges (which stops the batch) the robots are
+    run one by one and the diverged ones get ``inf``.
+    """
+    kwargs: dict[str, Any] = {
+        "t_final": 20.0,
+        "dt": 0.01,
+        "measurement_noise": 1e-3,
+        "rng": seed,
+        "record_every": 10,
+        "ignore_errors": True,
+    }
+    res = simulate(ctrl, ref, q0, plant=plant, **kwargs)
+    if res.success:
+        late = res.t >= 10.0
+        e = res.e[late]
+        rmse = np.sqrt(np.mean(e[..., 0] ** 2 + e[..., 1] ** 2, axis=0))
+        return [float(v) for v in rmse]
+    if len(q0) == 1:
+        return [math.inf]
+    out: list[float] = []
+    for i in range(len(q0)):
+        gains = {
+            k: float(np.asarray(v)[i]) if np.ndim(v) else float(v)
+            for k, v in asdict(plant).items()
+        }
+        out += _steady_rmse(ctrl, ref, q0[i : i + 1], PlantMismatch(**gains), seed)
+    return out
 
 
 def _tolerated_box(ratios: FloatArray, ok: FloatArray) -> float:
