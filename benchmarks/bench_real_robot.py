@@ -113,6 +113,25 @@ def lookahead_on_the_maneuvers() -> None:
         print(f"| {name} | {row[0]:.3g} | {row[1]:.3g} |")
 
 
+def turning_on_the_spot() -> None:
+    print("\n## Turning on the spot (v_r = 0, omega_r = 0.5 rad/s), |e_theta| [rad]")
+    print("| controller | t = 40 s | t = 400 s | axle error at 400 s [m] |")
+    print("|---|---|---|---|")
+    ref = T.spin(center=(1.0, 2.0), heading=0.3, rate=0.5)
+    q0 = ref(0.0).q + [0.2, -0.3, 0.4]
+    for name, ctrl in (
+        ("TaylorMPC (paper)", T.TaylorMPC(h=0.2)),
+        ("LookaheadTaylorMPC b = 0.2 m", LookaheadTaylorMPC(h=0.2, lookahead=0.2)),
+    ):
+        res = T.simulate(ctrl, ref, q0, t_final=400.0, dt=1e-2, record_every=1000)
+        k40 = int(np.searchsorted(res.t, 40.0))
+        axle = float(np.hypot(res.e[-1, 0], res.e[-1, 1]))
+        print(
+            f"| {name} | {abs(res.e[k40, 2]):.3g} | {abs(res.e[-1, 2]):.3g} "
+            f"| {axle:.3g} |"
+        )
+
+
 def sign_switches() -> dict[str, np.ndarray]:
     """Measure v through a flip of sgn(omega_r) and under round-off, per option."""
     print("\n## Sign switches (e_y = 0.1 m, h = 0.2 s, v_r = 0.5 m/s)")
@@ -282,6 +301,7 @@ def main(out: Path | None = None) -> None:
     bounds = stability_bounds()
     lines = straight_line()
     lookahead_on_the_maneuvers()
+    turning_on_the_spot()
     signs = sign_switches()
     mismatch = mismatch_and_delay()
     if out is not None:

@@ -96,9 +96,9 @@ def test_turning_on_the_spot():
     """v_r = 0, omega_r = 0.5 (RELIABILITY C7), from a 36 cm, 0.4 rad offset.
 
     The paper's law converges to round-off. The look-ahead point converges
-    (2e-7 m), but the heading, no output, is only marginally restored at v_r = 0
-    (its internal dynamics is e_theta' = omega_r (1 - cos e_theta) + ...): after
-    40 s e_theta is still ~0.09 rad, and the axle ~2 cm off.
+    (2e-7 m), but the heading, no output, only algebraically: its restoring term
+    is quadratic in e_theta at v_r = 0, so after 40 s it still lags ~0.09 rad
+    (0.010 rad after 400 s, benchmarks/bench_real_robot.py).
     """
     ref = spin(center=(1.0, 2.0), heading=0.3, rate=0.5)
     q0 = ref(0.0).q + [0.2, -0.3, 0.4]
