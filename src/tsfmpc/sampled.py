@@ -209,12 +209,15 @@ _MARGIN = 1.0 + 1e-8
 @functools.lru_cache(maxsize=1024)
 def _max_ratio(omega_h: float, variant: str, gains: tuple[float, float]) -> float:
     grid = np.linspace(0.01, 4.0, 400)
-    unstable = [
-        a for a in grid if _spectral_radius(a, omega_h, variant, gains) > _MARGIN
-    ]
-    if not unstable:
+    # the scan stops at the first unstable ratio: `simulate` calls this for every
+    # new configuration, and the points beyond the bound were never used
+    first = next(
+        (a for a in grid if _spectral_radius(a, omega_h, variant, gains) > _MARGIN),
+        None,
+    )
+    if first is None:
         return float(grid[-1])
-    hi = float(unstable[0])
+    hi = float(first)
     lo = hi - float(grid[1] - grid[0])
     for _ in range(40):
         mid = 0.5 * (lo + hi)
