@@ -19,6 +19,7 @@ from tsfmpc import (
     tsmpc_outputs,
 )
 from tsfmpc.compensator import TSFMPC, FuzzyCompensator
+from tsfmpc.study import poses_from_errors
 
 
 def test_zero_output_inside_the_dead_zone_and_odd_symmetry(rng):
@@ -173,17 +174,7 @@ def test_shipped_compensator_converges_from_many_initial_errors(reference):
     rng = np.random.default_rng(7)
     start = reference(0.0)
     e0 = np.vstack([np.zeros(3), rng.uniform(-1, 1, (200, 3)) * [1.0, 1.0, 1.5]])
-    th = start.q[2] - e0[:, 2]
-    # the pose whose robot-frame error is e0: p = p_ref - R(theta) (e_x, e_y)
-    c, s = np.cos(th), np.sin(th)
-    q0 = np.stack(
-        [
-            start.q[0] - (c * e0[:, 0] - s * e0[:, 1]),
-            start.q[1] - (s * e0[:, 0] + c * e0[:, 1]),
-            th,
-        ],
-        -1,
-    )
+    q0 = poses_from_errors(start.q, e0)
     np.testing.assert_allclose(tracking_error(q0, start.q), e0, atol=1e-12)
     res = simulate(
         TSFMPC(h=0.1), reference, q0, t_final=20.0, dt=5e-3, record_every=100
