@@ -22,10 +22,10 @@ from typing import Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from ._ops import ARRAY, SCALAR
+from ._ops import ARRAY
 from ._typing import FloatArray
 from ._validation import as_components, check_positive
-from .models import POSE, _split, _tracking_error
+from .models import POSE, _split, _tracking_error, _tracking_error_one
 from .trajectories import ReferenceSample
 
 __all__ = ["Kanayama", "LQRTracker", "lqr_gain"]
@@ -92,7 +92,7 @@ class Kanayama:
         """
         q = as_components(q, "q", 3, POSE)
         if q.ndim == 1 and ref.q.ndim == 1:  # one robot: floats through math
-            ex, ey, eth = _scalar_error(q, ref)
+            ex, ey, eth = _tracking_error_one(q, ref.q)
             v_r, w_r = float(ref.v), float(ref.omega)
             v = v_r * math.cos(eth) + self.k_x * ex
             omega = w_r + v_r * (self.k_y * ey + self.k_theta * math.sin(eth))
@@ -101,14 +101,6 @@ class Kanayama:
         v_a = ref.v * np.cos(eth_a) + self.k_x * ex_a
         omega_a = ref.omega + ref.v * (self.k_y * ey_a + self.k_theta * np.sin(eth_a))
         return np.stack(np.broadcast_arrays(v_a, omega_a), -1)
-
-
-def _scalar_error(q: FloatArray, ref: ReferenceSample) -> tuple[float, float, float]:
-    """Eq. (3) for one robot, on floats."""
-    x, y, th = q.tolist()
-    x_r, y_r, th_r = ref.q.tolist()
-    ex, ey, eth = _tracking_error(x, y, th, x_r, y_r, th_r, SCALAR)
-    return float(ex), float(ey), float(eth)
 
 
 #: Input matrix of the linearized error model (feedback ``u1 = v - v_r cos e_theta``,
@@ -251,7 +243,7 @@ class LQRTracker:
         """
         q = as_components(q, "q", 3, POSE)
         if q.ndim == 1 and ref.q.ndim == 1:  # one robot: floats through math
-            ex, ey, eth = _scalar_error(q, ref)
+            ex, ey, eth = _tracking_error_one(q, ref.q)
             v_r, w_r = float(ref.v), float(ref.omega)
             (k1, k2) = self.gain(v_r, w_r).tolist()
             v = v_r * math.cos(eth) - (k1[0] * ex + k1[1] * ey + k1[2] * eth)

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._ops import ARRAY, Ops
+from ._ops import ARRAY, SCALAR, Ops
 from ._typing import FloatArray
 from ._validation import as_components, as_finite_array, check_positive
 
@@ -208,3 +208,11 @@ def _tracking_error(
     dx, dy = x_ref - x, y_ref - y
     c, s = ops.cos(theta), ops.sin(theta)
     return c * dx + s * dy, c * dy - s * dx, ops.wrap(theta_ref - theta)
+
+
+def _tracking_error_one(q: FloatArray, q_ref: FloatArray) -> tuple[float, float, float]:
+    """Eq. (3) for one robot ``q (3,)`` and reference pose ``q_ref (3,)``, on floats."""
+    x, y, th = q.tolist()
+    x_r, y_r, th_r = q_ref.tolist()
+    ex, ey, eth = _tracking_error(x, y, th, x_r, y_r, th_r, SCALAR)
+    return float(ex), float(ey), float(eth)

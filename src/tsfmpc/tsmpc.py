@@ -34,7 +34,7 @@ from ._validation import (
     check_finite_float,
     check_positive,
 )
-from .models import ERROR, POSE, _split, _tracking_error
+from .models import ERROR, POSE, _split, _tracking_error, _tracking_error_one
 from .trajectories import ReferenceSample
 
 __all__ = ["TaylorMPC", "tsmpc_input", "tsmpc_outputs"]
@@ -240,9 +240,7 @@ class TaylorMPC:
         """
         if q.ndim == 1 and ref.q.ndim == 1:
             # One robot: plain floats through math are ~10x faster than numpy.
-            x, y, th = q.tolist()
-            x_r, y_r, th_r = ref.q.tolist()
-            ex, ey, eth = _tracking_error(x, y, th, x_r, y_r, th_r, SCALAR)
+            ex, ey, eth = _tracking_error_one(q, ref.q)
             w_ref = float(ref.omega)
             s = SCALAR.sign(
                 w_ref, self.omega_deadband, self.sign_at_zero, self.sign_smoothing
