@@ -443,21 +443,28 @@ class Mamdani:
         n_in = len(self.inputs)
         if x.ndim == 0 or x.shape[-1] != n_in:
             raise ValueError(f"`x` must have shape (..., {n_in}), got {x.shape}")
-        c = self._compiled
-        if x.ndim == 1:
-            values, strengths, n_clipped, n_empty = self._evaluate_one(x.tolist())
-            if n_empty:
-                warnings.warn(
-                    f"no rule fired for {n_empty} output(s): set to 0",
-                    UserWarning,
-                    stacklevel=2,
-                )
-            return FuzzyOutput(
-                np.array(values),
-                np.array(strengths) if return_activations else None,
-                n_clipped,
-                n_empty,
+        if x.ndim == 1:  # one sample: on Python floats
+            values, strengths, n_clipped, n_fallback = self._evaluate_one(x.tolist())
+            value: FloatArray = np.array(values)
+            alpha: Any = strengths
+        else:
+            value, alpha, n_clipped, n_fallback = self._evaluate_batch(x)
+        if n_fallback:
+            warnings.warn(
+                f"no rule fired for {n_fallback} sample output(s): set to 0",
+                UserWarning,
+                stacklevel=2,
             )
+        return FuzzyOutput(
+            value,
+            np.asarray(alpha, dtype=float) if return_activations else None,
+            n_clipped,
+            n_fallback,
+        )
+
+    def _evaluate_batch(self, x: FloatArray) -> tuple[FloatArray, FloatArray, int, int]:
+        """Evaluate a batch ``(..., n_inputs)``: outputs, activations, counters."""
+        c = self._compiled
         clipped = np.clip(x, c.lo, c.hi)
         n_clipped = int(np.count_nonzero(clipped != x))
         if n_clipped and not self.clip:
@@ -469,16 +476,7 @@ class Mamdani:
             )
         alpha = _activations(c, clipped)
         value, empty = _defuzzify(c, alpha)
-        n_fallback = int(np.count_nonzero(empty))
-        if n_fallback:
-            warnings.warn(
-                f"no rule fired for {n_fallback} sample(s): output set to 0",
-                UserWarning,
-                stacklevel=2,
-            )
-        return FuzzyOutput(
-            value, alpha if return_activations else None, n_clipped, n_fallback
-        )
+        return value, alpha, n_clipped, int(np.count_nonzero(empty))
 
     def _evaluate_one(
         self, x: list[float]
