@@ -7,7 +7,6 @@ from hypothesis import strategies as st
 
 from tsfmpc import (
     PlantMismatch,
-    ReferenceSample,
     TaylorMPC,
     circle,
     error_dynamics,
@@ -81,9 +80,7 @@ def test_compensation_and_activations_can_be_recorded():
         TSFMPC(h=0.1), figure_eight(), [0, 2, np.pi / 4], t_final=2.0, dt=1e-2
     )
     ctrl = TSFMPC(h=0.1)
-    sample = ReferenceSample(
-        t=res.t[:-1], q=res.q_ref[:-1], v=res.v_ref[:-1], omega=res.omega_ref[:-1]
-    )
+    sample = res.reference[:-1]  # the reference at the control samples
     phi, act = ctrl.compensation(res.q_measured, sample, return_activations=True)
     assert phi.shape == (200, 2)
     assert act.shape == (200, 3, 5)

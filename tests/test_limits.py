@@ -8,7 +8,6 @@ import pytest
 from tsfmpc import (
     TURTLEBOT3_BURGER,
     ActuatorLimits,
-    ReferenceSample,
     TaylorMPC,
     figure_eight,
     simulate,
@@ -61,9 +60,7 @@ def test_scale_mode_keeps_the_curvature_and_clip_mode_clips_each_axis(rng):
 def test_saturated_fraction_matches_an_independent_count():
     """Replay the static law on what it saw; count where the limits changed it."""
     ctrl, res = run(LIMITS)
-    sample = ReferenceSample(
-        t=res.t[:-1], q=res.q_ref[:-1], v=res.v_ref[:-1], omega=res.omega_ref[:-1]
-    )
+    sample = res.reference[:-1]  # the reference at the control samples
     wanted = ctrl(0.0, res.q_measured, sample)
     count = np.any(np.abs(wanted - res.u) > 1e-12, axis=-1).sum()
     assert 0 < count < len(res.u)

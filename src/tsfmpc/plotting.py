@@ -14,7 +14,6 @@ import numpy as np
 from matplotlib.axes import Axes
 
 from .simulate import SimulationResult
-from .trajectories import ReferenceSample
 
 if TYPE_CHECKING:
     from .compensator import TSFMPC
@@ -195,9 +194,7 @@ def plot_compensator_activity(
         )
     axes = _axes(axes, 3)
     t = result.t[:-1]
-    sample = ReferenceSample._unchecked(
-        t, result.q_ref[:-1], result.v_ref[:-1], result.omega_ref[:-1]
-    )
+    sample = result.reference[:-1]  # the reference at the control samples
     phi, act = controller.compensation(
         result.q_measured, sample, return_activations=True
     )
