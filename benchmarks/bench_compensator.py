@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 import tsfmpc as T
-from tsfmpc.compensator import TSFMPC, FuzzyCompensator
+from tsfmpc.controllers import TSFMPC, FuzzyCompensator
 
 CASES = [
     ("nominal", None, 0.0),

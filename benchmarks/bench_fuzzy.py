@@ -10,7 +10,7 @@ import timeit
 import numpy as np
 
 import tsfmpc as T
-from tsfmpc.compensator import TSFMPC, FuzzyCompensator
+from tsfmpc.controllers import TSFMPC, FuzzyCompensator
 from tsfmpc.fuzzy import Mamdani, MembershipFunction, Rule, Variable
 
 

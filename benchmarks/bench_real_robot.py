@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 import tsfmpc as T
-from tsfmpc.lookahead import LookaheadTaylorMPC
+from tsfmpc.controllers import LookaheadTaylorMPC
 
 Q0_M1 = (0.0, 2.0, np.pi / 4)
 Q0_M2 = (-20.0, -5.0, np.pi / 3)

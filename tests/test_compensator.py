@@ -17,7 +17,7 @@ from tsfmpc import (
     tracking_error,
     tsmpc_outputs,
 )
-from tsfmpc.compensator import TSFMPC, FuzzyCompensator
+from tsfmpc.controllers import TSFMPC, FuzzyCompensator
 from tsfmpc.study import poses_from_errors
 
 

@@ -3,13 +3,7 @@
 import numpy as np
 import pytest
 
-from tsfmpc._centroid import (
-    breakpoint_centroid,
-    chain_centroid,
-    chain_centroid_one,
-    chain_of,
-)
-from tsfmpc.compensator import output_rule_base
+from tsfmpc.controllers import output_rule_base
 from tsfmpc.fuzzy import (
     Mamdani,
     MembershipFunction,
@@ -18,6 +12,12 @@ from tsfmpc.fuzzy import (
     gaussian,
     trapezoidal,
     triangular,
+)
+from tsfmpc.fuzzy._centroid import (
+    breakpoint_centroid,
+    chain_centroid,
+    chain_centroid_one,
+    chain_of,
 )
 
 LABELS = ["NB", "NS", "ZE", "PS", "PB"]

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from tsfmpc import TaylorMPC, figure_eight, limacon, line, simulate, unicycle
-from tsfmpc.lookahead import LookaheadTaylorMPC
-from tsfmpc.trajectories import spin
+from tsfmpc.controllers import LookaheadTaylorMPC
+from tsfmpc.references import spin
 
 
 @pytest.mark.parametrize("b", [0.2, -0.3, 1.0])

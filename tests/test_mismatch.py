@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tsfmpc import PlantMismatch, TaylorMPC, circle, line, simulate
-from tsfmpc.sampled import SampledTaylorMPC
+from tsfmpc.controllers import SampledTaylorMPC
 
 H, V_R, W_R = 0.5, 0.5, 0.5  # |omega_r| h = 0.25
 # RELIABILITY P2's robot: wheel radii 5 cm +-1 %, track 0.3 m

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tsfmpc import figure_eight, plotting, simulate
-from tsfmpc.compensator import TSFMPC
+from tsfmpc.controllers import TSFMPC
 
 
 @pytest.fixture(scope="module")

@@ -1,12 +1,12 @@
-"""Sampled control: the mid-sample variant and the sampled stability bound (T2)."""
+"""Sampled control: the mid-sample variant and the sampled stability bound."""
 
 import warnings
 
 import numpy as np
 import pytest
 
-from tsfmpc import TaylorMPC, circle, figure_eight, simulate, summarize
-from tsfmpc.sampled import SampledTaylorMPC, max_stable_period
+from tsfmpc import Capabilities, TaylorMPC, circle, figure_eight, simulate, summarize
+from tsfmpc.controllers import SampledTaylorMPC, max_stable_ratio
 
 # RELIABILITY T2, computed there on an independent implementation
 T2_TABLE = {
@@ -23,7 +23,7 @@ T2_TABLE = {
 
 @pytest.mark.parametrize(("omega_h", "bound"), T2_TABLE.items())
 def test_plain_bound_reproduces_the_t2_table(omega_h, bound):
-    assert max_stable_period(omega_h) == pytest.approx(bound, abs=0.01)
+    assert max_stable_ratio(omega_h) == pytest.approx(bound, abs=0.01)
 
 
 @pytest.mark.parametrize(
@@ -32,7 +32,7 @@ def test_plain_bound_reproduces_the_t2_table(omega_h, bound):
 )
 def test_bound_under_actuator_mismatch_matches_p1(k_v, k_omega, bound):
     """RELIABILITY P1's checked values at |omega_r| h = 0.25 (to 0.01)."""
-    assert max_stable_period(0.25, k_v=k_v, k_omega=k_omega) == pytest.approx(
+    assert max_stable_ratio(0.25, k_v=k_v, k_omega=k_omega) == pytest.approx(
         bound, abs=0.01
     )
 
@@ -44,8 +44,11 @@ def test_on_straight_lines_the_bound_is_two_over_the_larger_gain():
     """
     for k_v, k_omega in ((1.0, 0.8), (1.0, 1.25), (1.0, 2.0), (1.6, 1.0)):
         expected = min(2.0 / k_v, 2.0 / k_omega)
-        got = max_stable_period(0.0, k_v=k_v, k_omega=k_omega)
+        got = max_stable_ratio(0.0, k_v=k_v, k_omega=k_omega)
         assert got == pytest.approx(expected, abs=1e-6)
+
+
+PASSES = {"plain": 0, "midpoint": 1}
 
 
 def circle_run(ctrl, omega_h, ratio, h=0.5, samples=300):
@@ -85,7 +88,7 @@ def circle_run(ctrl, omega_h, ratio, h=0.5, samples=300):
 )
 def test_the_nonlinear_loop_agrees_with_the_bound(variant, ctrl, omega_h):
     """5 % below the bound the error dies out; 5 % above it grows without bound."""
-    bound = max_stable_period(omega_h, variant)
+    bound = max_stable_ratio(omega_h, passes=PASSES[variant])
     below = circle_run(ctrl, omega_h, 0.95 * bound)
     assert below.success
     assert np.abs(below.e[-1]).max() < 1e-6
@@ -99,14 +102,25 @@ def test_simulate_warns_above_the_bound():
         (TaylorMPC(h=0.5), 1.58),
         (SampledTaylorMPC(h=0.5, period=0.8), 1.45),
     ):
-        assert ctrl.max_stable_period(0.5) == pytest.approx(bound * 0.5, abs=0.005)
+        bound_s = ctrl.largest_stable_period(ref(np.linspace(0.0, 1.6, 17)))
+        assert bound_s == pytest.approx(bound * 0.5, abs=0.005)
         with pytest.warns(UserWarning, match="exceeds the largest stable period"):
             simulate(ctrl, ref, ref(0.0).q, t_final=1.6, dt=0.1, control_period=0.8)
+
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         simulate(
             TaylorMPC(h=0.5), ref, ref(0.0).q, t_final=1.4, dt=0.1, control_period=0.7
         )
+
+
+def test_the_deprecated_ratio_function_warns_and_agrees():
+    from tsfmpc import max_stable_period
+
+    for variant, passes in PASSES.items():
+        with pytest.warns(DeprecationWarning, match="max_stable_ratio"):
+            old = max_stable_period(0.5, variant)
+        assert old == max_stable_ratio(0.5, passes=passes)
 
 
 @pytest.mark.parametrize(
@@ -183,7 +197,13 @@ def test_simulate_passes_the_reference_half_a_sample_ahead():
     seen = []
 
     class Recorder:
-        reference_lead = 0.05
+        """A user's controller that declares a lead through the protocol."""
+
+        def capabilities(self):
+            return Capabilities(reference_lead=0.05)
+
+        def largest_stable_period(self, reference):
+            return None
 
         def __call__(self, t, q, ref):
             seen.append((t, float(ref.t)))
@@ -208,8 +228,8 @@ def test_batch_equals_single_robots(rng):
         (lambda: SampledTaylorMPC(h=0.1, period=0.0), "period"),
         (lambda: SampledTaylorMPC(h=-0.1, period=0.01), "h"),
         (lambda: SampledTaylorMPC(h=0.1, period=0.01, passes=0), "passes"),
-        (lambda: max_stable_period(-0.1), "omega_h"),
-        (lambda: max_stable_period(0.1, "euler"), "variant"),
+        (lambda: max_stable_ratio(-0.1), "omega_h"),
+        (lambda: max_stable_ratio(0.1, passes=-1), "passes"),
     ],
 )
 def test_bad_arguments_raise(build, match):

@@ -23,7 +23,7 @@ from tsfmpc import (
     unicycle,
 )
 from tsfmpc._ops import ARRAY
-from tsfmpc.simulate import _unicycle_rk4
+from tsfmpc.simulation.plant import unicycle_rk4
 
 
 def exact_arc(q0, v, w, t):
@@ -84,7 +84,7 @@ def test_closed_form_stage_kernel_equals_generic_rk4(rng):
     dt = 0.01
     generic = rk4_step(unicycle, 0.0, q, u, dt)
     x, y, th = q.T
-    fast = _unicycle_rk4(x, y, th, np.cos(th), np.sin(th), u[:, 0], u[:, 1], dt, ARRAY)
+    fast = unicycle_rk4(x, y, th, np.cos(th), np.sin(th), u[:, 0], u[:, 1], dt, ARRAY)
     np.testing.assert_allclose(np.stack(fast[:3], -1), generic, rtol=0, atol=1e-14)
 
 
@@ -271,6 +271,8 @@ def test_save_and_load_round_trip(tmp_path):
         "sign_at_zero": 0.0,
         "omega_deadband": 0.0,
         "sign_smoothing": 0.0,
+        "period": None,
+        "passes": 1,
     }
     assert back.status == res.status
 

@@ -161,7 +161,7 @@ def test_cli_basin_study_quick(tmp_path, capsys):
 
 
 def test_sampling_study_bisection_agrees_with_the_linearized_bound(tmp_path):
-    from tsfmpc.sampled import max_stable_period
+    from tsfmpc.controllers import max_stable_ratio
     from tsfmpc.studies import sampling
 
     table = sampling(tmp_path, quick=True)
@@ -169,7 +169,8 @@ def test_sampling_study_bisection_agrees_with_the_linearized_bound(tmp_path):
     for variant, omega_h, bound in zip(
         table["variant"][sim], table["omega_h"][sim], table["bound"][sim], strict=True
     ):
-        theory = max_stable_period(float(omega_h), str(variant))
+        passes = {"plain": 0, "midpoint": 1}[str(variant)]
+        theory = max_stable_ratio(float(omega_h), passes=passes)
         # the finite-run criterion lands a little inside the bound (docstring);
         # measured 0.007-0.011 below it
         assert theory - 0.03 < bound <= theory + 0.01, (variant, omega_h, bound)

@@ -10,14 +10,23 @@ explicitly).
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
-
-from ._typing import Controller, Reference
+from ._version import __version__
 from .angles import wrap_angle
-from .baselines import Kanayama, LQRTracker, lqr_gain
-from .compensator import TSFMPC, FuzzyCompensator
-from .limits import TURTLEBOT3_BURGER, ActuatorLimits
-from .lookahead import LookaheadTaylorMPC
+from .controllers import (
+    TSFMPC,
+    FuzzyCompensator,
+    Kanayama,
+    LookaheadTaylorMPC,
+    LQRTracker,
+    MidSample,
+    SampledTaylorMPC,
+    TaylorMPC,
+    lqr_gain,
+    max_stable_ratio,
+    tsmpc_input,
+    tsmpc_outputs,
+)
+from .controllers.taylor import max_stable_period
 from .metrics import Metrics, control_energy, iae, ise, rmse, summarize, time_to_tube
 from .models import (
     error_dynamics,
@@ -26,10 +35,14 @@ from .models import (
     unicycle_from_wheel_speeds,
     wheel_speeds_from_unicycle,
 )
-from .sampled import SampledTaylorMPC, max_stable_period
-from .simulate import PlantMismatch, SimulationResult, Status, rk4_step, simulate
-from .trajectories import (
+from .protocols import (
+    Capabilities,
+    Controller,
+    DeclaresCapabilities,
+    Reference,
     ReferenceSample,
+)
+from .references import (
     ReferenceTrajectory,
     circle,
     figure_eight,
@@ -39,23 +52,38 @@ from .trajectories import (
     line,
     spin,
 )
-from .tsmpc import TaylorMPC, tsmpc_input, tsmpc_outputs
+from .simulation import (
+    TURTLEBOT3_BURGER,
+    ActuatorLimits,
+    Failure,
+    PlantMismatch,
+    SimulationError,
+    SimulationResult,
+    Status,
+    rk4_step,
+    simulate,
+)
 
 __all__ = [
     "TSFMPC",
     "TURTLEBOT3_BURGER",
     "ActuatorLimits",
+    "Capabilities",
     "Controller",
+    "DeclaresCapabilities",
+    "Failure",
     "FuzzyCompensator",
     "Kanayama",
     "LQRTracker",
     "LookaheadTaylorMPC",
     "Metrics",
+    "MidSample",
     "PlantMismatch",
     "Reference",
     "ReferenceSample",
     "ReferenceTrajectory",
     "SampledTaylorMPC",
+    "SimulationError",
     "SimulationResult",
     "Status",
     "TaylorMPC",
@@ -72,6 +100,7 @@ __all__ = [
     "line",
     "lqr_gain",
     "max_stable_period",
+    "max_stable_ratio",
     "rk4_step",
     "rmse",
     "simulate",

@@ -158,14 +158,12 @@ def _study(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from . import trajectories
-    from .baselines import Kanayama, LQRTracker
-    from .compensator import TSFMPC
+    from . import references
+    from .controllers import TSFMPC, Kanayama, LQRTracker, TaylorMPC
     from .metrics import summarize
-    from .simulate import PlantMismatch, simulate
-    from .tsmpc import TaylorMPC
+    from .simulation import PlantMismatch, simulate
 
-    ref = getattr(trajectories, args.reference)()
+    ref = getattr(references, args.reference)()
     builders: dict[str, Any] = {
         "tsmpc": lambda: TaylorMPC(h=args.h),
         "tsfmpc": lambda: TSFMPC(h=args.h),

@@ -9,7 +9,7 @@ import numpy.typing as npt
 
 from ._typing import FloatArray
 from ._validation import as_finite_array, check_finite_float, check_positive
-from .simulate import SimulationResult
+from .simulation import SimulationResult
 
 __all__ = [
     "Metrics",

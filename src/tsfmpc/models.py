@@ -13,12 +13,11 @@ References
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import numpy.typing as npt
 
-from ._ops import ARRAY, SCALAR, Ops
+from ._kernels import error_components, split
+from ._ops import ARRAY
 from ._typing import FloatArray
 from ._validation import as_components, as_finite_array, check_positive
 
@@ -43,7 +42,7 @@ def unicycle(t: float, q: npt.ArrayLike, u: npt.ArrayLike) -> FloatArray:
     ----------
     t : float
         Time in s (unused: the model is time-invariant; kept for the ``(t, q, u)``
-        convention of :class:`~tsfmpc.simulate.rk4_step` and scipy).
+        convention of :func:`~tsfmpc.rk4_step` and scipy).
     q : array_like, shape (..., 3)
         Pose ``(x, y, theta)`` in m, m, rad.
     u : array_like, shape (..., 2)
@@ -94,7 +93,7 @@ def tracking_error(q: npt.ArrayLike, q_ref: npt.ArrayLike) -> FloatArray:
     """
     q = as_components(q, "q", 3, POSE)
     q_ref = as_components(q_ref, "q_ref", 3, POSE)
-    e = _tracking_error(*_split(q), *_split(q_ref), ARRAY)
+    e = error_components(*split(q), *split(q_ref), ARRAY)
     return np.stack(np.broadcast_arrays(*e), -1)
 
 
@@ -130,7 +129,7 @@ def error_dynamics(
     u = as_components(u, "u", 2, INPUT)
     v_ref = as_finite_array(v_ref, "v_ref")
     omega_ref = as_finite_array(omega_ref, "omega_ref")
-    ex, ey, eth = _split(e)
+    ex, ey, eth = split(e)
     v, omega = u[..., 0], u[..., 1]
     de = (
         v_ref * np.cos(eth) - v + ey * omega,
@@ -195,24 +194,3 @@ def unicycle_from_wheel_speeds(
     l_ = check_positive(track_width, "track_width")
     w_left, w_right = w[..., 0], w[..., 1]
     return np.stack((0.5 * r * (w_right + w_left), r * (w_right - w_left) / l_), -1)
-
-
-def _split(a: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    return a[..., 0], a[..., 1], a[..., 2]
-
-
-def _tracking_error(
-    x: Any, y: Any, theta: Any, x_ref: Any, y_ref: Any, theta_ref: Any, ops: Ops
-) -> tuple[Any, Any, Any]:
-    """Eq. (3) on components (floats with `SCALAR`, arrays with `ARRAY`)."""
-    dx, dy = x_ref - x, y_ref - y
-    c, s = ops.cos(theta), ops.sin(theta)
-    return c * dx + s * dy, c * dy - s * dx, ops.wrap(theta_ref - theta)
-
-
-def _tracking_error_one(q: FloatArray, q_ref: FloatArray) -> tuple[float, float, float]:
-    """Eq. (3) for one robot ``q (3,)`` and reference pose ``q_ref (3,)``, on floats."""
-    x, y, th = q.tolist()
-    x_r, y_r, th_r = q_ref.tolist()
-    ex, ey, eth = _tracking_error(x, y, th, x_r, y_r, th_r, SCALAR)
-    return float(ex), float(ey), float(eth)

@@ -19,13 +19,11 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from ._typing import Controller
-from .baselines import Kanayama, LQRTracker
-from .compensator import TSFMPC
+from .controllers import TSFMPC, Kanayama, LQRTracker, TaylorMPC
 from .metrics import summarize
-from .simulate import SimulationResult, simulate
-from .trajectories import ReferenceTrajectory, figure_eight, limacon
-from .tsmpc import TaylorMPC
+from .protocols import Controller
+from .references import ReferenceTrajectory, figure_eight, limacon
+from .simulation import SimulationResult, simulate
 
 __all__ = [
     "BOUNDS",

@@ -11,19 +11,16 @@ import math
 import warnings
 from collections.abc import Callable
 from concurrent.futures import Executor
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ._typing import FloatArray
-from .compensator import TSFMPC
-from .limits import ActuatorLimits
-from .simulate import PlantMismatch, simulate
+from .controllers import TSFMPC, TaylorMPC
+from .references import ReferenceTrajectory, circle, figure_eight, line
+from .simulation import ActuatorLimits, PlantMismatch, simulate
 from .study import StudyTable, monte_carlo, random_initial_errors
-from .trajectories import ReferenceTrajectory, circle, figure_eight, line
-from .tsmpc import TaylorMPC
 
 __all__ = ["STUDIES", "basin", "mismatch", "noise", "sampling", "saturation"]
 
@@ -228,7 +225,11 @@ def sampling(
     unstable when it does not or leaves 10 m). `n`, `seed` and `executor` are
     unused (deterministic).
     """
-    from .sampled import SampledTaylorMPC, max_stable_period
+    from .controllers import SampledTaylorMPC, max_stable_ratio
+
+    def max_stable_period(omega_h: float, variant: str, k_omega: float = 1.0) -> float:
+        passes = 0 if variant == "plain" else 1
+        return max_stable_ratio(omega_h, passes=passes, k_omega=k_omega)
 
     out.mkdir(parents=True, exist_ok=True)
     grid = np.linspace(0.0, 2.0, 9 if quick else 41)
@@ -324,7 +325,7 @@ def _bisect_stable_ratio(
                 divergence_bound=10.0,
                 ignore_errors=True,
             )
-        return bool(res.success and np.abs(res.e[-1]).max() < 1e-3)
+        return bool(res.all_succeeded and np.abs(res.e[-1]).max() < 1e-3)
 
     lo, hi = 0.05, 2.5
     for _ in range(iterations):
@@ -800,33 +801,24 @@ def _steady_rmse(
 ) -> list[float]:
     """Position RMSE over the second half of 20 s at 100 Hz, one per robot.
 
-    One batched run; if a robot diverges (which stops the batch) the robots are
-    run one by one and the diverged ones get ``inf``.
+    One batched run; a robot that diverged gets ``inf``.
     """
-    kwargs: dict[str, Any] = {
-        "t_final": 20.0,
-        "dt": 0.01,
-        "measurement_noise": 1e-3,
-        "rng": seed,
-        "record_every": 10,
-        "ignore_errors": True,
-    }
-    res = simulate(ctrl, ref, q0, plant=plant, **kwargs)
-    if res.success:
-        late = res.t >= 10.0
-        e = res.e[late]
-        rmse = np.sqrt(np.mean(e[..., 0] ** 2 + e[..., 1] ** 2, axis=0))
-        return [float(v) for v in rmse]
-    if len(q0) == 1:
-        return [math.inf]
-    out: list[float] = []
-    for i in range(len(q0)):
-        gains = {
-            k: float(np.asarray(v)[i]) if np.ndim(v) else float(v)
-            for k, v in asdict(plant).items()
-        }
-        out += _steady_rmse(ctrl, ref, q0[i : i + 1], PlantMismatch(**gains), seed)
-    return out
+    res = simulate(
+        ctrl,
+        ref,
+        q0,
+        plant=plant,
+        t_final=20.0,
+        dt=0.01,
+        measurement_noise=1e-3,
+        rng=seed,
+        record_every=10,
+        ignore_errors=True,
+    )
+    late = res.t >= 10.0
+    e = res.e[late]
+    rmse = np.sqrt(np.mean(e[..., 0] ** 2 + e[..., 1] ** 2, axis=0))
+    return [float(v) for v in np.where(res.success, rmse, np.inf)]
 
 
 def _tolerated_box(ratios: FloatArray, ok: FloatArray) -> float:

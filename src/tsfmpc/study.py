@@ -2,7 +2,7 @@
 
 :func:`monte_carlo` runs one controller on one reference from many initial
 errors: the robots are split into chunks, each chunk is one batched
-:func:`~tsfmpc.simulate.simulate` call (not a Python loop over robots), and the
+:func:`~tsfmpc.simulate` call (not a Python loop over robots), and the
 chunks run in process or through any :class:`concurrent.futures.Executor` the
 caller passes (a process pool, a ``dask.distributed`` client's executor, Ray's).
 Every chunk draws its noise from its own child of one ``SeedSequence``, so the
@@ -25,10 +25,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._typing import Controller, FloatArray, Reference
+from ._typing import FloatArray
 from ._validation import as_components, check_positive, check_positive_int
-from .limits import ActuatorLimits
-from .simulate import PlantMismatch, simulate
+from .protocols import Controller, Reference
+from .simulation import ActuatorLimits, PlantMismatch, simulate
 
 __all__ = [
     "StudyTable",
@@ -289,7 +289,7 @@ def monte_carlo(
     initial_errors : array_like, shape (N, 3)
         Robot-frame errors ``(e_x, e_y, e_theta)`` at ``t = 0``.
     t_final, dt, control_period, measurement_noise, plant, limits
-        As for :func:`~tsfmpc.simulate.simulate`.
+        As for :func:`~tsfmpc.simulate`.
     seed : int, optional
         Seeds the noise: chunk ``i`` uses child ``i`` of ``SeedSequence(seed)``.
     chunk_size : int, optional
@@ -376,20 +376,8 @@ def monte_carlo(
 
 
 def _chunk_job(job: tuple[Any, ...]) -> dict[str, FloatArray]:
-    """Simulate one chunk (its first robot starts on the reference)."""
+    """Metrics of one chunk's robots ``q0[1:]``; ``q0[0]`` is the nominal robot."""
     controller, reference, q0, child, sim, tolerance = job
-    return _batch_metrics(controller, reference, q0, child, sim, tolerance)
-
-
-def _batch_metrics(
-    controller: Controller,
-    reference: Reference,
-    q0: FloatArray,
-    child: np.random.SeedSequence,
-    sim: dict[str, Any],
-    tolerance: float,
-) -> dict[str, FloatArray]:
-    """Metrics of robots ``q0[1:]``; ``q0[0]`` is the nominal robot."""
     n_steps = round(sim["t_final"] / sim["dt"])
     every = math.gcd(n_steps, max(1, n_steps // 200))  # about 200 records per run
     res = simulate(
@@ -401,50 +389,26 @@ def _batch_metrics(
         ignore_errors=True,
         **sim,
     )
-    if not res.success:
-        # one robot left the divergence bound and stopped the batch: halve it
-        # (keeping the nominal robot in both halves) until the robot runs alone
-        if len(q0) == 2:
-            return _diverged(res.saturated_fraction)
-        half = 1 + (len(q0) - 1) // 2
-        left, right = child.spawn(2)
-        a = _batch_metrics(controller, reference, q0[:half], left, sim, tolerance)
-        b = _batch_metrics(
-            controller, reference, np.vstack([q0[:1], q0[half:]]), right, sim, tolerance
-        )
-        return {k: np.concatenate([a[k], b[k]]) for k in a}
+    # a diverged robot is stopped and its rows are NaN: every metric below is
+    # then NaN or False for it, and `diverged` says why
+    diverged = ~np.asarray(res.success)[1:]
     tail = res.t >= 0.9 * res.t[-1]
     e = res.e[tail]  # (time, robot, 3); robot 0 is the nominal one
     deviation = np.abs(e[:, 1:] - e[:, :1]).max(axis=0)  # (robot, 3)
     worst = np.abs(e[:, 1:]).max(axis=(0, 2))
+    rmse = np.sqrt(np.mean(e[:, 1:, 0] ** 2 + e[:, 1:, 1] ** 2, axis=0))
     n = len(q0) - 1
+    inf = np.full(n, np.inf)
     return {
-        "converged": deviation.max(axis=-1) < tolerance,
-        "converged_x_theta": np.maximum(deviation[:, 0], deviation[:, 2]) < tolerance,
-        "diverged": np.zeros(n, dtype=bool),
-        "tail_max_error": worst,
-        "tail_deviation": deviation.max(axis=-1),
-        "tail_rmse_position": np.sqrt(
-            np.mean(e[:, 1:, 0] ** 2 + e[:, 1:, 1] ** 2, axis=0)
-        ),
+        "converged": ~diverged & (deviation.max(axis=-1) < tolerance),
+        "converged_x_theta": ~diverged
+        & (np.maximum(deviation[:, 0], deviation[:, 2]) < tolerance),
+        "diverged": diverged,
+        "tail_max_error": np.where(diverged, inf, worst),
+        "tail_deviation": np.where(diverged, inf, deviation.max(axis=-1)),
+        "tail_rmse_position": np.where(diverged, inf, rmse),
         "final_e_x": res.e[-1, 1:, 0],
         "final_e_y": res.e[-1, 1:, 1],
         "final_e_theta": res.e[-1, 1:, 2],
         "saturated_fraction": np.full(n, res.saturated_fraction),
-    }
-
-
-def _diverged(saturated: float) -> dict[str, FloatArray]:
-    nan = np.array([np.nan])
-    return {
-        "converged": np.array([False]),
-        "converged_x_theta": np.array([False]),
-        "diverged": np.array([True]),
-        "tail_max_error": np.array([np.inf]),
-        "tail_deviation": np.array([np.inf]),
-        "tail_rmse_position": np.array([np.inf]),
-        "final_e_x": nan,
-        "final_e_y": nan,
-        "final_e_theta": nan,
-        "saturated_fraction": np.array([saturated]),
     }

@@ -33,7 +33,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from ._typing import BoolArray, FloatArray
+from .._typing import BoolArray, FloatArray
 
 __all__ = [
     "Chain",

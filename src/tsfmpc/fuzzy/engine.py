@@ -6,7 +6,7 @@ Two centroids:
 
 * ``centroid="exact"``: the exact centroid of the continuous aggregate, for
   piecewise-linear (triangular, trapezoidal) output sets, in closed form
-  (:mod:`tsfmpc._centroid`): a polygon sum for the usual partitions where each
+  (:mod:`tsfmpc.fuzzy._centroid`): a polygon sum for the usual partitions where each
   set overlaps only its neighbours, breakpoints otherwise.
 * ``centroid="sampled"``: each output variable is sampled on a grid of
   `resolution` points; the aggregate is the max of the clipped sampled sets,
@@ -37,6 +37,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from .._typing import BoolArray, FloatArray
+from .._validation import as_finite_array, check_finite_float, check_positive_int
 from ._centroid import (
     Chain,
     breakpoint_centroid,
@@ -44,8 +46,6 @@ from ._centroid import (
     chain_centroid_one,
     chain_of,
 )
-from ._typing import BoolArray, FloatArray
-from ._validation import as_finite_array, check_finite_float, check_positive_int
 
 __all__ = [
     "FuzzyOutput",
@@ -444,7 +444,7 @@ class Mamdani:
         if x.ndim == 0 or x.shape[-1] != n_in:
             raise ValueError(f"`x` must have shape (..., {n_in}), got {x.shape}")
         if x.ndim == 1:  # one sample: on Python floats
-            values, strengths, n_clipped, n_fallback = self._evaluate_one(x.tolist())
+            values, strengths, n_clipped, n_fallback = self.evaluate_one(x.tolist())
             value: FloatArray = np.array(values)
             alpha: Any = strengths
         else:
@@ -478,13 +478,27 @@ class Mamdani:
         value, empty = _defuzzify(c, alpha)
         return value, alpha, n_clipped, int(np.count_nonzero(empty))
 
-    def _evaluate_one(
-        self, x: list[float]
-    ) -> tuple[list[float], list[float], int, int]:
+    def evaluate_one(self, x: list[float]) -> tuple[list[float], list[float], int, int]:
         """One sample on Python floats: outputs, activations and counters.
 
-        Raises ``ValueError`` for an input outside its universe with
-        ``clip=False``; does not warn (the caller does, once).
+        The fast path of :meth:`evaluate` for one sample (microseconds). The
+        inputs are trusted (finite floats, one per input variable, modified in
+        place where clipped): no validation and no fallback warning.
+
+        Parameters
+        ----------
+        x : list of float
+            One value per input variable.
+
+        Returns
+        -------
+        tuple
+            ``(outputs, rule activations, n_clipped, n_fallback)``.
+
+        Raises
+        ------
+        ValueError
+            For an input outside its universe with ``clip=False``.
         """
         c = self._compiled
         n_clipped = 0

@@ -1,0 +1,115 @@
+"""Component kernels shared by the controllers (private; plain names).
+
+Each kernel is written once on components (``x, y, theta`` ...) with plain
+arithmetic and the transcendental functions of an :class:`~tsfmpc._ops.Ops`:
+with ``SCALAR`` it runs on Python floats (one robot in microseconds), with
+``ARRAY`` on numpy arrays of any shape (a batch). Inputs are trusted: the
+public functions and classes validate before calling these.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ._ops import SCALAR, Ops
+from ._typing import FloatArray
+from ._validation import check_finite_float, check_positive
+
+__all__ = [
+    "arc",
+    "check_law_options",
+    "check_smoothing",
+    "error_components",
+    "error_one",
+    "split",
+    "taylor_input",
+]
+
+
+def split(a: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Return the three components of ``a (..., 3)``, as views."""
+    return a[..., 0], a[..., 1], a[..., 2]
+
+
+def error_components(
+    x: Any, y: Any, theta: Any, x_ref: Any, y_ref: Any, theta_ref: Any, ops: Ops
+) -> tuple[Any, Any, Any]:
+    """Eq. (3), the robot-frame tracking error, ``e_theta`` wrapped."""
+    dx, dy = x_ref - x, y_ref - y
+    c, s = ops.cos(theta), ops.sin(theta)
+    return c * dx + s * dy, c * dy - s * dx, ops.wrap(theta_ref - theta)
+
+
+def error_one(q: FloatArray, q_ref: FloatArray) -> tuple[float, float, float]:
+    """Eq. (3) for one robot ``q (3,)`` and reference pose ``q_ref (3,)``, on floats."""
+    x, y, th = q.tolist()
+    x_r, y_r, th_r = q_ref.tolist()
+    ex, ey, eth = error_components(x, y, th, x_r, y_r, th_r, SCALAR)
+    return float(ex), float(ey), float(eth)
+
+
+def taylor_input(
+    ex: Any,
+    ey: Any,
+    eth: Any,
+    v_ref: Any,
+    omega_ref: Any,
+    s: Any,
+    h: float,
+    ops: Ops,
+    phi1: Any = 0.0,
+    phi2: Any = 0.0,
+) -> tuple[Any, Any]:
+    """Eqs. (18)-(19) on components, with output-space compensation ``phi``.
+
+    ``omega`` solves ``e_theta' = -e_theta/h - phi2``; ``v`` solves
+    ``y1' = -y1/h - phi1`` given that ``omega`` (Eq. 20 for ``y1'``).
+    """
+    omega = omega_ref + eth / h + phi2
+    v = (
+        (ex - s * ey) / h
+        + (ey + s * ex) * omega
+        + v_ref * (ops.cos(eth) - s * ops.sin(eth))
+        + phi1
+    )
+    return v, omega
+
+
+def arc(x: Any, y: Any, th: Any, v: Any, w: Any, tau: float, ops: Ops) -> Any:
+    """Return the pose after `tau` s at constant ``(v, w)`` (the exact arc)."""
+    half = 0.5 * w * tau
+    if ops is SCALAR:
+        sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-4 else math.sin(half) / half
+    else:
+        sinc = np.sinc(half / np.pi)
+    chord = v * tau * sinc
+    return (
+        x + chord * ops.cos(th + half),
+        y + chord * ops.sin(th + half),
+        th + 2.0 * half,
+    )
+
+
+def check_law_options(
+    h: Any, sign_at_zero: Any, omega_deadband: Any
+) -> tuple[float, float, float]:
+    """Validate the prediction time and the ``sgn(omega_ref)`` options."""
+    h = check_positive(h, "h")
+    s0 = check_finite_float(sign_at_zero, "sign_at_zero")
+    if not -1.0 <= s0 <= 1.0:
+        raise ValueError(f"`sign_at_zero` must be in [-1, 1], got {s0}")
+    db = check_finite_float(omega_deadband, "omega_deadband")
+    if db < 0.0:
+        raise ValueError(f"`omega_deadband` must be >= 0, got {db}")
+    return h, s0, db
+
+
+def check_smoothing(sign_smoothing: Any) -> float:
+    """Validate the ``tanh`` width of the smoothed ``sgn`` (0: none)."""
+    eps = check_finite_float(sign_smoothing, "sign_smoothing")
+    if eps < 0.0:
+        raise ValueError(f"`sign_smoothing` must be >= 0, got {eps}")
+    return eps

@@ -1,0 +1,3 @@
+"""The version of the library (one place)."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,38 @@
+"""The controllers, all on the contract ``u = ctrl(t, q, ref)``.
+
+* :mod:`~tsfmpc.controllers.taylor`: the paper's Taylor-series law;
+* :mod:`~tsfmpc.controllers.tsfmpc`: the law with the fuzzy compensator;
+* :mod:`~tsfmpc.controllers.lookahead`: the same design on a point ahead of
+  the axle (converges on straight lines);
+* :mod:`~tsfmpc.controllers.baselines`: Kanayama (1990) and a scheduled LQR;
+* :mod:`~tsfmpc.controllers.midsample`: the mid-sample correction behind every
+  ``period=`` option, and :class:`MidSample` for a controller of one's own;
+* :mod:`~tsfmpc.controllers.stability`: the sampled law's stability bound;
+* :mod:`~tsfmpc.controllers.base`: the base class the built-ins share.
+"""
+
+from .base import KernelController
+from .baselines import Kanayama, LQRTracker, lqr_gain
+from .lookahead import LookaheadTaylorMPC
+from .midsample import MidSample, midsample
+from .stability import max_stable_ratio
+from .taylor import SampledTaylorMPC, TaylorMPC, tsmpc_input, tsmpc_outputs
+from .tsfmpc import TSFMPC, FuzzyCompensator, output_rule_base
+
+__all__ = [
+    "TSFMPC",
+    "FuzzyCompensator",
+    "Kanayama",
+    "KernelController",
+    "LQRTracker",
+    "LookaheadTaylorMPC",
+    "MidSample",
+    "SampledTaylorMPC",
+    "TaylorMPC",
+    "lqr_gain",
+    "max_stable_ratio",
+    "midsample",
+    "output_rule_base",
+    "tsmpc_input",
+    "tsmpc_outputs",
+]

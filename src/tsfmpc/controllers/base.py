@@ -1,0 +1,155 @@
+"""The base of the built-in controllers: a law on components, run one way.
+
+A :class:`KernelController` subclass writes its law once, as
+:meth:`~KernelController.kernel` on components with an
+:class:`~tsfmpc._ops.Ops`; the base class turns it into the controller
+``u = ctrl(t, q, ref)``: one call path that runs one robot on Python floats
+(microseconds) and a batch on numpy, the ``period=`` mid-sample variant
+(:mod:`tsfmpc.controllers.midsample`) for every law, and the declaration the
+simulator reads (:class:`~tsfmpc.protocols.Capabilities`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+
+from .._kernels import split
+from .._ops import ARRAY, SCALAR, Ops
+from .._typing import FloatArray
+from .._validation import as_components, check_positive, check_positive_int
+from ..models import POSE
+from ..protocols import Capabilities, ReferenceSample
+from .midsample import midsample
+
+__all__ = ["KernelController"]
+
+_SAMPLING = ("period", "passes")
+
+
+@dataclass(frozen=True, repr=False)
+class KernelController:
+    """A controller written as a kernel on components.
+
+    Parameters
+    ----------
+    period : float or None, keyword-only
+        None (default): the law is evaluated at the sample's start, as derived
+        in continuous time (the paper's). A period ``Ts`` in s: the law is
+        evaluated at mid-sample (the reference at ``t + Ts/2``, the pose
+        predicted there), which cancels the first-order error of holding the
+        input over ``Ts``; the controller then refuses to run at another rate.
+    passes : int, keyword-only
+        Fixed-point passes of the mid-sample prediction (with a period). One
+        makes the error second order in ``Ts``; each pass costs one law
+        evaluation.
+    """
+
+    period: float | None = field(default=None, kw_only=True)
+    passes: int = field(default=1, kw_only=True)
+
+    #: Whether the law removes a lateral error where ``omega_ref = 0``.
+    controls_lateral_on_straights: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        if self.period is not None:
+            object.__setattr__(self, "period", check_positive(self.period, "period"))
+        object.__setattr__(self, "passes", check_positive_int(self.passes, "passes"))
+
+    def __repr__(self) -> str:
+        """Show the law's own parameters first, then the sampling options."""
+        own = [f for f in fields(self) if f.repr and f.name not in _SAMPLING]
+        items = [*own, *(f for f in fields(self) if f.name in _SAMPLING)]
+        args = ", ".join(f"{f.name}={getattr(self, f.name)!r}" for f in items)
+        return f"{type(self).__name__}({args})"
+
+    def kernel(
+        self,
+        x: Any,
+        y: Any,
+        th: Any,
+        x_r: Any,
+        y_r: Any,
+        th_r: Any,
+        v_r: Any,
+        w_r: Any,
+        ops: Ops,
+    ) -> tuple[Any, Any]:
+        """Return ``(v, omega)`` at pose ``(x, y, th)`` for the reference given.
+
+        Floats with ``ops = SCALAR``, broadcasting arrays with ``ARRAY``.
+        """
+        raise NotImplementedError
+
+    @property
+    def reference_lead(self) -> float:
+        """How far ahead of ``t`` (s) the reference sample must be."""
+        return 0.0 if self.period is None else 0.5 * self.period
+
+    def capabilities(self) -> Capabilities:
+        """Return the period, the reference lead and the lateral behaviour."""
+        return Capabilities(
+            period=self.period,
+            reference_lead=self.reference_lead,
+            controls_lateral_on_straights=self.controls_lateral_on_straights,
+        )
+
+    def largest_stable_period(self, reference: ReferenceSample) -> float | None:
+        """Return the largest stable control period (s) on `reference`, or None.
+
+        The base class knows no bound; the Taylor-series laws override this.
+        """
+        return None
+
+    def __call__(self, t: float, q: npt.ArrayLike, ref: ReferenceSample) -> FloatArray:
+        """Return the input for pose(s) `q` tracking the reference sample `ref`.
+
+        Parameters
+        ----------
+        t : float
+            Time of the measurement in s (unused; the laws are static).
+        q : array_like, shape (3,) or (N, 3)
+            Measured pose(s).
+        ref : ReferenceSample
+            The reference at ``t + reference_lead``: ``q (3,)`` or ``(N, 3)``,
+            ``v``, ``omega``.
+
+        Returns
+        -------
+        ndarray, shape (2,) or (N, 2)
+            Input ``(v, omega)``.
+        """
+        q = as_components(q, "q", 3, POSE)
+        if q.ndim == 1 and ref.q.ndim == 1:
+            # One robot: plain floats through math are ~10x faster than numpy.
+            x, y, th = q.tolist()
+            x_r, y_r, th_r = ref.q.tolist()
+            v_r, w_r = float(ref.v), float(ref.omega)
+            u = self._evaluate(x, y, th, x_r, y_r, th_r, v_r, w_r, SCALAR)
+            return np.array(u)
+        v, w = self._evaluate(*split(q), *split(ref.q), ref.v, ref.omega, ARRAY)
+        return np.stack(np.broadcast_arrays(v, w), -1)
+
+    def _evaluate(
+        self,
+        x: Any,
+        y: Any,
+        th: Any,
+        x_r: Any,
+        y_r: Any,
+        th_r: Any,
+        v_r: Any,
+        w_r: Any,
+        ops: Ops,
+    ) -> tuple[Any, Any]:
+        if self.period is None:
+            return self.kernel(x, y, th, x_r, y_r, th_r, v_r, w_r, ops)
+
+        def law(x_m: Any, y_m: Any, th_m: Any) -> tuple[Any, Any]:
+            return self.kernel(x_m, y_m, th_m, x_r, y_r, th_r, v_r, w_r, ops)
+
+        tau = 0.5 * self.period
+        return midsample(law, x, y, th, v_r, w_r, tau, self.passes, ops)

@@ -1,0 +1,150 @@
+"""The largest stable control period of the Taylor-series law, held over a sample.
+
+From the spectral radius of the one-sample error map of the closed loop,
+linearized at zero error on a circle (exact unicycle, input held over the
+sample), built from the law's kernels: the first ``Ts / h`` at which the radius
+reaches 1. In units of ``h`` it depends on ``|omega_r| h`` only, not on
+``v_r``; it falls from 2 on straight lines (the heading loop alone) to 0.59 at
+``|omega_r| h = 2`` (``docs/real_robot.md``).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import Any
+
+import numpy as np
+
+from .._kernels import arc, error_components, taylor_input
+from .._ops import SCALAR
+from .._typing import FloatArray
+from .._validation import check_finite_float, check_positive
+from .midsample import midsample
+
+__all__ = ["max_stable_ratio"]
+
+
+def _one_sample_map(
+    e: FloatArray,
+    a: float,
+    omega_h: float,
+    passes: int,
+    k_v: float = 1.0,
+    k_omega: float = 1.0,
+) -> FloatArray:
+    """Return the error after one held sample on a circle (``h = 1``, ``v_r = 1``).
+
+    Time is in units of ``h``: ``Ts = a``, ``omega_r = omega_h``. The
+    reference starts at the origin heading along x; the robot at the pose whose
+    robot-frame error is `e`; it applies ``(k_v v, k_omega omega)``. ``passes
+    = 0`` is the law at the sample's start, ``passes >= 1`` the mid-sample law.
+    """
+    ex, ey, eth = (float(v) for v in e)
+    th = -eth
+    c, s = math.cos(th), math.sin(th)
+    x, y = -(c * ex - s * ey), -(s * ex + c * ey)
+    if passes == 0:
+        v, w = taylor_input(ex, ey, eth, 1.0, omega_h, 1.0, 1.0, SCALAR)
+    else:
+        x_m, y_m, th_m = arc(0.0, 0.0, 0.0, 1.0, omega_h, 0.5 * a, SCALAR)
+        sign = SCALAR.sign(omega_h, 0.0, 0.0)  # as TaylorMPC's defaults
+
+        def law(xp: Any, yp: Any, thp: Any) -> tuple[Any, Any]:
+            err = error_components(xp, yp, thp, x_m, y_m, th_m, SCALAR)
+            return taylor_input(*err, 1.0, omega_h, sign, 1.0, SCALAR)
+
+        v, w = midsample(law, x, y, th, 1.0, omega_h, 0.5 * a, passes, SCALAR)
+    x1, y1, th1 = arc(x, y, th, k_v * v, k_omega * w, a, SCALAR)
+    x_r, y_r, th_r = arc(0.0, 0.0, 0.0, 1.0, omega_h, a, SCALAR)
+    return np.array(error_components(x1, y1, th1, x_r, y_r, th_r, SCALAR))
+
+
+def spectral_radius(
+    a: float, omega_h: float, passes: int = 0, gains: tuple[float, float] = (1.0, 1.0)
+) -> float:
+    """Spectral radius of the linearized one-sample map (central differences)."""
+    step = 1e-6
+    jac = np.empty((3, 3))
+    for j in range(3):
+        d = np.zeros(3)
+        d[j] = step
+        jac[:, j] = (
+            _one_sample_map(d, a, omega_h, passes, *gains)
+            - _one_sample_map(-d, a, omega_h, passes, *gains)
+        ) / (2 * step)
+    return float(np.abs(np.linalg.eigvals(jac)).max())
+
+
+#: A spectral radius above this is unstable. At omega_r = 0 the lateral mode is
+#: exactly marginal (radius 1 up to the Jacobian's ~1e-10 error) and is not
+#: counted.
+MARGIN = 1.0 + 1e-8
+
+
+@functools.lru_cache(maxsize=1024)
+def _max_ratio(omega_h: float, passes: int, gains: tuple[float, float]) -> float:
+    grid = np.linspace(0.01, 4.0, 400)
+    # the scan stops at the first unstable ratio: `simulate` calls this for every
+    # new configuration, and the points beyond the bound were never used
+    first = next(
+        (a for a in grid if spectral_radius(a, omega_h, passes, gains) > MARGIN),
+        None,
+    )
+    if first is None:
+        return float(grid[-1])
+    hi = float(first)
+    lo = hi - float(grid[1] - grid[0])
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if spectral_radius(mid, omega_h, passes, gains) > MARGIN:
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+def max_stable_ratio(
+    omega_h: float,
+    *,
+    passes: int = 0,
+    k_v: float = 1.0,
+    k_omega: float = 1.0,
+) -> float:
+    """Return the largest stable ``Ts / h`` of the held Taylor-series law.
+
+    From the spectral radius of the one-sample error map of the closed loop,
+    linearized at zero error on a circle (exact unicycle, input held over the
+    sample): the first ``Ts / h`` at which it reaches 1 (scanned on a grid of
+    0.01, then bisected). It does not depend on ``v_r``.
+
+    Parameters
+    ----------
+    omega_h : float
+        ``|omega_r| h``, >= 0.
+    passes : int, optional
+        0: the law at the sample's start (``TaylorMPC()``); ``n >= 1``: the
+        mid-sample law with ``n`` passes (``TaylorMPC(period=..., passes=n)``).
+    k_v, k_omega : float, optional
+        Actuator gains of the plant (``PlantMismatch``), linearized at zero
+        error: the heading loop alone then needs ``Ts/h < 2 / k_omega``.
+
+    Returns
+    -------
+    float
+        The bound on ``Ts / h`` (4.0 if stable up to there).
+
+    Examples
+    --------
+    >>> round(max_stable_ratio(0.0), 2)  # the heading loop alone: Ts < 2h
+    2.0
+    """
+    w = check_finite_float(omega_h, "omega_h")
+    if w < 0.0:
+        raise ValueError(f"`omega_h` must be >= 0, got {w}")
+    if isinstance(passes, bool) or not isinstance(passes, (int, np.integer)):
+        raise TypeError(f"`passes` must be an int >= 0, got {passes!r}")
+    if passes < 0:
+        raise ValueError(f"`passes` must be an int >= 0, got {passes}")
+    gains = (check_positive(k_v, "k_v"), check_positive(k_omega, "k_omega"))
+    return _max_ratio(round(w, 9), int(passes), gains)

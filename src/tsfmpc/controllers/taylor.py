@@ -1,0 +1,342 @@
+"""The closed-form Taylor-series predictive law, Eqs. (7)-(19).
+
+With outputs ``y1 = e_x - s e_y`` and ``y2 = e_theta`` (``s = sgn(omega_ref)``),
+the first-order Taylor prediction ``y(t + h) = y(t) + h y'(t)`` with the input
+held over the horizon, and the cost ``J = |y(t + h)|^2 / 2``, the minimizer is
+the unique input with ``y + h y' = 0`` (the input-to-``y'`` map is unimodular)::
+
+    omega = omega_ref + e_theta / h
+    v     = (1/h) [ (e_x - s e_y) + (e_y + s e_x)(e_theta + h omega_ref)
+                    + h v_ref (cos e_theta - s sin e_theta) ]
+
+which is Eq. (18)-(19) of Yang et al. (2022); the coefficients of their
+Eq. (17) are misprinted (``x1 + x2 sgn`` for ``x2 + x1 sgn``), see
+``docs/theory.md``. Under this law the outputs obey ``y' + y / h = 0`` exactly.
+
+A compensation ``phi = (phi1, phi2)`` enters in output space, through the same
+decoupling, so that ``y_i' = -y_i / h - phi_i`` (used by the fuzzy compensator).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+
+from .._kernels import (
+    check_law_options,
+    check_smoothing,
+    error_components,
+    split,
+    taylor_input,
+)
+from .._ops import ARRAY, SCALAR, Ops
+from .._typing import FloatArray
+from .._validation import as_components, as_finite_array
+from ..models import ERROR
+from ..protocols import Capabilities, ReferenceSample
+from .base import KernelController
+from .stability import max_stable_ratio
+
+__all__ = [
+    "SampledTaylorMPC",
+    "TaylorMPC",
+    "max_stable_period",
+    "tsmpc_input",
+    "tsmpc_outputs",
+]
+
+
+def tsmpc_input(
+    e: npt.ArrayLike,
+    v_ref: npt.ArrayLike,
+    omega_ref: npt.ArrayLike,
+    *,
+    h: float,
+    sign_at_zero: float = 0.0,
+    omega_deadband: float = 0.0,
+    sign_smoothing: float = 0.0,
+) -> FloatArray:
+    """Return the Taylor-series MPC input for a tracking error, Eqs. (18)-(19).
+
+    Implements Eq. (18)-(19) of Yang et al. (2022) without fuzzy compensation
+    (``u1f = u2f = 0``); the coefficients of Eq. (17) are corrected, see
+    ``docs/theory.md``. Vectorized: ``e``, ``v_ref`` and ``omega_ref`` broadcast.
+
+    Parameters
+    ----------
+    e : array_like, shape (..., 3)
+        Tracking error ``(e_x, e_y, e_theta)`` in m, m, rad (robot frame).
+    v_ref : array_like, shape (...)
+        Reference speed in m/s.
+    omega_ref : array_like, shape (...)
+        Reference turn rate in rad/s.
+    h : float
+        Prediction time in s, positive. The outputs decay as ``exp(-t / h)``.
+    sign_at_zero : float, optional
+        The value used for ``sgn(omega_ref)`` where ``|omega_ref| <=
+        omega_deadband``; in [-1, 1]. The default 0 is numpy's ``sign(0)`` and
+        makes the output ``y1 = e_x``: on straight segments the lateral error is
+        then not controlled (a limitation of the paper's law).
+    omega_deadband : float, optional
+        Turn rates with ``|omega_ref| <= omega_deadband`` (rad/s) count as zero.
+        A small deadband (e.g. 1e-9) stops ``sgn`` chattering when
+        ``omega_ref`` is zero only up to round-off.
+    sign_smoothing : float, optional
+        With ``eps > 0``, ``s = tanh(omega_ref / eps)`` instead of ``sgn``: no
+        jump of ``v`` where ``omega_ref`` changes sign (an extension, not the
+        paper's; ``y' = -y/h`` then holds up to the term ``-s' e_y``).
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        Input ``u = (v, omega)`` in m/s, rad/s.
+
+    Raises
+    ------
+    ValueError
+        If an array is non-finite or of the wrong shape, ``h <= 0``,
+        `sign_at_zero` is outside [-1, 1] or `omega_deadband` is negative.
+
+    Notes
+    -----
+    ``v`` jumps by ``-(s_new - s_old) e_y / h`` when ``sgn(omega_ref)``
+    switches (figure-eight): ``2 |e_y| / h`` for a full flip.
+
+    Examples
+    --------
+    At zero error the law returns the feed-forward ``(v_ref, omega_ref)``:
+
+    >>> tsmpc_input([0.0, 0.0, 0.0], 1.5, 0.3, h=0.1)
+    array([1.5, 0.3])
+    """
+    e = as_components(e, "e", 3, ERROR)
+    v_ref = as_finite_array(v_ref, "v_ref")
+    omega_ref = as_finite_array(omega_ref, "omega_ref")
+    h, s0, db = check_law_options(h, sign_at_zero, omega_deadband)
+    eps = check_smoothing(sign_smoothing)
+    if e.ndim == 1 and v_ref.ndim == 0 and omega_ref.ndim == 0:
+        # One state: floats through math, ~10x faster than numpy on 0-d arrays.
+        ex, ey, eth = e.tolist()
+        w_ref = float(omega_ref)
+        s = SCALAR.sign(w_ref, db, s0, eps)
+        return np.array(taylor_input(ex, ey, eth, float(v_ref), w_ref, s, h, SCALAR))
+    s = ARRAY.sign(omega_ref, db, s0, eps)
+    u = taylor_input(*split(e), v_ref, omega_ref, s, h, ARRAY)
+    return np.stack(np.broadcast_arrays(*u), -1)
+
+
+def tsmpc_outputs(
+    e: npt.ArrayLike,
+    omega_ref: npt.ArrayLike,
+    *,
+    sign_at_zero: float = 0.0,
+    omega_deadband: float = 0.0,
+) -> FloatArray:
+    """Return the controlled outputs ``y = (e_x - s e_y, e_theta)``, Eq. (7).
+
+    Parameters
+    ----------
+    e : array_like, shape (..., 3)
+        Tracking error ``(e_x, e_y, e_theta)`` in m, m, rad.
+    omega_ref : array_like, shape (...)
+        Reference turn rate in rad/s; ``s = sgn(omega_ref)``.
+    sign_at_zero : float, optional
+        ``sgn`` value at zero turn rate, as in :func:`tsmpc_input`.
+    omega_deadband : float, optional
+        Turn rates up to this magnitude count as zero, as in :func:`tsmpc_input`.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        ``(y1, y2)`` in m and rad.
+    """
+    e = as_components(e, "e", 3, ERROR)
+    omega_ref = as_finite_array(omega_ref, "omega_ref")
+    _, s0, db = check_law_options(1.0, sign_at_zero, omega_deadband)
+    s = ARRAY.sign(omega_ref, db, s0)
+    ex, ey, eth = split(e)
+    return np.stack(np.broadcast_arrays(ex - s * ey, eth), -1)
+
+
+@dataclass(frozen=True, repr=False)
+class TaylorMPC(KernelController):
+    """The paper's Taylor-series MPC as a controller, ``u = ctrl(t, q, ref)``.
+
+    A thin, stateless callable over :func:`tsmpc_input`: it forms the tracking
+    error from the measured pose and the reference sample (Eq. 3, wrapped) and
+    applies Eqs. (18)-(19).
+
+    Parameters
+    ----------
+    h : float
+        Prediction time in s, positive.
+    sign_at_zero : float, optional
+        ``sgn(0)``, see :func:`tsmpc_input`.
+    omega_deadband : float, optional
+        Deadband on ``omega_ref`` for ``sgn``, see :func:`tsmpc_input`.
+    sign_smoothing : float, optional
+        ``s = tanh(omega_ref / eps)`` with ``eps > 0``, see :func:`tsmpc_input`.
+    period : float or None, keyword-only
+        None: the paper's law, evaluated at the sample's start. A control
+        period ``Ts`` in s: the law evaluated at mid-sample
+        (:mod:`tsfmpc.controllers.midsample`), whose error is second order in
+        ``Ts`` instead of first; the controller then runs at that period only.
+    passes : int, keyword-only
+        Passes of the mid-sample prediction (with a period).
+
+    Notes
+    -----
+    Like the paper's law it leaves ``e_y`` uncontrolled where ``omega_ref =
+    0`` (``simulate`` warns); :class:`~tsfmpc.LookaheadTaylorMPC` does not.
+    Held over a sample it is stable below the period of
+    :meth:`largest_stable_period`.
+
+    Examples
+    --------
+    >>> from tsfmpc import figure_eight
+    >>> ctrl = TaylorMPC(h=0.1)
+    >>> ref = figure_eight()(0.0)
+    >>> ctrl(0.0, ref.q, ref).round(6)   # on the reference: feed-forward
+    array([6.708204, 0.      ])
+    >>> TaylorMPC(h=0.1, period=0.05).reference_lead  # reference at mid-sample
+    0.025
+    """
+
+    h: float
+    sign_at_zero: float = 0.0
+    omega_deadband: float = 0.0
+    sign_smoothing: float = 0.0
+
+    #: The paper's law leaves ``e_y`` uncontrolled where ``omega_ref = 0``.
+    controls_lateral_on_straights: ClassVar[bool] = False
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        h, s0, db = check_law_options(self.h, self.sign_at_zero, self.omega_deadband)
+        object.__setattr__(self, "h", h)
+        object.__setattr__(self, "sign_at_zero", s0)
+        object.__setattr__(self, "omega_deadband", db)
+        object.__setattr__(self, "sign_smoothing", check_smoothing(self.sign_smoothing))
+
+    def capabilities(self) -> Capabilities:
+        """Return the period, lead, lateral behaviour and ``omega`` deadband."""
+        return Capabilities(
+            period=self.period,
+            reference_lead=self.reference_lead,
+            controls_lateral_on_straights=False,
+            omega_deadband=self.omega_deadband,
+        )
+
+    def largest_stable_period(self, reference: ReferenceSample) -> float:
+        """Return the largest stable control period (s) on `reference`.
+
+        From the linearized sampled loop at the reference's largest
+        ``|omega_r|`` (:func:`~tsfmpc.controllers.stability.max_stable_ratio`,
+        for this variant): ``2h`` on straight lines, ``0.93 h`` at
+        ``|omega_r| h = 1`` for the law at the sample's start.
+        """
+        omega_max = float(np.max(np.abs(reference.omega)))
+        passes = 0 if self.period is None else self.passes
+        return self.h * max_stable_ratio(omega_max * self.h, passes=passes)
+
+    def sign(self, omega_ref: Any, ops: Ops = ARRAY) -> Any:
+        """``s = sgn(omega_ref)`` with this law's deadband, zero value, smoothing."""
+        return ops.sign(
+            omega_ref, self.omega_deadband, self.sign_at_zero, self.sign_smoothing
+        )
+
+    def kernel(
+        self,
+        x: Any,
+        y: Any,
+        th: Any,
+        x_r: Any,
+        y_r: Any,
+        th_r: Any,
+        v_r: Any,
+        w_r: Any,
+        ops: Ops,
+    ) -> tuple[Any, Any]:
+        """Eqs. (18)-(19) at pose ``(x, y, th)``, on components."""
+        ex, ey, eth = error_components(x, y, th, x_r, y_r, th_r, ops)
+        s = self.sign(w_r, ops)
+        return taylor_input(ex, ey, eth, v_r, w_r, s, self.h, ops)
+
+
+def SampledTaylorMPC(  # CamelCase: the name of the class it replaces
+    h: float,
+    period: float,
+    passes: int = 1,
+    sign_at_zero: float = 0.0,
+    omega_deadband: float = 0.0,
+) -> TaylorMPC:
+    """Return ``TaylorMPC(h, ..., period=period, passes=passes)`` (an alias).
+
+    The mid-sample Taylor-series law, kept under its former name.
+
+    Parameters
+    ----------
+    h : float
+        Prediction time in s.
+    period : float
+        The control period ``Ts`` in s over which the input is held.
+    passes : int, optional
+        Fixed-point passes of the mid-sample prediction.
+    sign_at_zero : float, optional
+        ``sgn(0)``, see :func:`tsmpc_input`.
+    omega_deadband : float, optional
+        Deadband on ``omega_ref``, see :func:`tsmpc_input`.
+
+    Returns
+    -------
+    TaylorMPC
+        The controller.
+
+    Examples
+    --------
+    >>> SampledTaylorMPC(h=0.1, period=0.02).reference_lead
+    0.01
+    """
+    return TaylorMPC(h, sign_at_zero, omega_deadband, period=period, passes=passes)
+
+
+def max_stable_period(
+    omega_h: float,
+    variant: str = "plain",
+    *,
+    k_v: float = 1.0,
+    k_omega: float = 1.0,
+) -> float:
+    """Return ``Ts / h`` as :func:`max_stable_ratio` does (deprecated).
+
+    It returns ``Ts / h`` (not a period); ``variant='midpoint'`` is
+    ``passes=1``.
+
+    Parameters
+    ----------
+    omega_h : float
+        ``|omega_r| h``, >= 0.
+    variant : {'plain', 'midpoint'}, optional
+        The law at the sample's start, or at mid-sample with one pass.
+    k_v, k_omega : float, optional
+        Actuator gains of the plant.
+
+    Returns
+    -------
+    float
+        The bound on ``Ts / h``.
+    """
+    warnings.warn(
+        "max_stable_period is deprecated (it returns Ts/h, not a period): use "
+        "max_stable_ratio(omega_h, passes=0 or 1)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    if variant not in ("plain", "midpoint"):
+        raise ValueError(f"`variant` must be 'plain' or 'midpoint', got {variant!r}")
+    passes = 0 if variant == "plain" else 1
+    return max_stable_ratio(omega_h, passes=passes, k_v=k_v, k_omega=k_omega)

@@ -1,0 +1,245 @@
+"""The contract between references, controllers and the simulator.
+
+A **reference** is a callable of time returning a :class:`ReferenceSample`.
+
+A **controller** is a callable ``u = ctrl(t, q, ref)``: the measured pose(s)
+``q`` (``(3,)`` or ``(N, 3)``) at time ``t`` and a reference sample give the
+input ``u = (v, omega)`` (``(2,)`` or ``(N, 2)``), held until the next call.
+Any function of that shape is a controller.
+
+Beyond the call, a controller may **declare** what the loop around it must
+know, by implementing :class:`DeclaresCapabilities`:
+
+``capabilities()`` -> :class:`Capabilities`
+    its sample period (a controller designed for a period refuses to run at
+    another), how far ahead of ``t`` its reference sample must be, whether it
+    removes a lateral error on straight lines, and its deadband on
+    ``omega_ref``;
+``largest_stable_period(reference)`` -> float or None
+    the largest control period (s) at which it is known to be stable on this
+    reference, or None when no bound is known.
+
+:func:`~tsfmpc.simulate` reads a controller only through
+:func:`capabilities_of` and :func:`stable_period_of`; a plain function gets
+the defaults of :class:`Capabilities` and no stability check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy.typing as npt
+
+from ._typing import FloatArray
+from ._validation import (
+    as_components,
+    as_finite_array,
+    check_finite_float,
+    check_positive,
+)
+
+__all__ = [
+    "Capabilities",
+    "Controller",
+    "DeclaresCapabilities",
+    "Reference",
+    "ReferenceSample",
+    "capabilities_of",
+    "stable_period_of",
+]
+
+
+@dataclass(frozen=True)
+class ReferenceSample:
+    """The reference at one time or an array of times.
+
+    Parameters
+    ----------
+    t : ndarray, shape (...)
+        Time in s.
+    q : ndarray, shape (..., 3)
+        Reference pose ``(x_r, y_r, theta_r)`` in m, m, rad.
+    v : ndarray, shape (...)
+        Reference speed ``v_r`` in m/s.
+    omega : ndarray, shape (...)
+        Reference turn rate ``omega_r`` in rad/s.
+
+    Raises
+    ------
+    ValueError
+        If any field is non-finite or the shapes do not agree.
+    """
+
+    t: FloatArray
+    q: FloatArray
+    v: FloatArray
+    omega: FloatArray
+
+    def __post_init__(self) -> None:
+        t = as_finite_array(self.t, "t")
+        q = as_components(self.q, "q", 3, ("x_r", "y_r", "theta_r"))
+        v = as_finite_array(self.v, "v")
+        omega = as_finite_array(self.omega, "omega")
+        for name, arr in (("v", v), ("omega", omega)):
+            if arr.shape != q.shape[:-1]:
+                raise ValueError(
+                    f"`{name}` must have shape {q.shape[:-1]} to match `q` "
+                    f"{q.shape}, got {arr.shape}"
+                )
+        for name, arr in (("t", t), ("q", q), ("v", v), ("omega", omega)):
+            object.__setattr__(self, name, arr)
+
+    @classmethod
+    def trusted(cls, t: Any, q: Any, v: Any, omega: Any) -> ReferenceSample:
+        """Build a sample from arrays already known to be valid, unchecked.
+
+        For hot loops (a reference's own output, a slice of a checked sample);
+        anything else should go through the validating constructor.
+        """
+        sample = object.__new__(cls)
+        object.__setattr__(sample, "t", t)
+        object.__setattr__(sample, "q", q)
+        object.__setattr__(sample, "v", v)
+        object.__setattr__(sample, "omega", omega)
+        return sample
+
+    def __getitem__(self, index: Any) -> ReferenceSample:
+        """Return the sample at `index` of the time axes."""
+        return ReferenceSample.trusted(
+            self.t[index], self.q[index], self.v[index], self.omega[index]
+        )
+
+
+class Reference(Protocol):
+    """A reference trajectory: a callable of time returning a sample."""
+
+    def __call__(self, t: npt.ArrayLike, /) -> ReferenceSample:
+        """Evaluate the reference at time(s) `t`."""
+        ...
+
+
+class Controller(Protocol):
+    """The calling convention shared by every controller: ``u = controller(t, q, ref)``.
+
+    `q` is one pose ``(3,)`` or a batch ``(N, 3)``; the returned input has the
+    matching shape ``(2,)`` or ``(N, 2)``.
+    """
+
+    def __call__(self, t: float, q: FloatArray, ref: ReferenceSample, /) -> FloatArray:
+        """Return the input ``u = (v, omega)`` for pose `q` and reference `ref`."""
+        ...
+
+
+@dataclass(frozen=True)
+class Capabilities:
+    """What a controller declares to the loop that runs it.
+
+    Parameters
+    ----------
+    period : float or None, optional
+        The control period in s the controller was designed for (its input is
+        held that long). A loop at another period is refused. None: no period
+        is assumed (the law is evaluated at the sample's start, at any rate).
+    reference_lead : float, optional
+        The reference sample passed with the pose measured at ``t`` must be the
+        reference at ``t + reference_lead`` (s, >= 0).
+    controls_lateral_on_straights : bool, optional
+        False for a law that leaves the lateral error ``e_y`` uncontrolled
+        where ``omega_ref = 0`` (the paper's); the simulator then warns when
+        that happens.
+    omega_deadband : float, optional
+        Turn rates up to this magnitude (rad/s) count as zero for the
+        controller: its "straight" segments.
+    """
+
+    period: float | None = None
+    reference_lead: float = 0.0
+    controls_lateral_on_straights: bool = True
+    omega_deadband: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.period is not None:
+            object.__setattr__(self, "period", check_positive(self.period, "period"))
+        for name in ("reference_lead", "omega_deadband"):
+            value = check_finite_float(getattr(self, name), name)
+            if value < 0.0:
+                raise ValueError(f"`{name}` must be >= 0, got {value}")
+            object.__setattr__(self, name, value)
+        if not isinstance(self.controls_lateral_on_straights, bool):
+            raise TypeError(
+                "`controls_lateral_on_straights` must be a bool, "
+                f"got {self.controls_lateral_on_straights!r}"
+            )
+
+
+@runtime_checkable
+class DeclaresCapabilities(Protocol):
+    """A controller that declares its period, lead and stability bound."""
+
+    def __call__(self, t: float, q: FloatArray, ref: ReferenceSample, /) -> FloatArray:
+        """Return the input ``u = (v, omega)`` for pose `q` and reference `ref`."""
+        ...
+
+    def capabilities(self) -> Capabilities:
+        """Return what the loop around this controller must know."""
+        ...
+
+    def largest_stable_period(self, reference: ReferenceSample) -> float | None:
+        """Return the largest stable control period (s) on `reference`, or None."""
+        ...
+
+
+def capabilities_of(controller: object) -> Capabilities:
+    """Return what `controller` declares (the defaults for a plain callable).
+
+    Parameters
+    ----------
+    controller : callable
+        Any controller.
+
+    Returns
+    -------
+    Capabilities
+        Its declaration.
+
+    Raises
+    ------
+    TypeError
+        If ``controller.capabilities()`` returns something else.
+    """
+    if not isinstance(controller, DeclaresCapabilities):
+        return Capabilities()
+    declared = controller.capabilities()
+    if not isinstance(declared, Capabilities):
+        raise TypeError(
+            f"`controller.capabilities()` must return a Capabilities, got {declared!r}"
+        )
+    return declared
+
+
+def stable_period_of(controller: object, reference: ReferenceSample) -> float | None:
+    """Return the largest stable period (s) `controller` declares on `reference`.
+
+    Parameters
+    ----------
+    controller : callable
+        Any controller.
+    reference : ReferenceSample
+        The reference over the run's time grid.
+
+    Returns
+    -------
+    float or None
+        The bound in s (``inf``: any period), or None when the controller
+        knows none.
+    """
+    if not isinstance(controller, DeclaresCapabilities):
+        return None
+    bound = controller.largest_stable_period(reference)
+    if bound is None:
+        return None
+    value = float(bound)
+    if not value >= 0.0:  # also refuses NaN; inf means "stable at any period"
+        raise ValueError(f"`largest_stable_period` must be >= 0, got {value}")
+    return value

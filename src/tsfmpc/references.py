@@ -1,0 +1,561 @@
+"""Reference trajectories with analytic feed-forward.
+
+A reference is a callable of time returning a :class:`ReferenceSample`: the
+pose ``q_ref = (x_r, y_r, theta_r)``, the speed ``v_ref`` and the turn rate
+``omega_ref``. They follow from a planar curve ``(x_r(t), y_r(t))`` and its first
+two time derivatives::
+
+    theta_r = atan2(y_r', x_r'),  v_r = |(x_r', y_r')|,
+    omega_r = (x_r' y_r'' - y_r' x_r'') / (x_r'^2 + y_r'^2).
+
+Where the speed vanishes the heading is undefined: evaluating a reference there
+raises ``ValueError`` instead of returning NaN.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy.interpolate import CubicSpline
+
+from ._typing import FloatArray
+from ._validation import (
+    as_components,
+    as_finite_array,
+    check_finite_float,
+    check_positive,
+)
+from .protocols import ReferenceSample
+
+__all__ = [
+    "ReferenceSample",
+    "ReferenceTrajectory",
+    "circle",
+    "figure_eight",
+    "from_curve",
+    "from_waypoints",
+    "limacon",
+    "line",
+    "spin",
+]
+
+CurveFunction = Callable[[FloatArray], FloatArray]
+
+#: Below this speed (m/s) the heading ``atan2(y', x')`` is refused as undefined.
+MIN_SPEED = 1e-9
+
+
+@dataclass(frozen=True)
+class ReferenceTrajectory:
+    """A reference built from a planar curve and its first two derivatives.
+
+    Parameters
+    ----------
+    position : callable
+        ``position(t) -> (..., 2)``: ``(x_r, y_r)`` in m for times ``t (...)``.
+    velocity : callable
+        ``velocity(t) -> (..., 2)``: the time derivative of `position`, m/s.
+    acceleration : callable
+        ``acceleration(t) -> (..., 2)``: the second derivative, m/s^2.
+    name : str
+        A short label used in plots and result metadata.
+    params : dict
+        The parameters that define the curve (metadata only).
+    t_max : float, optional
+        The end of the time domain, if the curve has one; evaluating later
+        times raises ``ValueError``.
+
+    Examples
+    --------
+    >>> ref = figure_eight()
+    >>> sample = ref(0.0)
+    >>> sample.q.round(4)
+    array([0.    , 0.    , 1.1071])
+    """
+
+    position: CurveFunction
+    velocity: CurveFunction
+    acceleration: CurveFunction
+    name: str = "curve"
+    params: dict[str, Any] = field(default_factory=dict)
+    t_max: float | None = None
+
+    def __reduce__(self) -> Any:
+        """Pickle a built-in reference by its builder and parameters.
+
+        The analytic curves are closures, which pickle cannot carry; the
+        built-ins (figure-eight, limacon, circle, line) are rebuilt from their
+        name and `params` instead, so that they reach process pools.
+        """
+        if self.name in _BUILDERS:
+            return (_rebuild, (self.name, dict(self.params)))
+        raise TypeError(
+            f"reference {self.name!r} cannot be pickled: only the built-in "
+            f"{sorted(_BUILDERS)} can (build it inside the worker instead)"
+        )
+
+    def __call__(self, t: npt.ArrayLike, /) -> ReferenceSample:
+        """Evaluate the reference at time(s) `t`.
+
+        Parameters
+        ----------
+        t : array_like, shape (...)
+            Time(s) in s.
+
+        Returns
+        -------
+        ReferenceSample
+            Pose ``(..., 3)``, speed ``(...)`` and turn rate ``(...)``.
+
+        Raises
+        ------
+        ValueError
+            If `t` is non-finite, beyond `t_max`, or where the speed vanishes.
+        """
+        t = as_finite_array(t, "t")
+        if self.t_max is not None and t.size and float(t.max()) > self.t_max:
+            raise ValueError(
+                f"`t` must be <= t_max = {self.t_max} for reference "
+                f"{self.name!r}, got {float(t.max())}"
+            )
+        p = self._curve(self.position, t, "position")
+        dp = self._curve(self.velocity, t, "velocity")
+        ddp = self._curve(self.acceleration, t, "acceleration")
+        speed = np.hypot(dp[..., 0], dp[..., 1])
+        if speed.size and float(speed.min()) < MIN_SPEED:
+            where = float(np.broadcast_to(t, speed.shape).flat[int(np.argmin(speed))])
+            raise ValueError(
+                f"reference {self.name!r} has speed below {MIN_SPEED} m/s at "
+                f"t = {where}: its heading atan2(y', x') is undefined there"
+            )
+        theta = np.arctan2(dp[..., 1], dp[..., 0])
+        omega = (dp[..., 0] * ddp[..., 1] - dp[..., 1] * ddp[..., 0]) / speed**2
+        q = np.stack((p[..., 0], p[..., 1], theta), -1)
+        return ReferenceSample.trusted(t, q, speed, omega)
+
+    def _curve(self, f: CurveFunction, t: FloatArray, what: str) -> FloatArray:
+        out = np.asarray(f(t), dtype=np.float64)
+        if out.shape != (*t.shape, 2):
+            raise ValueError(
+                f"the {what} of reference {self.name!r} must return shape "
+                f"{(*t.shape, 2)} for t of shape {t.shape}, got {out.shape}"
+            )
+        if not np.isfinite(out).all():
+            raise ValueError(f"the {what} of reference {self.name!r} is not finite")
+        return out
+
+
+def figure_eight(
+    *, amplitude: float = 3.0, period: float = 2.0 * math.pi
+) -> ReferenceTrajectory:
+    """Return the figure-eight of maneuver 1, Eq. (27).
+
+    ``x_r = a sin(w t)``, ``y_r = a sin(2 w t)`` with ``w = 2 pi / period``; the
+    paper's curve is ``a = 3``, ``period = 2 pi``, starting at
+    ``(0, 0, atan 2) = (0, 0, 1.1071)``. A longer `period` slows the curve down
+    (for robots with low speed limits) without changing its shape.
+
+    Parameters
+    ----------
+    amplitude : float, optional
+        ``a`` in m, positive.
+    period : float, optional
+        Time for one full figure-eight in s, positive.
+
+    Returns
+    -------
+    ReferenceTrajectory
+        The reference.
+    """
+    a = check_positive(amplitude, "amplitude")
+    w = 2.0 * math.pi / check_positive(period, "period")
+
+    def position(t: FloatArray) -> FloatArray:
+        return np.stack((a * np.sin(w * t), a * np.sin(2 * w * t)), -1)
+
+    def velocity(t: FloatArray) -> FloatArray:
+        return np.stack((a * w * np.cos(w * t), 2 * a * w * np.cos(2 * w * t)), -1)
+
+    def acceleration(t: FloatArray) -> FloatArray:
+        return np.stack(
+            (-a * w**2 * np.sin(w * t), -4 * a * w**2 * np.sin(2 * w * t)), -1
+        )
+
+    return ReferenceTrajectory(
+        position,
+        velocity,
+        acceleration,
+        name="figure_eight",
+        params={"amplitude": a, "period": 2.0 * math.pi / w},
+    )
+
+
+def limacon(
+    *,
+    radius: float = 20.0,
+    modulation: float = 15.0,
+    rate: float = 0.2,
+) -> ReferenceTrajectory:
+    """Return the limacon of maneuver 2, Eq. (28) with brackets restored.
+
+    ``x_r = (R + b cos(c t)) cos(c t) - (R + b)``,
+    ``y_r = (R + b cos(c t)) sin(c t)``; the paper's curve is ``R = 20``,
+    ``b = 15``, ``c = 0.2``, starting at ``(0, 0, pi/2)``. The speed never
+    vanishes when ``R > b``.
+
+    Parameters
+    ----------
+    radius : float, optional
+        ``R`` in m, positive.
+    modulation : float, optional
+        ``b`` in m, with ``0 <= b < R``.
+    rate : float, optional
+        Angular rate ``c`` of the polar angle in rad/s, positive.
+
+    Returns
+    -------
+    ReferenceTrajectory
+        The reference.
+    """
+    big = check_positive(radius, "radius")
+    b = check_finite_float(modulation, "modulation")
+    if not 0.0 <= b < big:
+        raise ValueError(f"`modulation` must be in [0, radius={big}), got {b}")
+    c = check_positive(rate, "rate")
+
+    def position(t: FloatArray) -> FloatArray:
+        r = big + b * np.cos(c * t)
+        return np.stack((r * np.cos(c * t) - (big + b), r * np.sin(c * t)), -1)
+
+    # d/dphi of (R cos + b cos^2, R sin + b sin cos), written with double angles.
+    def velocity(t: FloatArray) -> FloatArray:
+        p = c * t
+        return c * np.stack(
+            (-big * np.sin(p) - b * np.sin(2 * p), big * np.cos(p) + b * np.cos(2 * p)),
+            -1,
+        )
+
+    def acceleration(t: FloatArray) -> FloatArray:
+        p = c * t
+        return c**2 * np.stack(
+            (
+                -big * np.cos(p) - 2 * b * np.cos(2 * p),
+                -big * np.sin(p) - 2 * b * np.sin(2 * p),
+            ),
+            -1,
+        )
+
+    return ReferenceTrajectory(
+        position,
+        velocity,
+        acceleration,
+        name="limacon",
+        params={"radius": big, "modulation": b, "rate": c},
+    )
+
+
+def circle(
+    *,
+    radius: float = 1.0,
+    speed: float = 0.5,
+    center: tuple[float, float] = (0.0, 0.0),
+    phase: float = 0.0,
+    clockwise: bool = False,
+) -> ReferenceTrajectory:
+    """Return a circle driven at constant speed.
+
+    Position ``center + radius (cos phi, sin phi)`` with
+    ``phi = phase +/- (speed / radius) t``; ``omega_ref = +/- speed / radius``.
+
+    Parameters
+    ----------
+    radius : float, optional
+        Radius in m, positive.
+    speed : float, optional
+        Speed in m/s, positive.
+    center : tuple of float, optional
+        Center ``(x, y)`` in m.
+    phase : float, optional
+        Polar angle of the start point in rad.
+    clockwise : bool, optional
+        Drive clockwise (``omega_ref < 0``) instead of counter-clockwise.
+
+    Returns
+    -------
+    ReferenceTrajectory
+        The reference.
+    """
+    r = check_positive(radius, "radius")
+    v = check_positive(speed, "speed")
+    cx, cy = as_components(center, "center", 2, ("x", "y")).tolist()
+    p0 = check_finite_float(phase, "phase")
+    w = (-1.0 if clockwise else 1.0) * v / r
+
+    def position(t: FloatArray) -> FloatArray:
+        p = p0 + w * t
+        return np.stack((cx + r * np.cos(p), cy + r * np.sin(p)), -1)
+
+    def velocity(t: FloatArray) -> FloatArray:
+        p = p0 + w * t
+        return np.stack((-r * w * np.sin(p), r * w * np.cos(p)), -1)
+
+    def acceleration(t: FloatArray) -> FloatArray:
+        p = p0 + w * t
+        return np.stack((-r * w**2 * np.cos(p), -r * w**2 * np.sin(p)), -1)
+
+    return ReferenceTrajectory(
+        position,
+        velocity,
+        acceleration,
+        name="circle",
+        params={
+            "radius": r,
+            "speed": v,
+            "center": [cx, cy],
+            "phase": p0,
+            "clockwise": bool(clockwise),
+        },
+    )
+
+
+def line(
+    *,
+    start: tuple[float, float] = (0.0, 0.0),
+    heading: float = 0.0,
+    speed: float = 0.5,
+) -> ReferenceTrajectory:
+    """Return a straight line driven at constant speed (``omega_ref = 0``).
+
+    The paper's law does not remove a lateral offset on such a segment (see
+    :func:`~tsfmpc.tsmpc_input`).
+
+    Parameters
+    ----------
+    start : tuple of float, optional
+        Position at ``t = 0`` in m.
+    heading : float, optional
+        Direction of travel in rad.
+    speed : float, optional
+        Speed in m/s, positive.
+
+    Returns
+    -------
+    ReferenceTrajectory
+        The reference.
+    """
+    x0, y0 = as_components(start, "start", 2, ("x", "y")).tolist()
+    th = check_finite_float(heading, "heading")
+    v = check_positive(speed, "speed")
+    d = np.array([math.cos(th), math.sin(th)])
+
+    def position(t: FloatArray) -> FloatArray:
+        return np.asarray(np.array([x0, y0]) + v * t[..., None] * d)
+
+    def velocity(t: FloatArray) -> FloatArray:
+        return np.asarray(np.broadcast_to(v * d, (*t.shape, 2)).copy())
+
+    def acceleration(t: FloatArray) -> FloatArray:
+        return np.zeros((*t.shape, 2))
+
+    return ReferenceTrajectory(
+        position,
+        velocity,
+        acceleration,
+        name="line",
+        params={"start": [x0, y0], "heading": th, "speed": v},
+    )
+
+
+def from_curve(
+    position: CurveFunction,
+    *,
+    velocity: CurveFunction | None = None,
+    acceleration: CurveFunction | None = None,
+    step: float = 1e-3,
+    name: str = "curve",
+) -> ReferenceTrajectory:
+    """Return a reference for a user curve, with numerical derivatives if needed.
+
+    Missing derivatives are taken by fourth-order central differences of
+    `position` with spacing `step`: the truncation error is ``O(step^4)`` and the
+    round-off ``~ eps |p| / step`` for the velocity and ``~ 5 eps |p| / step^2``
+    for the acceleration. At the default ``step = 1e-3`` s, for curves of unit
+    size on a time scale of seconds, that is ~1e-12 relative in ``v_ref`` and
+    ~1e-9 in ``omega_ref`` (checked by a test against the analytic figure-eight).
+
+    Parameters
+    ----------
+    position : callable
+        ``position(t) -> (..., 2)``, positions in m for times ``t (...)``.
+    velocity : callable, optional
+        ``velocity(t) -> (..., 2)``, the exact first derivative.
+    acceleration : callable, optional
+        ``acceleration(t) -> (..., 2)``, the exact second derivative.
+    step : float, optional
+        Finite-difference spacing in s, positive.
+    name : str, optional
+        Label for plots and metadata.
+
+    Returns
+    -------
+    ReferenceTrajectory
+        The reference.
+    """
+    d = check_positive(step, "step")
+    for arg, f in (
+        ("position", position),
+        ("velocity", velocity),
+        ("acceleration", acceleration),
+    ):
+        if f is not None and not callable(f):
+            raise TypeError(f"`{arg}` must be callable, got {f!r}")
+
+    def _p(t: FloatArray, k: int) -> FloatArray:
+        return np.asarray(position(t + k * d), dtype=np.float64)
+
+    def numeric_velocity(t: FloatArray) -> FloatArray:
+        return (-_p(t, 2) + 8 * _p(t, 1) - 8 * _p(t, -1) + _p(t, -2)) / (12 * d)
+
+    def numeric_acceleration(t: FloatArray) -> FloatArray:
+        return (
+            -_p(t, 2) + 16 * _p(t, 1) - 30 * _p(t, 0) + 16 * _p(t, -1) - _p(t, -2)
+        ) / (12 * d * d)
+
+    return ReferenceTrajectory(
+        position,
+        velocity if velocity is not None else numeric_velocity,
+        acceleration if acceleration is not None else numeric_acceleration,
+        name=name,
+        params={
+            "numeric_velocity": velocity is None,
+            "numeric_acceleration": acceleration is None,
+            "step": d,
+        },
+    )
+
+
+def from_waypoints(
+    points: npt.ArrayLike,
+    *,
+    speed: float,
+    bc_type: str = "natural",
+) -> ReferenceTrajectory:
+    """Return a cubic-spline reference through waypoints.
+
+    The timing law assigns each waypoint the time at which a point moving at
+    `speed` along the polyline would reach it (cumulative chord length / speed);
+    a :class:`scipy.interpolate.CubicSpline` in time then interpolates ``x`` and
+    ``y``, and its derivatives are exact. The actual speed follows the spline and
+    is close to, not equal to, `speed`. The time domain is ``[0, t_max]``.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        At least 3 waypoints ``(x, y)`` in m; consecutive points distinct.
+    speed : float
+        Nominal speed in m/s, positive.
+    bc_type : str, optional
+        Spline end condition, passed to ``CubicSpline`` ('natural', 'clamped',
+        'not-a-knot').
+
+    Returns
+    -------
+    ReferenceTrajectory
+        The reference, with ``t_max`` set to the time of the last waypoint.
+    """
+    pts = as_components(points, "points", 2, ("x", "y"))
+    if pts.ndim != 2 or pts.shape[0] < 3:
+        raise ValueError(
+            f"`points` must have shape (n, 2) with n >= 3, got {pts.shape}"
+        )
+    v = check_positive(speed, "speed")
+    if bc_type not in ("natural", "clamped", "not-a-knot"):
+        raise ValueError(
+            "`bc_type` must be one of 'natural', 'clamped', 'not-a-knot'; "
+            f"got {bc_type!r}"
+        )
+    chords = np.hypot(*np.diff(pts, axis=0).T)
+    if float(chords.min()) <= 0.0:
+        raise ValueError("`points` must not repeat consecutive waypoints")
+    times = np.concatenate(([0.0], np.cumsum(chords) / v))
+    spline = CubicSpline(times, pts, bc_type=bc_type, axis=0)
+    d1, d2 = spline.derivative(1), spline.derivative(2)
+    return ReferenceTrajectory(
+        lambda t: np.asarray(spline(t)),
+        lambda t: np.asarray(d1(t)),
+        lambda t: np.asarray(d2(t)),
+        name="waypoints",
+        params={"points": pts.tolist(), "speed": v, "bc_type": bc_type},
+        t_max=float(times[-1]),
+    )
+
+
+@dataclass(frozen=True)
+class SpinReference:
+    """A reference turning on the spot: ``v_r = 0``, ``omega_r`` constant.
+
+    Its heading is given, not derived from a velocity, so the speed may vanish
+    (the curves of :class:`ReferenceTrajectory` refuse that). Build it with
+    :func:`spin`.
+    """
+
+    center: tuple[float, float]
+    heading: float
+    rate: float
+    name: str = "spin"
+
+    def __call__(self, t: npt.ArrayLike, /) -> ReferenceSample:
+        """Evaluate the reference at time(s) `t`."""
+        t = as_finite_array(t, "t")
+        x = np.full(t.shape, self.center[0])
+        y = np.full(t.shape, self.center[1])
+        q = np.stack([x, y, self.heading + self.rate * t], -1)
+        return ReferenceSample.trusted(
+            t, q, np.zeros(t.shape), np.full(t.shape, self.rate)
+        )
+
+
+def spin(
+    *, center: tuple[float, float] = (0.0, 0.0), heading: float = 0.0, rate: float = 0.5
+) -> SpinReference:
+    """Return a reference that turns on the spot at `rate` rad/s.
+
+    Parameters
+    ----------
+    center : tuple of float, optional
+        The fixed position in m.
+    heading : float, optional
+        The heading at ``t = 0`` in rad.
+    rate : float, optional
+        ``omega_r`` in rad/s, non-zero (a stationary reference is a documented
+        non-goal: no smooth static feedback stabilizes a unicycle to a pose).
+
+    Returns
+    -------
+    SpinReference
+        The reference.
+    """
+    x, y = (check_finite_float(v, "center") for v in center)
+    w = check_finite_float(rate, "rate")
+    if w == 0.0:
+        raise ValueError(
+            "`rate` must be non-zero: a stationary reference is a non-goal"
+        )
+    return SpinReference((x, y), check_finite_float(heading, "heading"), w)
+
+
+_BUILDERS: dict[str, Callable[..., ReferenceTrajectory]] = {
+    "figure_eight": figure_eight,
+    "limacon": limacon,
+    "circle": circle,
+    "line": line,
+}
+
+
+def _rebuild(name: str, params: dict[str, Any]) -> ReferenceTrajectory:
+    return _BUILDERS[name](**params)

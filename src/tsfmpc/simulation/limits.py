@@ -1,0 +1,177 @@
+"""Actuator limits: speed and turn-rate bounds, wheel-speed bounds, rate limits.
+
+The paper's law is linear in ``1/h`` and in the errors and bounds nothing: a
+1 m offset at ``h = 0.1`` s asks for about 10 m/s. A real robot saturates.
+:class:`ActuatorLimits` is what :func:`~tsfmpc.simulate` applies to
+every command before the plant (``limits=``), and what a robot's loop applies
+before sending it. While a limit is active the law's exponential convergence
+argument no longer holds; convergence is then measured, not promised.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, cast
+
+import numpy as np
+
+from .._typing import FloatArray
+from .._validation import check_positive
+
+__all__ = ["TURTLEBOT3_BURGER", "ActuatorLimits"]
+
+
+def _optional_positive(value: Any, name: str) -> float | None:
+    return None if value is None else check_positive(value, name)
+
+
+@dataclass(frozen=True)
+class ActuatorLimits:
+    """Bounds on the commanded ``(v, omega)``, applied in this order.
+
+    Parameters
+    ----------
+    v_max : float, optional
+        ``|v| <= v_max`` in m/s.
+    omega_max : float, optional
+        ``|omega| <= omega_max`` in rad/s.
+    wheel_speed_max : float, optional
+        ``|wheel speed| <= wheel_speed_max`` in rad/s for each wheel of a
+        differential drive with `wheel_radius` and `track` (both required):
+        ``w_R, w_L = (v +- omega track / 2) / wheel_radius``.
+    wheel_radius, track : float, optional
+        The wheel model, m.
+    mode : {'scale', 'clip'}, optional
+        'scale' multiplies ``(v, omega)`` by one factor so that every bound
+        holds: the path's curvature ``omega / v`` is kept (Nav2's
+        ``scale_velocities``). 'clip' clips each axis and then each wheel on
+        its own: the fastest recovery of the bounded quantity, a different
+        curvature.
+    accel_max : tuple of float, optional
+        ``(dv/dt, domega/dt)`` bounds in m/s^2 and rad/s^2: each command moves at
+        most this far per second from the previous one (applied last).
+
+    Examples
+    --------
+    >>> limits = ActuatorLimits(v_max=0.2, omega_max=2.0)
+    >>> limits.apply(np.array([1.0, 1.0]))[0]  # scaled: curvature kept
+    array([0.2, 0.2])
+    >>> ActuatorLimits(v_max=0.2, omega_max=2.0, mode="clip").apply(
+    ...     np.array([1.0, 1.0]))[0]
+    array([0.2, 1. ])
+    """
+
+    v_max: float | None = None
+    omega_max: float | None = None
+    wheel_speed_max: float | None = None
+    wheel_radius: float | None = None
+    track: float | None = None
+    mode: str = "scale"
+    accel_max: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("v_max", "omega_max", "wheel_speed_max", "wheel_radius", "track"):
+            object.__setattr__(
+                self, name, _optional_positive(getattr(self, name), name)
+            )
+        if self.mode not in ("scale", "clip"):
+            raise ValueError(f"`mode` must be 'scale' or 'clip', got {self.mode!r}")
+        if self.wheel_speed_max is not None and (
+            self.wheel_radius is None or self.track is None
+        ):
+            raise ValueError(
+                "`wheel_speed_max` needs `wheel_radius` and `track` (the wheel model)"
+            )
+        if self.accel_max is not None:
+            accel = tuple(check_positive(a, "accel_max") for a in self.accel_max)
+            if len(accel) != 2:
+                raise ValueError(
+                    f"`accel_max` must be (dv/dt, domega/dt), got {self.accel_max!r}"
+                )
+            object.__setattr__(self, "accel_max", accel)
+
+    def apply(
+        self,
+        u: FloatArray,
+        previous: FloatArray | None = None,
+        period: float | None = None,
+    ) -> tuple[FloatArray, Any]:
+        """Return the limited command and where a limit acted.
+
+        Parameters
+        ----------
+        u : ndarray, shape (..., 2)
+            Commanded ``(v, omega)``.
+        previous : ndarray, shape (..., 2), optional
+            The command applied over the previous sample (for `accel_max`).
+        period : float, optional
+            The sample period in s (for `accel_max`).
+
+        Returns
+        -------
+        limited : ndarray, shape (..., 2)
+            The command after the limits.
+        saturated : bool or ndarray of bool, shape (...)
+            True where any limit changed the command.
+        """
+        v, w = u[..., 0], u[..., 1]
+        if self.mode == "scale":
+            factor = np.ones_like(v)
+            for value, bound in ((v, self.v_max), (w, self.omega_max)):
+                if bound is not None:
+                    factor = np.minimum(
+                        factor, bound / np.maximum(np.abs(value), bound)
+                    )
+            if self.wheel_speed_max is not None:
+                fastest = self._fastest_wheel(v, w)
+                cap = self.wheel_speed_max
+                factor = np.minimum(factor, cap / np.maximum(fastest, cap))
+            v, w = v * factor, w * factor
+        else:
+            if self.v_max is not None:
+                v = np.clip(v, -self.v_max, self.v_max)
+            if self.omega_max is not None:
+                w = np.clip(w, -self.omega_max, self.omega_max)
+            if self.wheel_speed_max is not None:
+                v, w = self._clip_wheels(v, w)
+        if self.accel_max is not None and previous is not None and period is not None:
+            dv, dw = self.accel_max[0] * period, self.accel_max[1] * period
+            v = previous[..., 0] + np.clip(v - previous[..., 0], -dv, dv)
+            w = previous[..., 1] + np.clip(w - previous[..., 1], -dw, dw)
+        limited = np.stack(np.broadcast_arrays(v, w), -1)
+        saturated = np.any(limited != u, axis=-1)
+        return limited, saturated
+
+    def _wheels(self) -> tuple[float, float, float]:
+        """Radius, half track and speed bound (validated together at init)."""
+        return (
+            cast(float, self.wheel_radius),
+            0.5 * cast(float, self.track),
+            cast(float, self.wheel_speed_max),
+        )
+
+    def _fastest_wheel(self, v: Any, w: Any) -> Any:
+        r, half, _ = self._wheels()
+        return (np.abs(v) + half * np.abs(w)) / r
+
+    def _clip_wheels(self, v: Any, w: Any) -> tuple[Any, Any]:
+        r, half, cap = self._wheels()
+        right, left = (v + half * w) / r, (v - half * w) / r
+        over = (np.abs(right) > cap) | (np.abs(left) > cap)
+        right, left = np.clip(right, -cap, cap), np.clip(left, -cap, cap)
+        # back through the wheel model only where a wheel was clipped: the
+        # round trip is not exact, and an untouched command must stay untouched
+        v_new = 0.5 * r * (right + left)
+        w_new = r * (right - left) / (2.0 * half)
+        return np.where(over, v_new, v), np.where(over, w_new, w)
+
+
+#: The ROBOTIS TurtleBot3 Burger's public specification: 0.22 m/s, 2.84 rad/s,
+#: wheels of 33 mm radius at 160 mm (e-manual, "Specifications").
+TURTLEBOT3_BURGER = ActuatorLimits(
+    v_max=0.22,
+    omega_max=2.84,
+    wheel_speed_max=0.22 / 0.033,
+    wheel_radius=0.033,
+    track=0.160,
+)

@@ -1,0 +1,249 @@
+"""The record of a closed-loop run, per robot, and its persistence."""
+
+from __future__ import annotations
+
+import enum
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from dataclasses import fields as dataclass_fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._typing import BoolArray, FloatArray
+from ..protocols import ReferenceSample
+
+__all__ = ["Failure", "SimulationError", "SimulationResult", "Status", "describe"]
+
+
+class Status(str, enum.Enum):
+    """How a simulation ended (for each robot)."""
+
+    SUCCESS = "SUCCESS"
+    DIVERGED = "DIVERGED"
+
+
+@dataclass(frozen=True)
+class Failure:
+    """Why and when one robot of a run was stopped.
+
+    Parameters
+    ----------
+    robot : int
+        Its index in the batch (0 for a single robot).
+    t : float
+        The control sample at which it was stopped, s.
+    reason : str
+        What happened.
+    """
+
+    robot: int
+    t: float
+    reason: str
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """The record of a closed-loop run.
+
+    ``...`` below is empty for one robot and ``(N,)`` for a batch. A robot
+    that diverged is stopped at the control sample where that was detected
+    and its rows after that time are NaN; the others run to the end. The
+    record ends at ``t_final``, or where the last robot was stopped.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n+1,)
+        Recorded times in s.
+    q : ndarray, shape (n+1, ..., 3)
+        True robot pose.
+    q_ref : ndarray, shape (n+1, 3)
+        Reference pose.
+    v_ref, omega_ref : ndarray, shape (n+1,)
+        Reference speed and turn rate.
+    e : ndarray, shape (n+1, ..., 3)
+        True tracking error, Eq. (3), ``e_theta`` wrapped.
+    u : ndarray, shape (n, ..., 2)
+        Commanded input held over ``[t[k], t[k] + dt)`` (recorded at ``t[k]``).
+    q_measured : ndarray, shape (n, ..., 3)
+        The pose the controller last saw at ``t[k]`` (true pose plus noise).
+    success : bool or ndarray of bool, shape (N,)
+        Per robot: False when it was stopped (with ``ignore_errors=True``).
+    status : Status or ndarray of Status, shape (N,)
+        Per robot: ``SUCCESS`` or ``DIVERGED``.
+    message : str
+        What happened, naming the failed robots with time and reason.
+    failures : tuple of Failure
+        One entry per stopped robot, in robot order.
+    metadata : dict
+        Parameters, seed and library version (JSON-serializable).
+    """
+
+    t: FloatArray
+    q: FloatArray
+    q_ref: FloatArray
+    v_ref: FloatArray
+    omega_ref: FloatArray
+    e: FloatArray
+    u: FloatArray
+    q_measured: FloatArray
+    success: bool | BoolArray = True
+    status: Any = Status.SUCCESS
+    message: str = ""
+    failures: tuple[Failure, ...] = ()
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    _ARRAYS = ("t", "q", "q_ref", "v_ref", "omega_ref", "e", "u", "q_measured")
+    #: Written into every file; :meth:`load` refuses other formats.
+    FORMAT = "tsfmpc.SimulationResult/2"
+
+    @property
+    def all_succeeded(self) -> bool:
+        """True when every robot ran to the end."""
+        return not self.failures
+
+    @property
+    def failed_robots(self) -> list[int]:
+        """Indices of the robots that were stopped."""
+        return [f.robot for f in self.failures]
+
+    def save(self, path: str | Path) -> Path:
+        """Save the arrays and the JSON metadata to an ``.npz`` file, atomically.
+
+        The file is written beside the target and renamed over it once
+        complete, so an interrupted save leaves any earlier file intact.
+
+        Parameters
+        ----------
+        path : str or Path
+            Target file; ``.npz`` is appended if missing.
+
+        Returns
+        -------
+        Path
+            The file written.
+        """
+        path = Path(path)
+        if path.suffix.lower() != ".npz":
+            path = path.with_suffix(path.suffix + ".npz")
+        batch = np.ndim(self.success) == 1
+        info = {
+            "format": self.FORMAT,
+            "success": np.asarray(self.success).tolist(),
+            "status": (
+                [Status(s).value for s in self.status]
+                if batch
+                else Status(self.status).value
+            ),
+            "message": self.message,
+            "failures": [
+                {"robot": f.robot, "t": f.t, "reason": f.reason} for f in self.failures
+            ],
+            "metadata": self.metadata,
+        }
+        arrays = {name: getattr(self, name) for name in self._ARRAYS}
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, info=np.array(json.dumps(info)), **arrays)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimulationResult:
+        """Load a result written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or Path
+            The ``.npz`` file.
+
+        Returns
+        -------
+        SimulationResult
+            Equal, array for array, to the saved one.
+        """
+        with np.load(Path(path), allow_pickle=False) as data:
+            info = json.loads(str(data["info"]))
+            arrays = {name: data[name] for name in cls._ARRAYS}
+        fmt = info.get("format", "tsfmpc.SimulationResult/1")
+        if fmt not in ("tsfmpc.SimulationResult/1", cls.FORMAT):
+            raise ValueError(f"{path}: unknown result format {fmt!r}")
+        success = info["success"]
+        if isinstance(success, list):
+            success = np.array(success, dtype=bool)
+            status: Any = status_array([Status(s) for s in info["status"]])
+        else:
+            status = Status(info["status"])
+        failures = tuple(
+            Failure(int(f["robot"]), float(f["t"]), str(f["reason"]))
+            for f in info.get("failures", ())
+        )
+        return cls(
+            **arrays,
+            success=success,
+            status=status,
+            message=info["message"],
+            failures=failures,
+            metadata=info["metadata"],
+        )
+
+    @property
+    def saturated_fraction(self) -> float:
+        """Fraction of (robot, control sample) commands an actuator limit changed."""
+        return float(self.metadata.get("saturated_fraction", 0.0))
+
+    @property
+    def reference(self) -> ReferenceSample:
+        """The recorded reference as one :class:`ReferenceSample` over time."""
+        return ReferenceSample.trusted(self.t, self.q_ref, self.v_ref, self.omega_ref)
+
+
+class SimulationError(RuntimeError):
+    """A run in which robots diverged; ``result`` holds the whole record.
+
+    Parameters
+    ----------
+    message : str
+        What happened, naming the robots.
+    result : SimulationResult
+        The record (as with ``ignore_errors=True``).
+    """
+
+    def __init__(self, message: str, result: SimulationResult) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+def status_array(values: list[Status]) -> Any:
+    """Return a 1-d object array of :class:`Status` (``==`` compares per robot)."""
+    out = np.empty(len(values), dtype=object)
+    out[:] = values
+    return out
+
+
+def describe(obj: object) -> Any:
+    """Describe a controller or reference as JSON-serializable data."""
+    name = type(obj).__name__
+    if hasattr(obj, "__dataclass_fields__"):
+        fields: dict[str, Any] = {}
+        for key in (f.name for f in dataclass_fields(obj)):  # type: ignore[arg-type]
+            value = getattr(obj, key)
+            if isinstance(value, (int, float, str, bool, type(None), list)):
+                fields[key] = value
+            elif isinstance(value, dict):
+                fields[key] = json.loads(json.dumps(value, default=str))
+            elif hasattr(value, "__dataclass_fields__"):
+                fields[key] = describe(value)
+        if name == "ReferenceTrajectory":
+            return {"type": getattr(obj, "name", name), **fields.get("params", {})}
+        return {"type": name, **fields}
+    return {"type": name}
