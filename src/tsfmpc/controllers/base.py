@@ -11,7 +11,7 @@ simulator reads (:class:`~tsfmpc.protocols.Capabilities`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -24,6 +24,7 @@ from .._validation import as_components, check_positive, check_positive_int
 from ..models import POSE
 from ..protocols import Capabilities, ReferenceSample
 from .midsample import midsample
+from .stability import frozen_time_stable_period
 
 __all__ = ["KernelController"]
 
@@ -98,11 +99,18 @@ class KernelController:
         )
 
     def largest_stable_period(self, reference: ReferenceSample) -> float | None:
-        """Return the largest stable control period (s) on `reference`, or None.
+        """Return the largest stable control period (s) on `reference`.
 
-        The base class knows no bound; the Taylor-series laws override this.
+        Frozen-time linearization of this law's own held loop
+        (:func:`~tsfmpc.controllers.stability.frozen_time_stable_period`), as
+        built at each trial period (``period=Ts`` if this one has a period,
+        else as it is). The Taylor-series law overrides it with its exact
+        scaling in ``h``.
         """
-        return None
+        return frozen_time_stable_period(self._at_period, reference)
+
+    def _at_period(self, period: float) -> KernelController:
+        return self if self.period is None else replace(self, period=period)
 
     def __call__(self, t: float, q: npt.ArrayLike, ref: ReferenceSample) -> FloatArray:
         """Return the input for pose(s) `q` tracking the reference sample `ref`.

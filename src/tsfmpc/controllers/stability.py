@@ -19,10 +19,11 @@ import numpy as np
 from .._kernels import arc, error_components, taylor_input
 from .._ops import SCALAR
 from .._typing import FloatArray
+from ..protocols import ReferenceSample, capabilities_of
 from .._validation import check_finite_float, check_positive
 from .midsample import midsample
 
-__all__ = ["max_stable_ratio"]
+__all__ = ["frozen_time_stable_period", "max_stable_ratio", "sampled_spectral_radius"]
 
 
 def _one_sample_map(
@@ -148,3 +149,106 @@ def max_stable_ratio(
         raise ValueError(f"`passes` must be an int >= 0, got {passes}")
     gains = (check_positive(k_v, "k_v"), check_positive(k_omega, "k_omega"))
     return _max_ratio(round(w, 9), int(passes), gains)
+
+
+def sampled_spectral_radius(
+    controller: Any, period: float, v_ref: float, omega_ref: float
+) -> float:
+    """Spectral radius of any controller's linearized one-sample error map.
+
+    The controller runs on a circle (constant ``v_ref``, ``omega_ref``), its
+    input held over `period`, the reference passed at its declared lead; the
+    map from the error at a sample to the error at the next is linearized at
+    zero error by central differences. Below 1: the held loop is stable there
+    (frozen-time: on a curve whose ``v_r``, ``omega_r`` vary slowly).
+
+    Parameters
+    ----------
+    controller : callable
+        ``u = controller(t, q, ref)``, designed for `period` if it has one.
+    period : float
+        The hold ``Ts`` in s.
+    v_ref, omega_ref : float
+        The circle's speed (m/s) and turn rate (rad/s).
+
+    Returns
+    -------
+    float
+        The spectral radius.
+    """
+    lead = capabilities_of(controller).reference_lead
+    seen = ReferenceSample.trusted(
+        np.array(lead),
+        np.array(arc(0.0, 0.0, 0.0, v_ref, omega_ref, lead, SCALAR)),
+        np.array(v_ref),
+        np.array(omega_ref),
+    )
+    x_r, y_r, th_r = arc(0.0, 0.0, 0.0, v_ref, omega_ref, period, SCALAR)
+
+    def step(e: FloatArray) -> FloatArray:
+        ex, ey, eth = e.tolist()
+        th = -eth
+        c, s = math.cos(th), math.sin(th)
+        x, y = -(c * ex - s * ey), -(s * ex + c * ey)
+        v, w = np.asarray(controller(0.0, np.array([x, y, th]), seen)).tolist()
+        x1, y1, th1 = arc(x, y, th, v, w, period, SCALAR)
+        return np.array(error_components(x1, y1, th1, x_r, y_r, th_r, SCALAR))
+
+    d = 1e-6
+    jac = np.stack([(step(d * u) - step(-d * u)) / (2 * d) for u in np.eye(3)], -1)
+    return float(np.abs(np.linalg.eigvals(jac)).max())
+
+
+@functools.lru_cache(maxsize=4096)
+def _frozen_bound(build: Any, v_ref: float, omega_ref: float) -> float:
+    """First unstable period on a log grid of 1 ms ... 2 s, then bisected."""
+    grid = np.geomspace(1e-3, 2.0, 56)
+    for i, ts in enumerate(grid):
+        if sampled_spectral_radius(build(float(ts)), float(ts), v_ref, omega_ref) > (
+            MARGIN
+        ):
+            if i == 0:
+                return 0.0
+            lo, hi = float(grid[i - 1]), float(ts)
+            for _ in range(20):
+                mid = math.sqrt(lo * hi)
+                radius = sampled_spectral_radius(build(mid), mid, v_ref, omega_ref)
+                lo, hi = (lo, mid) if radius > MARGIN else (mid, hi)
+            return lo
+    return math.inf
+
+
+def frozen_time_stable_period(build: Any, reference: ReferenceSample) -> float:
+    """Largest stable period of a controller family along a reference (frozen time).
+
+    The smallest, over samples of the reference (its fastest and its most
+    curved instants and 12 spread in time), of the first period at which
+    :func:`sampled_spectral_radius` exceeds 1 (log grid of 1 ms ... 2 s,
+    then bisected to 1e-6 relative). A linearization at frozen ``(v_r,
+    omega_r)``: a guide for references whose feed-forward varies slowly
+    against the period, not a proof.
+
+    Parameters
+    ----------
+    build : callable
+        ``build(Ts)`` returns the controller as used at period ``Ts``
+        (hashable: results are cached).
+    reference : ReferenceSample
+        The reference over the run's time grid.
+
+    Returns
+    -------
+    float
+        The bound in s (``inf`` if stable up to 2 s).
+    """
+    v = np.atleast_1d(reference.v)
+    w = np.atleast_1d(reference.omega)
+    picks = {int(np.argmax(np.abs(v))), int(np.argmax(np.abs(w)))}
+    picks |= {int(i) for i in np.linspace(0, len(v) - 1, 12).round()}
+    pairs = {(round(float(v[i]), 6), round(float(w[i]), 6)) for i in picks}
+    try:
+        hash(build)
+        bound = _frozen_bound
+    except TypeError:  # a controller with unhashable fields: no cache
+        bound = _frozen_bound.__wrapped__
+    return min(bound(build, vi, wi) for vi, wi in sorted(pairs))
