@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -19,8 +20,8 @@ import numpy as np
 from .._kernels import arc, error_components, taylor_input
 from .._ops import SCALAR
 from .._typing import FloatArray
-from ..protocols import ReferenceSample, capabilities_of
 from .._validation import check_finite_float, check_positive
+from ..protocols import ReferenceSample, capabilities_of
 from .midsample import midsample
 
 __all__ = ["frozen_time_stable_period", "max_stable_ratio", "sampled_spectral_radius"]
@@ -246,9 +247,9 @@ def frozen_time_stable_period(build: Any, reference: ReferenceSample) -> float:
     picks = {int(np.argmax(np.abs(v))), int(np.argmax(np.abs(w)))}
     picks |= {int(i) for i in np.linspace(0, len(v) - 1, 12).round()}
     pairs = {(round(float(v[i]), 6), round(float(w[i]), 6)) for i in picks}
+    bound: Callable[[Any, float, float], float] = _frozen_bound
     try:
         hash(build)
-        bound = _frozen_bound
     except TypeError:  # a controller with unhashable fields: no cache
         bound = _frozen_bound.__wrapped__
     return min(bound(build, vi, wi) for vi, wi in sorted(pairs))
