@@ -325,3 +325,27 @@ def test_per_robot_status_survives_save_and_load(tmp_path):
     assert list(back.status) == list(res.status)
     assert back.failures == res.failures
     np.testing.assert_array_equal(back.q, res.q)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("reference", "q0", "t_final", "t_steady"),
+    [
+        (figure_eight(), PAPER_POSE, 20.0, 10.0),
+        (T.limacon(), [-20.0, -5.0, np.pi / 3], 80.0, 50.0),
+    ],
+    ids=["maneuver1", "maneuver2"],
+)
+def test_at_50_hz_the_compensator_keeps_its_benefit_under_mismatch(
+    reference, q0, t_final, t_steady
+):
+    """The four gain pairs of bench_compensator.py; measured 3.41-16.5x."""
+    for gains in [(0.8, 0.8), (0.8, 1.2), (1.2, 0.8), (1.2, 1.2)]:
+        out = []
+        for ctrl in (TaylorMPC(h=0.1, period=0.02), TSFMPC(h=0.1, period=0.02)):
+            res = simulate(
+                ctrl, reference, q0, t_final=t_final, dt=1e-3,
+                plant=PlantMismatch(*gains), record_every=10,
+            )  # fmt: skip
+            out.append(float(summarize(res, t_start=t_steady).rmse_position))
+        assert out[0] >= 3.0 * out[1], (gains, out)
