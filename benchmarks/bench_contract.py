@@ -3,10 +3,10 @@
 Run: ``python benchmarks/bench_contract.py`` (about 2 minutes). Prints four
 Markdown tables:
 
-1. Maneuver 1 (figure-eight, paper pose, h = 0.1 s) held 50 ms (20 Hz), plant
-   RK4 at 1 ms: steady position RMSE over [10, 20] s of every built-in
-   controller at the sample's start and with ``period=0.05`` (mid-sample),
-   and whether ``simulate`` warned.
+1. Maneuver 1 (figure-eight, paper pose, h = 0.1 s) held 50 ms (20 Hz) and
+   20 ms (50 Hz), plant RK4 at 1 ms: steady position RMSE over [10, 20] s of
+   every built-in controller at the sample's start and with ``period=``
+   (mid-sample), and whether ``simulate`` warned.
 2. 50 Hz under 20 % actuator mismatch (the four gain pairs of
    ``bench_compensator.py``), both maneuvers: ``TSFMPC(period=0.02)`` against
    ``TaylorMPC(period=0.02)``.
@@ -53,8 +53,8 @@ def steady(ctrl, ref, q0, t_final, t_steady, control_period=None, plant=None):
     return (rmse if res.all_succeeded else float("inf")), warned
 
 
-def table_20_hz() -> None:
-    print("| controller | at sample start [m] | period=0.05 [m] | ratio |")
+def table_rate(period: float) -> None:
+    print(f"\n| controller | at sample start [m] | period={period:g} [m] | ratio |")
     print("|---|---|---|---|")
     _, ref, q0, t_final, t_steady = MANEUVERS[0]
     builds = {
@@ -65,8 +65,8 @@ def table_20_hz() -> None:
         "LQRTracker()": lambda **kw: T.LQRTracker(**kw),
     }
     for name, build in builds.items():
-        plain, w1 = steady(build(), ref, q0, t_final, t_steady, control_period=0.05)
-        mid, w2 = steady(build(period=0.05), ref, q0, t_final, t_steady)
+        plain, w1 = steady(build(), ref, q0, t_final, t_steady, control_period=period)
+        mid, w2 = steady(build(period=period), ref, q0, t_final, t_steady)
         mark = lambda w: " (warned)" if w else ""  # noqa: E731
         print(
             f"| {name} | {plain:.3g}{mark(w1)} | {mid:.3g}{mark(w2)} "
@@ -143,7 +143,8 @@ def table_failures() -> None:
 
 
 def main() -> None:
-    table_20_hz()
+    table_rate(0.05)
+    table_rate(0.02)
     table_50_hz_mismatch()
     table_cost()
     table_failures()
