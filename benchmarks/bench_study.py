@@ -11,7 +11,7 @@ import resource
 import time
 
 import tsfmpc as T
-from tsfmpc.study import monte_carlo, random_initial_errors
+from tsfmpc.montecarlo import monte_carlo, random_initial_errors
 
 
 def timed(ctrl, n: int, t_final: float, chunk_size: int = 1000) -> float:

@@ -18,7 +18,7 @@ from tsfmpc import (
     tsmpc_outputs,
 )
 from tsfmpc.compensator import TSFMPC, FuzzyCompensator
-from tsfmpc.study import poses_from_errors
+from tsfmpc.montecarlo import poses_from_errors
 
 
 def test_zero_output_inside_the_dead_zone_and_odd_symmetry(rng):

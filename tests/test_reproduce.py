@@ -6,7 +6,7 @@ import json
 import pytest
 
 from tsfmpc.cli import main
-from tsfmpc.reproduce import BOUNDS, CONTROLLERS, MANEUVERS, expected_files
+from tsfmpc.paper import BOUNDS, CONTROLLERS, MANEUVERS, expected_files
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tsfmpc import TSFMPC, TaylorMPC, circle, figure_eight, tracking_error
-from tsfmpc.study import (
+from tsfmpc.montecarlo import (
     StudyTable,
     monte_carlo,
     poses_from_errors,

@@ -1,6 +1,6 @@
 """The robustness studies behind ``tsfmpc study NAME`` (RELIABILITY section 3).
 
-Each study runs :func:`~tsfmpc.study.monte_carlo` over its grid, saves a tidy
+Each study runs :func:`~tsfmpc.montecarlo.monte_carlo` over its grid, saves a tidy
 CSV (with its JSON metadata) and a figure, and returns the table.
 """
 
@@ -20,8 +20,8 @@ import numpy as np
 from ._typing import FloatArray
 from .compensator import TSFMPC
 from .limits import ActuatorLimits
+from .montecarlo import StudyTable, monte_carlo, random_initial_errors
 from .simulate import PlantMismatch, simulate
-from .study import StudyTable, monte_carlo, random_initial_errors
 from .trajectories import ReferenceTrajectory, circle, figure_eight, line
 from .tsmpc import TaylorMPC
 
