@@ -13,10 +13,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 
-from .simulate import SimulationResult
+from ..simulate import SimulationResult
 
 if TYPE_CHECKING:
-    from .compensator import TSFMPC
+    from ..compensator import TSFMPC
 
 __all__ = [
     "plot_compensator_activity",
