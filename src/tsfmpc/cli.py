@@ -34,6 +34,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         0 on success, 2 for bad arguments.
     """
+    from .studies import STUDIES
+
     parser = argparse.ArgumentParser(
         prog="tsfmpc",
         description="Taylor-series fuzzy MPC for wheeled robots.",
@@ -52,13 +54,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--dt", type=float, default=1e-3, help="control and integration step [s]"
     )
     study = sub.add_parser(
-        "study", help="run a robustness study (saves its table and figure)"
+        "study",
+        help="run a robustness study (saves its table and figure)",
+        epilog="studies:\n"
+        + "\n".join(f"  {name:11s} {s.description}" for name, s in STUDIES.items()),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    study.add_argument(
-        "name",
-        choices=("basin", "sampling", "noise", "saturation", "mismatch"),
-        help="basin (R1), sampling (R4), noise (R2), saturation (R9), mismatch (R5)",
-    )
+    study.add_argument("name", choices=tuple(STUDIES), help="the study (listed below)")
     study.add_argument("--out", type=Path, default=Path("tsfmpc-studies"))
     study.add_argument(
         "--n", type=int, default=None, help="robots per case (the study's default)"
@@ -111,8 +113,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
 
+def _draw_into_files() -> None:
+    """Choose matplotlib's non-interactive backend: the command line only saves.
+
+    Called before pyplot is imported, by the commands that save figures; the
+    library itself never chooses a backend.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from .paper import reproduce
+
+    _draw_into_files()
 
     def progress(message: str) -> None:
         if not args.quiet:
@@ -141,7 +156,8 @@ def _study(args: argparse.Namespace) -> int:
 
     if args.workers < 0:
         raise ValueError(f"`--workers` must be >= 0, got {args.workers}")
-    run = STUDIES[args.name]
+    run = STUDIES[args.name].run
+    _draw_into_files()  # every study saves its figure
     kwargs: dict[str, Any] = {"seed": args.seed, "quick": args.quick}
     kwargs["progress"] = progress
     if args.n is not None:
@@ -195,9 +211,7 @@ def _simulate(args: argparse.Namespace) -> int:
     }
     print(json.dumps(report, indent=2))
     if args.out is not None:
-        import matplotlib
-
-        matplotlib.use("Agg")
+        _draw_into_files()
         from . import plotting
 
         args.out.mkdir(parents=True, exist_ok=True)

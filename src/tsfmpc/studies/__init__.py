@@ -1,0 +1,78 @@
+"""The robustness studies behind ``tsfmpc study NAME`` (RELIABILITY section 3).
+
+One module per study holds its computation and its Markdown summary; each
+study runs its grid (through :func:`~tsfmpc.montecarlo.monte_carlo` where it
+samples initial errors), writes ``NAME.csv`` with its JSON metadata, the figure
+``NAME.png`` (drawn by :mod:`tsfmpc.plotting.studies`) and the summary
+``NAME.md`` into its output folder, and returns the table. :data:`STUDIES` is
+the registry the command line reads.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import Executor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+from ..montecarlo import StudyTable
+from .basin import basin
+from .mismatch import mismatch
+from .noise import noise
+from .sampling import sampling
+from .saturation import saturation
+
+__all__ = [
+    "STUDIES",
+    "Study",
+    "StudyFunction",
+    "basin",
+    "mismatch",
+    "noise",
+    "sampling",
+    "saturation",
+]
+
+
+class StudyFunction(Protocol):
+    """The signature every study shares (see :func:`basin`)."""
+
+    def __call__(
+        self,
+        out: Path,
+        *,
+        n: int = ...,
+        seed: int = ...,
+        quick: bool = ...,
+        executor: Executor | None = ...,
+        progress: Callable[[str], None] | None = ...,
+    ) -> StudyTable:
+        """Run the study, write its files into `out` and return its table."""
+        ...
+
+
+@dataclass(frozen=True)
+class Study:
+    """A study of ``tsfmpc study NAME``: its function and a one-line description.
+
+    Parameters
+    ----------
+    run : StudyFunction
+        The study.
+    description : str
+        What it measures, for the command line's help.
+    """
+
+    run: StudyFunction
+    description: str
+
+
+#: The studies by the name the command line takes.
+STUDIES: dict[str, Study] = {
+    "basin": Study(basin, "R1: convergence from random initial errors"),
+    "sampling": Study(sampling, "R4: largest stable sample period, theory and loop"),
+    "noise": Study(noise, "R2: tracking error against pose noise"),
+    "saturation": Study(saturation, "R9: convergence under actuator limits"),
+    "mismatch": Study(mismatch, "R5: wheel-radius, track and wheel-asymmetry errors"),
+}

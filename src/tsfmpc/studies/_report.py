@@ -1,0 +1,259 @@
+"""What several studies share: settings, references, table building and output files.
+
+Every study writes the same four files into its output folder with
+:func:`write_report`: ``NAME.csv`` and ``NAME.json`` (the table and its
+metadata), ``NAME.png`` (the figure, drawn by :mod:`tsfmpc.plotting.studies`)
+and ``NAME.md`` (the Markdown summary that ``tsfmpc study NAME`` prints).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from concurrent.futures import Executor
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..limits import ActuatorLimits
+from ..montecarlo import StudyTable, monte_carlo
+from ..trajectories import ReferenceTrajectory, circle, figure_eight, line
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from .._typing import Controller, FloatArray
+
+__all__ = [
+    "DT",
+    "REFERENCES",
+    "H",
+    "Rows",
+    "feed_forward_peaks",
+    "quiet",
+    "references",
+    "run_case",
+    "stack",
+    "write_report",
+]
+
+#: Prediction time [s] of the studies' TaylorMPC and TS-FMPC.
+H = 0.1
+#: Integration and control step [s] of the Monte Carlo studies (200 Hz).
+DT = 5e-3
+
+#: The studies' references, by the name their tables use.
+REFERENCES: dict[str, Callable[[], ReferenceTrajectory]] = {
+    "circle, omega_r h = 0.1": lambda: circle(radius=1.0, speed=1.0),
+    "circle, omega_r h = 0.5": lambda: circle(radius=0.2, speed=1.0),
+    "figure-eight": figure_eight,
+    "straight line": lambda: line(speed=1.0),
+}
+
+
+def references(*names: str) -> dict[str, ReferenceTrajectory]:
+    """Build the references `names` of :data:`REFERENCES`, in that order.
+
+    Parameters
+    ----------
+    *names : str
+        Keys of :data:`REFERENCES`.
+
+    Returns
+    -------
+    dict of str to ReferenceTrajectory
+        The references by name.
+    """
+    return {name: REFERENCES[name]() for name in names}
+
+
+def feed_forward_peaks(
+    reference: ReferenceTrajectory, t_final: float
+) -> tuple[float, float]:
+    """Return the largest ``|v_r|`` and ``|omega_r|`` over ``[0, t_final]``.
+
+    The turn rate is at least 0.5 rad/s, so that limits scaled from it leave a
+    straight line room to steer.
+
+    Parameters
+    ----------
+    reference : ReferenceTrajectory
+        The reference, sampled at 2001 instants.
+    t_final : float
+        End of the horizon [s].
+
+    Returns
+    -------
+    tuple of float
+        ``(v_max, omega_max)`` in m/s and rad/s.
+    """
+    sample = reference(np.linspace(0.0, t_final, 2001))
+    return (
+        float(np.abs(sample.v).max()),
+        max(float(np.abs(sample.omega).max()), 0.5),
+    )
+
+
+def run_case(
+    controller: Controller,
+    reference: ReferenceTrajectory,
+    initial_errors: FloatArray,
+    *,
+    t_final: float,
+    limits: ActuatorLimits | None,
+    seed: int,
+    executor: Executor | None,
+    labels: dict[str, Any],
+) -> StudyTable:
+    """Run one case of a Monte Carlo study at 200 Hz (:data:`DT`).
+
+    The simulator's warnings (straight line, saturation) are silenced: what
+    they warn about is what the studies measure.
+
+    Parameters
+    ----------
+    controller : Controller
+        The controller of every robot.
+    reference : ReferenceTrajectory
+        The reference.
+    initial_errors : ndarray, shape (N, 3)
+        One robot-frame initial error per robot.
+    t_final : float
+        Horizon [s].
+    limits : ActuatorLimits or None
+        Actuator limits, if any.
+    seed : int
+        Seed of the noise.
+    executor : concurrent.futures.Executor or None
+        Runs the chunks.
+    labels : dict
+        Constant columns naming the case.
+
+    Returns
+    -------
+    StudyTable
+        One row per robot.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return monte_carlo(
+            controller,
+            reference,
+            initial_errors,
+            t_final=t_final,
+            dt=DT,
+            limits=limits,
+            seed=seed,
+            executor=executor,
+            labels=labels,
+        )
+
+
+def stack(tables: list[StudyTable], metadata: dict[str, Any]) -> StudyTable:
+    """Stack tables with the same columns into one.
+
+    Parameters
+    ----------
+    tables : list of StudyTable
+        The cases, in order.
+    metadata : dict
+        The study's metadata; the cases' metadata goes under ``cases``.
+
+    Returns
+    -------
+    StudyTable
+        All rows.
+    """
+    names = list(tables[0].columns)
+    columns = {k: np.concatenate([t.columns[k] for t in tables]) for k in names}
+    return StudyTable(columns, {**metadata, "cases": [t.metadata for t in tables]})
+
+
+class Rows:
+    """A table filled one row at a time, then turned into a :class:`StudyTable`.
+
+    Parameters
+    ----------
+    *names : str
+        The columns, in order.
+    """
+
+    def __init__(self, *names: str) -> None:
+        self.columns: dict[str, list[Any]] = {name: [] for name in names}
+
+    def add(self, **values: Any) -> None:
+        """Append one row.
+
+        Parameters
+        ----------
+        **values
+            One value per column, by name.
+
+        Raises
+        ------
+        ValueError
+            If the names are not the columns.
+        """
+        if values.keys() != self.columns.keys():
+            raise ValueError(
+                f"`values` must name the columns {list(self.columns)}, "
+                f"got {list(values)}"
+            )
+        for name, value in values.items():
+            self.columns[name].append(value)
+
+    def table(self, metadata: dict[str, Any]) -> StudyTable:
+        """Return the rows as a table.
+
+        Parameters
+        ----------
+        metadata : dict
+            How the table was made.
+
+        Returns
+        -------
+        StudyTable
+            One array per column.
+        """
+        return StudyTable(
+            {name: np.asarray(values) for name, values in self.columns.items()},
+            metadata,
+        )
+
+
+def quiet(message: str) -> None:
+    """Drop a progress message (the studies' default `progress`).
+
+    Parameters
+    ----------
+    message : str
+        Ignored.
+    """
+
+
+def write_report(
+    out: Path, name: str, table: StudyTable, markdown: list[str], figure: Figure
+) -> None:
+    """Write a study's table, figure and Markdown summary into `out`.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder (existing).
+    name : str
+        The study's name: the files are ``name.csv``, ``name.json``,
+        ``name.png`` and ``name.md``.
+    table : StudyTable
+        The study's table (CSV, metadata as JSON).
+    markdown : list of str
+        The summary's lines.
+    figure : matplotlib.figure.Figure
+        The study's figure; saved at 110 dpi and closed.
+    """
+    import matplotlib.pyplot as plt
+
+    table.to_csv(out / f"{name}.csv")
+    figure.savefig(out / f"{name}.png", dpi=110)
+    plt.close(figure)
+    (out / f"{name}.md").write_text("\n".join(markdown) + "\n")

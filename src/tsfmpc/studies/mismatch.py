@@ -1,0 +1,360 @@
+"""R5, ``tsfmpc study mismatch``: wheel-radius and track errors, wheel asymmetry."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import warnings
+from collections.abc import Callable
+from concurrent.futures import Executor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._typing import BoolArray, FloatArray
+from ..compensator import TSFMPC
+from ..montecarlo import StudyTable
+from ..simulate import PlantMismatch, simulate
+from ..trajectories import circle, line
+from ..tsmpc import TaylorMPC
+from ._report import H, Rows, quiet, references, write_report
+
+__all__ = ["RadiusTrackGrid", "mismatch", "radius_track_grids"]
+
+
+def mismatch(
+    out: Path,
+    *,
+    n: int = 13,
+    seed: int = 2022,
+    quick: bool = False,
+    executor: Executor | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> StudyTable:
+    """R5: steady-state RMSE over wheel-radius and track errors, and wheel asymmetry.
+
+    (a) A robot whose wheels have radius ``r`` and track ``l`` while the
+    controller assumes ``r_hat`` and ``l_hat``: ``r / r_hat`` and ``l / l_hat`` on an
+    ``n x n`` grid over [0.7, 1.3] (``quick``: 5 x 5), TaylorMPC (h = 0.1 s) at
+    100 Hz from the reference's start with the paper-like pose noise (1e-3, seeded),
+    RMSE over the second half of 20 s, on a circle (|omega_r| h = 0.1) and on the
+    figure-eight. (b) Unequal radii
+    ``(r_R - r_L) / r_hat`` in [-5 %, 5 %] (h = 0.5 s, 0.5 m/s): the drift of
+    ``e_y`` on a straight line against ``v_r sin(h b / k_omega)`` (RELIABILITY
+    P2) and the offset on a circle.
+
+    Parameters
+    ----------
+    out : Path
+        Folder for ``mismatch.csv``, ``.json``, ``.md`` and ``.png``.
+    n : int, optional
+        Grid points per ratio in (a).
+    seed : int, optional
+        Seed of the pose noise in (a).
+    quick : bool, optional
+        A smoke run: a 5 x 5 grid and 5 asymmetries (else 11).
+    executor : concurrent.futures.Executor, optional
+        Unused (each case of (a) is one batched run).
+    progress : callable, optional
+        Called with a message per case.
+
+    Returns
+    -------
+    StudyTable
+        Columns ``panel`` (``radius-track`` or ``asymmetry``), ``reference``
+        (with the controller in (a)), ``radius_ratio``, ``track_ratio``,
+        ``asymmetry``, ``value`` (the RMSE in (a), ``inf`` if diverged; the
+        drift or the offset in (b)), ``theory`` and ``converged``.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    say = progress or quiet
+    n = 5 if quick else n
+    grid = np.linspace(0.7, 1.3, n)
+    rows = Rows(
+        "panel",
+        "reference",
+        "radius_ratio",
+        "track_ratio",
+        "asymmetry",
+        "value",
+        "theory",
+        "converged",
+    )
+    controllers: dict[str, Any] = {"TaylorMPC": TaylorMPC(h=H), "TS-FMPC": TSFMPC(h=H)}
+    for (ref_name, ref), (ctrl_name, ctrl) in itertools.product(
+        references("circle, omega_r h = 0.1", "figure-eight").items(),
+        controllers.items(),
+    ):
+        say(f"mismatch: {ref_name}, {ctrl_name}, {n} x {n} plants")
+        # every plant is one robot of a single batched run (per-robot gains);
+        # equal wheels of radius r and track l: k_v = r, k_omega = r / l
+        r_all, l_all = (v.ravel() for v in np.meshgrid(grid, grid, indexing="ij"))
+        q0 = np.repeat(ref(0.0).q[None, :], len(r_all), axis=0)
+        for rmse, r, ell in zip(
+            _steady_rmse(ctrl, ref, q0, PlantMismatch(r_all, r_all / l_all), seed),
+            r_all,
+            l_all,
+            strict=True,
+        ):
+            rows.add(
+                panel="radius-track",
+                reference=f"{ref_name}, {ctrl_name}",
+                radius_ratio=float(r),
+                track_ratio=float(ell),
+                asymmetry=0.0,
+                value=rmse,
+                theory=math.nan,
+                converged=bool(np.isfinite(rmse)),
+            )
+    say("mismatch: unequal wheel radii")
+    for asym in np.linspace(-0.05, 0.05, 5 if quick else 11):
+        plant = PlantMismatch.from_wheels(
+            0.05 * (1 - asym / 2),
+            0.05 * (1 + asym / 2),
+            0.3,
+            nominal_radius=0.05,
+            nominal_track=0.3,
+        )
+        b = plant.omega_per_v * 0.5
+        theta = -0.5 * b / plant.k_omega
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # the straight-line warning
+            res = simulate(
+                TaylorMPC(h=0.5),
+                line(speed=0.5),
+                line(speed=0.5)(0.0).q,
+                t_final=40.0,
+                dt=0.01,
+                plant=plant,
+                record_every=10,
+            )
+        late = res.t >= 20.0
+        rows.add(
+            panel="asymmetry",
+            reference="straight line",
+            radius_ratio=1.0,
+            track_ratio=1.0,
+            asymmetry=float(asym),
+            value=float(np.polyfit(res.t[late], res.e[late, 1], 1)[0]),
+            theory=0.5 * math.sin(theta),
+            converged=True,
+        )
+        ref = circle(radius=1.0, speed=0.5)
+        res = simulate(
+            TaylorMPC(h=0.5),
+            ref,
+            ref(0.0).q,
+            t_final=40.0,
+            dt=0.01,
+            plant=plant,
+            record_every=10,
+        )
+        rows.add(
+            panel="asymmetry",
+            reference="circle, 0.5 m/s",
+            radius_ratio=1.0,
+            track_ratio=1.0,
+            asymmetry=float(asym),
+            value=float(res.e[-1, 1]),
+            theory=math.nan,
+            converged=True,
+        )
+    table = rows.table(
+        {"study": "mismatch", "n": n, "quick": quick, "h": H, "dt": 0.01}
+    )
+    from ..plotting.studies import plot_mismatch  # matplotlib only to draw
+
+    write_report(out, "mismatch", table, _markdown(table), plot_mismatch(table))
+    return table
+
+
+def _steady_rmse(
+    ctrl: Any, ref: Any, q0: FloatArray, plant: PlantMismatch, seed: int
+) -> list[float]:
+    """Position RMSE over the second half of 20 s at 100 Hz, one per robot.
+
+    One batched run; if a robot diverges (which stops the batch) the robots are
+    run one by one and the diverged ones get ``inf``.
+    """
+    kwargs: dict[str, Any] = {
+        "t_final": 20.0,
+        "dt": 0.01,
+        "measurement_noise": 1e-3,
+        "rng": seed,
+        "record_every": 10,
+        "ignore_errors": True,
+    }
+    res = simulate(ctrl, ref, q0, plant=plant, **kwargs)
+    if res.success:
+        late = res.t >= 10.0
+        e = res.e[late]
+        rmse = np.sqrt(np.mean(e[..., 0] ** 2 + e[..., 1] ** 2, axis=0))
+        return [float(v) for v in rmse]
+    if len(q0) == 1:
+        return [math.inf]
+    out: list[float] = []
+    for i in range(len(q0)):
+        gains = {
+            k: float(np.asarray(v)[i]) if np.ndim(v) else float(v)
+            for k, v in asdict(plant).items()
+        }
+        out += _steady_rmse(ctrl, ref, q0[i : i + 1], PlantMismatch(**gains), seed)
+    return out
+
+
+@dataclass(frozen=True)
+class RadiusTrackGrid:
+    """One case of panel (a): the steady-state RMSE over the plant grid.
+
+    The study's Markdown and :func:`tsfmpc.plotting.studies.plot_mismatch`
+    read the panel through this class, so that they report the same boxes.
+
+    Parameters
+    ----------
+    case : str
+        The reference and the controller, e.g. ``"figure-eight, TS-FMPC"``.
+    ratios : ndarray, shape (m,)
+        The grid of ``r / r_hat``, which is also that of ``l / l_hat``.
+    rmse : ndarray, shape (m, m)
+        The RMSE [m] at ``r / r_hat = ratios[i]``, ``l / l_hat = ratios[j]``;
+        not finite where the robot diverged.
+    """
+
+    case: str
+    ratios: FloatArray
+    rmse: FloatArray
+
+    @property
+    def nominal(self) -> float:
+        """The RMSE [m] of the nominal plant (the cell nearest 1, 1)."""
+        i = np.argmin(np.abs(self.ratios - 1.0))
+        return float(self.rmse[i][i])
+
+    @property
+    def converged_rmse(self) -> FloatArray:
+        """The RMSE [m], NaN where the robot diverged."""
+        return np.where(np.isfinite(self.rmse), self.rmse, np.nan)
+
+    @property
+    def diverged(self) -> BoolArray:
+        """The cells where the robot diverged."""
+        return ~np.isfinite(self.rmse)
+
+    def within(self, limit: float) -> BoolArray:
+        """Return the cells that converged to an RMSE of at most `limit`.
+
+        Parameters
+        ----------
+        limit : float
+            RMSE [m].
+
+        Returns
+        -------
+        ndarray of bool, shape (m, m)
+            The cells.
+        """
+        return np.isfinite(self.rmse) & (self.rmse <= limit)
+
+    def box(self, limit: float) -> float:
+        """Return the largest ``d`` with every cell in ``[1 - d, 1 + d]^2`` within.
+
+        Parameters
+        ----------
+        limit : float
+            RMSE [m] (see :meth:`within`).
+
+        Returns
+        -------
+        float
+            The half-width ``d`` of the box (0 if the nominal cell fails).
+        """
+        return _tolerated_box(self.ratios, self.within(limit))
+
+    def describe_box(self, half: float) -> str:
+        """Return a box's half-width as text, e.g. ``"+-15%"``.
+
+        Parameters
+        ----------
+        half : float
+            The half-width (from :meth:`box`).
+
+        Returns
+        -------
+        str
+            ``"+-15%"``, or ``"< +-5% (grid step)"`` for 0.
+        """
+        step = float(np.diff(self.ratios).min())
+        return f"+-{half:.0%}" if half > 0 else f"< +-{step:.0%} (grid step)"
+
+
+def radius_track_grids(table: StudyTable) -> list[RadiusTrackGrid]:
+    """Return panel (a) of a mismatch table: one grid per reference and controller.
+
+    Parameters
+    ----------
+    table : StudyTable
+        A table of :func:`mismatch`.
+
+    Returns
+    -------
+    list of RadiusTrackGrid
+        In the table's order.
+    """
+    panel = table["panel"] == "radius-track"
+    grids = []
+    for case in dict.fromkeys(table["reference"][panel].tolist()):
+        m = panel & (table["reference"] == case)
+        r, ell = table["radius_ratio"][m], table["track_ratio"][m]
+        ratios = np.unique(r)
+        z = np.full((len(ratios), len(ratios)), np.nan)
+        for a, b, v in zip(r, ell, table["value"][m], strict=True):
+            z[np.searchsorted(ratios, a), np.searchsorted(ratios, b)] = v
+        grids.append(RadiusTrackGrid(case, ratios, z))
+    return grids
+
+
+def _tolerated_box(ratios: FloatArray, ok: BoolArray) -> float:
+    """Largest half-width d with every grid cell in [1 - d, 1 + d]^2 ok."""
+    best = 0.0
+    for d in sorted({abs(float(v) - 1.0) for v in ratios}):
+        inside = (np.abs(ratios[:, None] - 1.0) <= d + 1e-12) & (
+            np.abs(ratios[None, :] - 1.0) <= d + 1e-12
+        )
+        if np.all(ok[inside]):
+            best = d
+        else:
+            break
+    return best
+
+
+def _markdown(table: StudyTable) -> list[str]:
+    lines = [
+        "R5: TaylorMPC (h = 0.1 s, 100 Hz, pose noise 1e-3) with true wheel radius r "
+        "and track l against the nominal ones; steady-state position RMSE (second "
+        "half of 20 s).",
+        "",
+        "| reference, controller | nominal RMSE [m] | box with RMSE <= 2x nominal "
+        "| box with RMSE <= 1 cm | worst RMSE in the grid [m] | diverged cells |",
+        "|---|---|---|---|---|---|",
+    ]
+    for grid in radius_track_grids(table):
+        diverged = grid.diverged
+        lines.append(
+            f"| {grid.case} | {grid.nominal:.3g} "
+            f"| {grid.describe_box(grid.box(2.0 * grid.nominal))} "
+            f"| {grid.describe_box(grid.box(0.01))} "
+            f"| {np.nanmax(grid.converged_rmse):.3g} "
+            f"| {int(diverged.sum())} of {diverged.size} |"
+        )
+    line_m = (table["panel"] == "asymmetry") & (table["reference"] == "straight line")
+    err = np.abs(table["value"][line_m] - table["theory"][line_m])
+    scale = np.abs(table["theory"][line_m]).max()
+    lines += [
+        "",
+        "Unequal wheel radii, straight line: e_y drift against "
+        f"v_r sin(h b / k_omega); largest difference {err.max():.2g} m/s "
+        f"({err.max() / scale:.1%} of the largest drift).",
+    ]
+    return lines
