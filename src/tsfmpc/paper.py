@@ -1,6 +1,7 @@
 """Regenerate the paper's maneuvers: figures, RMSE table and a summary.
 
-Called by ``tsfmpc reproduce``. Every number written comes from a simulation
+Called by ``tsfmpc reproduce``. The runs are made here and drawn by
+:mod:`tsfmpc.plotting.paper`. Every number written comes from a simulation
 run here; the metadata (library version, parameters, seed) goes beside it, in
 ``table1.json``, in every CSV row and in every PNG's text chunks. The RMSE
 bounds the run must meet are declared here (`BOUNDS`) and checked at the end.
@@ -173,10 +174,9 @@ def reproduce(
         The table rows, the metadata and the bound checks written to
         ``table1.json``.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from .plotting import paper as figures
 
     say = progress or (lambda message: None)
     out.mkdir(parents=True, exist_ok=True)
@@ -225,15 +225,21 @@ def reproduce(
             results[label] = res
             rows.append(_row(m, label, res, t_steady, mode))
         say(f"{m.name}: figures")
-        files += _maneuver_figures(m, results["TS-FMPC"], h, save)
-        files.append(save(_activity_figure(m, results["TS-FMPC"], h), _activity(m)))
+        main = results["TS-FMPC"]
+        f_pos, f_path, f_err = m.figures
+        positions, path, errors = figures.plot_maneuver(m, main, h)
+        files += [
+            save(positions, f"fig{f_pos}_{m.name}_positions.png"),
+            save(path, f"fig{f_path}_{m.name}_path.png"),
+            save(errors, f"fig{f_err}_{m.name}_errors.png"),
+        ]
+        files.append(save(figures.plot_activity(m, main, TSFMPC(h=h)), _activity(m)))
         say(f"{m.name}: h sweep")
         name = "fig7" if m.name == "maneuver1" else "extra"
-        files.append(
-            save(_h_sweep(m, ref, dt, t_final, plt), f"{name}_{m.name}_h_sweep.png")
-        )
+        sweep = figures.plot_h_sweep(m, _h_sweep(m, ref, dt, t_final))
+        files.append(save(sweep, f"{name}_{m.name}_h_sweep.png"))
     say("maneuver2: initial poses near and far (Fig. 11)")
-    fig11, excursions = _initial_poses_figure(MANEUVERS[1], h, quick, plt)
+    fig11, excursions = _initial_poses_figure(MANEUVERS[1], h, quick)
     files.append(save(fig11, "fig11_maneuver2_initial_poses.png"))
     fig11_md = _excursion_table(excursions)
     (out / "fig11_initial_poses.md").write_text("\n".join(fig11_md) + "\n")
@@ -367,61 +373,15 @@ def _activity(m: Maneuver) -> str:
     return f"extra_{m.name}_compensator_activity.png"
 
 
-def _maneuver_figures(
-    m: Maneuver, main: SimulationResult, h: float, save: Callable[[Any, str], str]
-) -> list[str]:
-    from . import plotting
-
-    f_pos, f_path, f_err = m.figures
-    axes = plotting.plot_positions(main)
-    axes[0].set_title(f"Fig. {f_pos}: {m.name}, positions (TS-FMPC, h = {h} s)")
-    names = [save(axes[0].figure, f"fig{f_pos}_{m.name}_positions.png")]
-    ax = plotting.plot_path(main)
-    ax.set_title(f"Fig. {f_path}: {m.name}, path (TS-FMPC)")
-    names.append(save(ax.figure, f"fig{f_path}_{m.name}_path.png"))
-    axes = plotting.plot_errors(main)
-    axes[0].set_title(f"Fig. {f_err}: {m.name}, tracking errors (TS-FMPC)")
-    names.append(save(axes[0].figure, f"fig{f_err}_{m.name}_errors.png"))
-    return names
-
-
-def _activity_figure(m: Maneuver, main: SimulationResult, h: float) -> Any:
-    """Draw the figure the paper lacks: what the fuzzy compensator did."""
-    from . import plotting
-
-    axes = plotting.plot_compensator_activity(main, TSFMPC(h=h))
-    axes[0].set_title(
-        f"{m.name}: fuzzy compensator activity (TS-FMPC, h = {h} s, with pose noise)"
-    )
-    return axes[0].figure
-
-
 def _h_sweep(
-    m: Maneuver,
-    ref: ReferenceTrajectory,
-    dt: float,
-    t_final: float,
-    plt: Any,
-) -> Any:
-    """Fig. 7 (or its maneuver-2 twin): e_theta and control effort against h."""
-    fig, (ax_e, ax_u) = plt.subplots(1, 2, figsize=(10, 3.6), layout="constrained")
+    m: Maneuver, ref: ReferenceTrajectory, dt: float, t_final: float
+) -> dict[float, SimulationResult]:
+    """Fig. 7's runs (or its maneuver-2 twin): TaylorMPC for several h, 5 s at most."""
     t_show = min(t_final, 5.0)
-    for h in (0.05, 0.1, 0.2, 0.5):
-        res = simulate(TaylorMPC(h=h), ref, m.q0, t_final=t_show, dt=dt)
-        ax_e.plot(res.t, res.e[:, 2], label=f"h = {h} s")
-        ax_u.plot(res.t[:-1], np.hypot(res.u[:, 0], res.u[:, 1]), label=f"h = {h} s")
-    ax_e.set_xlabel("t [s]")
-    ax_e.set_ylabel(r"$e_\theta$ [rad]")
-    ax_u.set_xlabel("t [s]")
-    ax_u.set_ylabel(r"$|u| = \sqrt{v^2 + \omega^2}$ [SI]")
-    ax_u.set_yscale("log")
-    for ax in (ax_e, ax_u):
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-    fig.suptitle(
-        f"{m.name}: heading error and control effort for several h (TaylorMPC)"
-    )
-    return fig
+    return {
+        h: simulate(TaylorMPC(h=h), ref, m.q0, t_final=t_show, dt=dt)
+        for h in (0.05, 0.1, 0.2, 0.5)
+    }
 
 
 #: Fig. 11's initial poses relative to the reference start (x, y offsets in m,
@@ -445,24 +405,26 @@ FAR_POSES = (
 
 
 def _initial_poses_figure(
-    m: Maneuver, h: float, quick: bool, plt: Any
+    m: Maneuver, h: float, quick: bool
 ) -> tuple[Any, list[dict[str, Any]]]:
     """Fig. 11: TS-FMPC from poses near (a) and far (b) from the path.
 
     Every controller of Table 1 runs from the same poses (no noise); the rows
     give each one's largest distance from the reference and its final error.
+    The figure (:func:`~tsfmpc.plotting.paper.plot_initial_poses`) shows the
+    TS-FMPC runs.
     """
-    from . import plotting
+    from .plotting.paper import plot_initial_poses
 
     ref = m.reference()
     start = ref(0.0).q
     t_final = m.t_final / (2 if quick else 1)
     dt = 1e-2 if quick else 2e-3
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
+    panels: list[tuple[str, SimulationResult]] = []
     rows: list[dict[str, Any]] = []
-    for ax, group, poses, title in (
-        (axes[0], "near", NEAR_POSES, "(a) initial poses within 1 m"),
-        (axes[1], "far", FAR_POSES, "(b) initial poses 8-30 m away"),
+    for group, poses, title in (
+        ("near", NEAR_POSES, "(a) initial poses within 1 m"),
+        ("far", FAR_POSES, "(b) initial poses 8-30 m away"),
     ):
         q0 = start + np.array(poses)
         for label, build in CONTROLLERS.items():
@@ -479,14 +441,9 @@ def _initial_poses_figure(
                 for k, pose in enumerate(poses)
             ]
             if label == "TS-FMPC":
-                plotting.plot_path(res, ax=ax, label="robots")
-                final = float(distance[-1].max())
-                ax.set_title(f"{title}; largest final error {final:.1e} m")
-    fig.suptitle(
-        f"Fig. 11: {m.name}, TS-FMPC (h = {h} s) from several initial poses, "
-        f"{t_final:g} s, dt = {dt} s"
-    )
-    return fig, rows
+                panels.append((title, res))
+    figure = plot_initial_poses(m, panels, h=h, t_final=t_final, dt=dt)
+    return figure, rows
 
 
 def _excursion_table(rows: list[dict[str, Any]]) -> list[str]:
