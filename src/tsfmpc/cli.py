@@ -1,4 +1,4 @@
-"""Command line: ``tsfmpc reproduce`` and ``tsfmpc simulate``."""
+"""Command line: ``tsfmpc reproduce``, ``tsfmpc study`` and ``tsfmpc simulate``."""
 
 from __future__ import annotations
 
