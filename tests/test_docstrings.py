@@ -1,6 +1,7 @@
 """Every public callable has a numpydoc docstring documenting all its parameters."""
 
 import enum
+import importlib
 import inspect
 
 import pytest
@@ -8,18 +9,39 @@ from numpydoc.docscrape import ClassDoc, FunctionDoc
 
 import tsfmpc
 
-PUBLIC = [
-    getattr(tsfmpc, name)
-    for name in tsfmpc.__all__
-    if callable(getattr(tsfmpc, name))
-    and not (
-        inspect.isclass(getattr(tsfmpc, name))
-        and (
-            issubclass(getattr(tsfmpc, name), enum.Enum)
-            or getattr(getattr(tsfmpc, name), "_is_protocol", False)
+# the package and the modules imported explicitly
+MODULES = [
+    tsfmpc,
+    *(
+        importlib.import_module(f"tsfmpc.{name}")
+        for name in (
+            "montecarlo",
+            "paper",
+            "studies",
+            "studies.mismatch",
+            "plotting",
+            "plotting.studies",
+            "plotting.paper",
         )
-    )
+    ),
 ]
+
+
+def documentable(obj):
+    return callable(obj) and not (
+        inspect.isclass(obj)
+        and (issubclass(obj, enum.Enum) or getattr(obj, "_is_protocol", False))
+    )
+
+
+PUBLIC = list(
+    {
+        id(obj): obj
+        for module in MODULES
+        for obj in (getattr(module, name) for name in module.__all__)
+        if documentable(obj)
+    }.values()
+)
 
 
 def names(section):

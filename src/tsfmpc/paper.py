@@ -49,7 +49,23 @@ RMSE_DEFINITION = (
 
 @dataclass(frozen=True)
 class Maneuver:
-    """One of the paper's maneuvers with its initial pose and time windows."""
+    """One of the paper's maneuvers with its initial pose and time windows.
+
+    Parameters
+    ----------
+    name : str
+        ``maneuver1`` or ``maneuver2``, in the file names and titles.
+    reference : callable
+        Builds the reference trajectory.
+    q0 : tuple of float
+        The paper's initial pose ``(x, y, theta)``.
+    t_final : float
+        Horizon [s] of the full run (halved with ``quick``).
+    t_steady : float
+        Start [s] of the RMSE window, after the transient (halved with ``quick``).
+    figures : tuple of int
+        The paper's numbers of the positions, path and errors figures.
+    """
 
     name: str
     reference: Callable[[], ReferenceTrajectory]
