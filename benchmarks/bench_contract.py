@@ -138,7 +138,9 @@ def table_failures() -> None:
     print("|---|---|")
     print(f"| batch of 1,000, 4 s at 10 ms | {elapsed:.3f} s |")
     print(f"| robots stopped | {res.failed_robots} (planted: {bad.tolist()}) |")
-    print(f"| first failure | robot {res.failures[0].robot}: {res.failures[0].reason} |")
+    print(
+        f"| first failure | robot {res.failures[0].robot}: {res.failures[0].reason} |"
+    )
     print(f"| 990 others against their single runs, max abs | {worst:.2g} m |")
 
 

@@ -1,7 +1,8 @@
-"""The package's layout: no import cycle, private names stay private, old paths warn."""
+"""Module layout: no import cycle, no private import, old paths warn, light imports."""
 
 import ast
 import importlib
+import subprocess
 import sys
 import warnings
 from pathlib import Path
@@ -92,15 +93,6 @@ def test_no_private_name_is_imported_from_another_module():
     assert not offences, offences
 
 
-def test_library_code_leaves_the_matplotlib_backend_alone():
-    offenders = [
-        module_name(p)
-        for p in SRC.rglob("*.py")
-        if "matplotlib.use(" in p.read_text() and p.name != "cli.py"
-    ]
-    assert not offenders, offenders
-
-
 DEPRECATED = {
     "tsfmpc.trajectories": ("tsfmpc.references", "figure_eight"),
     "tsfmpc.tsmpc": ("tsfmpc.controllers.taylor", "TaylorMPC"),
@@ -109,6 +101,8 @@ DEPRECATED = {
     "tsfmpc.baselines": ("tsfmpc.controllers.baselines", "Kanayama"),
     "tsfmpc.sampled": ("tsfmpc.controllers.taylor", "SampledTaylorMPC"),
     "tsfmpc.limits": ("tsfmpc.simulation.limits", "ActuatorLimits"),
+    "tsfmpc.study": ("tsfmpc.montecarlo", "monte_carlo"),
+    "tsfmpc.reproduce": ("tsfmpc.paper", "reproduce"),
 }
 
 
@@ -126,3 +120,28 @@ def test_importing_the_package_warns_nothing(monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         importlib.import_module("tsfmpc")
+
+
+def test_importing_the_library_does_not_import_pyplot_or_choose_a_backend():
+    """A notebook user's backend is theirs: only the command line picks one."""
+    code = (
+        "import sys\n"
+        "import tsfmpc, tsfmpc.studies, tsfmpc.paper, tsfmpc.montecarlo\n"
+        "print('matplotlib.pyplot' in sys.modules)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    ).stdout
+    assert out.strip() == "False"
+    sources = sorted(SRC.rglob("*.py"))
+    assert len(sources) > 20  # the check reads the library
+    switching = [
+        name
+        for name, p in ((p.relative_to(SRC).as_posix(), p) for p in sources)
+        if name != "cli.py" and "matplotlib.use(" in p.read_text()
+    ]
+    assert not switching, f"matplotlib.use( in {switching}"
