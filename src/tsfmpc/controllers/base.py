@@ -26,7 +26,12 @@ from ..protocols import Capabilities, ReferenceSample
 from .midsample import midsample
 from .stability import frozen_time_stable_period
 
-__all__ = ["KernelController"]
+__all__ = ["Input", "KernelController", "Pose"]
+
+#: A pose ``(x, y, theta)`` and an input ``(v, omega)`` as components: floats
+#: for one robot, arrays for a batch.
+Pose = tuple[Any, Any, Any]
+Input = tuple[Any, Any]
 
 _SAMPLING = ("period", "passes")
 
@@ -67,21 +72,11 @@ class KernelController:
         args = ", ".join(f"{f.name}={getattr(self, f.name)!r}" for f in items)
         return f"{type(self).__name__}({args})"
 
-    def kernel(
-        self,
-        x: Any,
-        y: Any,
-        th: Any,
-        x_r: Any,
-        y_r: Any,
-        th_r: Any,
-        v_r: Any,
-        w_r: Any,
-        ops: Ops,
-    ) -> tuple[Any, Any]:
-        """Return ``(v, omega)`` at pose ``(x, y, th)`` for the reference given.
+    def kernel(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:
+        """Return ``(v, omega)`` at pose `q` for the reference pose `q_r`.
 
-        Floats with ``ops = SCALAR``, broadcasting arrays with ``ARRAY``.
+        Components: floats with ``ops = SCALAR``, broadcasting arrays with
+        ``ARRAY``; ``v_r``, ``w_r`` are the reference's speed and turn rate.
         """
         raise NotImplementedError
 
@@ -133,31 +128,18 @@ class KernelController:
         q = as_components(q, "q", 3, POSE)
         if q.ndim == 1 and ref.q.ndim == 1:
             # One robot: plain floats through math are ~10x faster than numpy.
-            x, y, th = q.tolist()
-            x_r, y_r, th_r = ref.q.tolist()
-            v_r, w_r = float(ref.v), float(ref.omega)
-            u = self._evaluate(x, y, th, x_r, y_r, th_r, v_r, w_r, SCALAR)
+            pose, pose_r = tuple(q.tolist()), tuple(ref.q.tolist())
+            u = self._evaluate(pose, pose_r, float(ref.v), float(ref.omega), SCALAR)
             return np.array(u)
-        v, w = self._evaluate(*split(q), *split(ref.q), ref.v, ref.omega, ARRAY)
+        v, w = self._evaluate(split(q), split(ref.q), ref.v, ref.omega, ARRAY)
         return np.stack(np.broadcast_arrays(v, w), -1)
 
-    def _evaluate(
-        self,
-        x: Any,
-        y: Any,
-        th: Any,
-        x_r: Any,
-        y_r: Any,
-        th_r: Any,
-        v_r: Any,
-        w_r: Any,
-        ops: Ops,
-    ) -> tuple[Any, Any]:
+    def _evaluate(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:
         if self.period is None:
-            return self.kernel(x, y, th, x_r, y_r, th_r, v_r, w_r, ops)
+            return self.kernel(q, q_r, v_r, w_r, ops)
 
-        def law(x_m: Any, y_m: Any, th_m: Any) -> tuple[Any, Any]:
-            return self.kernel(x_m, y_m, th_m, x_r, y_r, th_r, v_r, w_r, ops)
+        def law(x_m: Any, y_m: Any, th_m: Any) -> Input:
+            return self.kernel((x_m, y_m, th_m), q_r, v_r, w_r, ops)
 
         tau = 0.5 * self.period
-        return midsample(law, x, y, th, v_r, w_r, tau, self.passes, ops)
+        return midsample(law, *q, v_r, w_r, tau, self.passes, ops)

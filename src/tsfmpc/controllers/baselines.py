@@ -25,7 +25,7 @@ from .._kernels import error_components
 from .._ops import SCALAR, Ops
 from .._typing import FloatArray
 from .._validation import check_positive
-from .base import KernelController
+from .base import Input, KernelController, Pose
 
 __all__ = ["Kanayama", "LQRTracker", "lqr_gain"]
 
@@ -77,20 +77,9 @@ class Kanayama(KernelController):
         for name in ("k_x", "k_y", "k_theta"):
             object.__setattr__(self, name, check_positive(getattr(self, name), name))
 
-    def kernel(
-        self,
-        x: Any,
-        y: Any,
-        th: Any,
-        x_r: Any,
-        y_r: Any,
-        th_r: Any,
-        v_r: Any,
-        w_r: Any,
-        ops: Ops,
-    ) -> tuple[Any, Any]:
-        """Kanayama's law at pose ``(x, y, th)``, on components."""
-        ex, ey, eth = error_components(x, y, th, x_r, y_r, th_r, ops)
+    def kernel(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:
+        """Return Kanayama's law at pose `q`, on components."""
+        ex, ey, eth = error_components(*q, *q_r, ops)
         v = v_r * ops.cos(eth) + self.k_x * ex
         omega = w_r + v_r * (self.k_y * ey + self.k_theta * ops.sin(eth))
         return v, omega
@@ -220,23 +209,12 @@ class LQRTracker(KernelController):
             v = self.min_speed if v >= 0.0 else -self.min_speed
         return _lqr_gain(v, float(omega_ref), *self._weights)
 
-    def kernel(
-        self,
-        x: Any,
-        y: Any,
-        th: Any,
-        x_r: Any,
-        y_r: Any,
-        th_r: Any,
-        v_r: Any,
-        w_r: Any,
-        ops: Ops,
-    ) -> tuple[Any, Any]:
-        """Return the scheduled LQR law at pose ``(x, y, th)``, on components.
+    def kernel(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:
+        """Return the scheduled LQR law at pose `q`, on components.
 
         For per-robot reference samples the gain is computed per robot.
         """
-        ex, ey, eth = error_components(x, y, th, x_r, y_r, th_r, ops)
+        ex, ey, eth = error_components(*q, *q_r, ops)
         if ops is SCALAR:
             (k1, k2) = self.gain(v_r, w_r).tolist()
             v = v_r * ops.cos(eth) - (k1[0] * ex + k1[1] * ey + k1[2] * eth)

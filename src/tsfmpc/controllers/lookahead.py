@@ -34,7 +34,7 @@ from .._typing import FloatArray
 from .._validation import as_components, check_finite_float, check_positive
 from ..models import POSE
 from ..protocols import ReferenceSample
-from .base import KernelController
+from .base import Input, KernelController, Pose
 
 __all__ = ["LookaheadTaylorMPC"]
 
@@ -84,19 +84,9 @@ class LookaheadTaylorMPC(KernelController):
             )
         object.__setattr__(self, "lookahead", b)
 
-    def kernel(
-        self,
-        x: Any,
-        y: Any,
-        th: Any,
-        x_r: Any,
-        y_r: Any,
-        th_r: Any,
-        v_r: Any,
-        w_r: Any,
-        ops: Ops,
-    ) -> tuple[Any, Any]:
-        """``(v, b omega) = R(theta)^T (P_r' + (P_r - P) / h)``, on components."""
+    def kernel(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:
+        """Return ``(v, b omega) = R(theta)^T (P_r' + (P_r - P) / h)`` at `q`."""
+        (x, y, th), (x_r, y_r, th_r) = q, q_r
         b, h = self.lookahead, self.h
         c, s = ops.cos(th), ops.sin(th)
         c_r, s_r = ops.cos(th_r), ops.sin(th_r)

@@ -38,7 +38,7 @@ from .._typing import FloatArray
 from .._validation import as_components, as_finite_array
 from ..models import ERROR
 from ..protocols import Capabilities, ReferenceSample
-from .base import KernelController
+from .base import Input, KernelController, Pose
 from .stability import max_stable_ratio
 
 __all__ = [
@@ -249,20 +249,9 @@ class TaylorMPC(KernelController):
             omega_ref, self.omega_deadband, self.sign_at_zero, self.sign_smoothing
         )
 
-    def kernel(
-        self,
-        x: Any,
-        y: Any,
-        th: Any,
-        x_r: Any,
-        y_r: Any,
-        th_r: Any,
-        v_r: Any,
-        w_r: Any,
-        ops: Ops,
-    ) -> tuple[Any, Any]:
-        """Eqs. (18)-(19) at pose ``(x, y, th)``, on components."""
-        ex, ey, eth = error_components(x, y, th, x_r, y_r, th_r, ops)
+    def kernel(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:
+        """Return Eqs. (18)-(19) at pose `q`, on components."""
+        ex, ey, eth = error_components(*q, *q_r, ops)
         s = self.sign(w_r, ops)
         return taylor_input(ex, ey, eth, v_r, w_r, s, self.h, ops)
 

@@ -41,7 +41,7 @@ from .._validation import (
 from ..fuzzy import Mamdani, MembershipFunction, Rule, Variable
 from ..models import tracking_error
 from ..protocols import Capabilities, ReferenceSample
-from .base import KernelController
+from .base import Input, KernelController, Pose
 from .taylor import TaylorMPC, tsmpc_outputs
 
 __all__ = ["TSFMPC", "FuzzyCompensator", "output_rule_base"]
@@ -408,20 +408,9 @@ class TSFMPC(KernelController):
         k = max(self.applied_compensator.sector_slope)
         return min(bound, 2.0 / (1.0 / self.h + k))
 
-    def kernel(
-        self,
-        x: Any,
-        y: Any,
-        th: Any,
-        x_r: Any,
-        y_r: Any,
-        th_r: Any,
-        v_r: Any,
-        w_r: Any,
-        ops: Ops,
-    ) -> tuple[Any, Any]:
-        """Return the law plus the compensation at ``(x, y, th)``, on components."""
-        ex, ey, eth = error_components(x, y, th, x_r, y_r, th_r, ops)
+    def kernel(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:
+        """Return the law plus the compensation at pose `q`, on components."""
+        ex, ey, eth = error_components(*q, *q_r, ops)
         s = self.law.sign(w_r, ops)
         comp = self.applied_compensator
         phi = (0.0, 0.0) if comp is None else comp.phi(ex, ey, eth, s, v_r)
