@@ -38,7 +38,7 @@ def steady_rmse(ctrl, ref, q0, t_final, t_start, period, **kwargs) -> float:
 
 def sampled_accuracy() -> dict[str, list[float]]:
     print("## Maneuver 1, h = 0.1 s, steady-state RMSE [m] against the control rate")
-    print("| rate [Hz] | TaylorMPC | SampledTaylorMPC | ratio |")
+    print("| rate [Hz] | TaylorMPC | TaylorMPC(period=Ts) | ratio |")
     print("|---|---|---|---|")
     rates = [1000, 200, 100, 50, 20]
     out: dict[str, list[float]] = {"rate": rates, "plain": [], "mid": []}
@@ -48,7 +48,7 @@ def sampled_accuracy() -> dict[str, list[float]]:
             T.TaylorMPC(h=0.1), T.figure_eight(), Q0_M1, 20.0, 10.0, period
         )
         mid = steady_rmse(
-            T.SampledTaylorMPC(h=0.1, period=period),
+            T.TaylorMPC(h=0.1, period=period),
             T.figure_eight(),
             Q0_M1,
             20.0,
@@ -63,12 +63,13 @@ def sampled_accuracy() -> dict[str, list[float]]:
 
 def stability_bounds() -> dict[str, list[float]]:
     print("\n## Largest stable Ts/h against |omega_r| h (linearized sampled loop)")
-    print("| \\|omega_r\\| h | TaylorMPC | SampledTaylorMPC |")
+    print("| \\|omega_r\\| h | TaylorMPC | TaylorMPC(period=Ts) |")
     print("|---|---|---|")
     grid = [0.0, 0.01, 0.05, 0.1, 0.25, 0.5, 1.0, 2.0]
     out: dict[str, list[float]] = {"omega_h": grid, "plain": [], "mid": []}
     for wh in grid:
-        plain, mid = T.max_stable_period(wh), T.max_stable_period(wh, "midpoint")
+        plain = T.max_stable_ratio(wh)
+        mid = T.max_stable_ratio(wh, passes=1)
         out["plain"].append(plain)
         out["mid"].append(mid)
         print(f"| {wh} | {plain:.3f} | {mid:.3f} |")
@@ -224,7 +225,7 @@ def figures(out: Path, accuracy, bounds, lines, signs, mismatch) -> None:
     fig, (ax_a, ax_b) = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
     periods = 1.0 / np.array(accuracy["rate"])
     ax_a.loglog(periods, accuracy["plain"], "o-", label="TaylorMPC (paper)")
-    ax_a.loglog(periods, accuracy["mid"], "s-", label="SampledTaylorMPC")
+    ax_a.loglog(periods, accuracy["mid"], "s-", label="TaylorMPC(period=Ts)")
     ax_a.loglog(
         periods,
         accuracy["plain"][0] * periods / periods[0],
@@ -243,7 +244,7 @@ def figures(out: Path, accuracy, bounds, lines, signs, mismatch) -> None:
     ax_a.set_ylabel("steady-state position RMSE [m]")
     ax_a.set_title("maneuver 1, h = 0.1 s")
     ax_b.plot(bounds["omega_h"], bounds["plain"], "o-", label="TaylorMPC (paper)")
-    ax_b.plot(bounds["omega_h"], bounds["mid"], "s-", label="SampledTaylorMPC")
+    ax_b.plot(bounds["omega_h"], bounds["mid"], "s-", label="TaylorMPC(period=Ts)")
     ax_b.axhline(2.0, color="k", lw=0.6, ls=":")
     ax_b.axhline(1.0, color="k", lw=0.6, ls="--")
     ax_b.set_xlabel(r"$|\omega_r| h$")

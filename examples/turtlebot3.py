@@ -7,7 +7,7 @@ The paper's references move at up to 6.7 m/s; a TurtleBot3 Burger drives at
 down in size and slowed in time until they are feasible (figure-eight: 1 m
 amplitude, 90 s period; limacon: radius 2 m, modulation 1.5 m, 0.05 rad/s), the
 robot starts at the paper's initial pose scaled the same way, and a 20 Hz loop
-runs the mid-sample Taylor-series law (``SampledTaylorMPC``, h = 1 s) without
+runs the mid-sample Taylor-series law (``TaylorMPC(h=1.0, period=0.05)``) without
 limits and with the robot's limits, scaled (curvature kept) or clipped per axis
 and per wheel. Prints RMSE after the approach, the saturated fraction and the
 largest wheel speed; given a folder, saves the paths.
@@ -55,7 +55,7 @@ def main(out: Path | None = None) -> dict[tuple[str, str], float]:
     for name, (reference, q0, t_final) in CASES.items():
         results = {}
         for label, limits in LIMITS.items():
-            ctrl = tsfmpc.SampledTaylorMPC(h=1.0, period=PERIOD)
+            ctrl = tsfmpc.TaylorMPC(h=1.0, period=PERIOD)
             res = tsfmpc.simulate(
                 ctrl,
                 reference,
@@ -89,7 +89,7 @@ def main(out: Path | None = None) -> dict[tuple[str, str], float]:
             ax.legend(unique.values(), unique.keys(), loc="center")
             ax.set_title(
                 f"{name}, TurtleBot3 Burger\n({burger.v_max} m/s, "
-                f"{burger.omega_max} rad/s, 20 Hz, SampledTaylorMPC h = 1 s)"
+                f"{burger.omega_max} rad/s, 20 Hz, TaylorMPC(h=1.0, period=0.05))"
             )
             fig.savefig(Path(out) / f"turtlebot3_{name.split()[0]}.png", dpi=110)
             plt.close(fig)

@@ -192,6 +192,9 @@ class TaylorMPC(KernelController):
     -----
     Like the paper's law it leaves ``e_y`` uncontrolled where ``omega_ref =
     0`` (``simulate`` warns); :class:`~tsfmpc.LookaheadTaylorMPC` does not.
+    The sign options exist on the Taylor-series laws only (this and
+    :class:`~tsfmpc.TSFMPC`): the other controllers' laws have no
+    ``sgn(omega_ref)``.
     Held over a sample it is stable below the period of
     :meth:`largest_stable_period`.
 
