@@ -53,6 +53,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     rep.add_argument(
         "--dt", type=float, default=1e-3, help="control and integration step [s]"
     )
+    rep.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace a complete folder made with another configuration",
+    )
     study = sub.add_parser(
         "study",
         help="run a robustness study (saves its table and figure)",
@@ -108,7 +113,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "study":
             return _study(args)
         return _simulate(args)
-    except (ValueError, TypeError) as exc:
+    except (ValueError, TypeError, FileExistsError) as exc:
         print(f"tsfmpc: error: {exc}", file=sys.stderr)
         return 2
 
@@ -134,7 +139,12 @@ def _reproduce(args: argparse.Namespace) -> int:
             print(f"[tsfmpc] {message}", file=sys.stderr, flush=True)
 
     table = reproduce(
-        args.out, quick=args.quick, h=args.h, dt=args.dt, progress=progress
+        args.out,
+        quick=args.quick,
+        h=args.h,
+        dt=args.dt,
+        progress=progress,
+        overwrite=args.overwrite,
     )
     for row in table["rows"]:
         print(
@@ -175,6 +185,7 @@ def _study(args: argparse.Namespace) -> int:
 
 def _simulate(args: argparse.Namespace) -> int:
     from . import references
+    from ._atomic import save_figure, write_text
     from .controllers import TSFMPC, Kanayama, LQRTracker, TaylorMPC
     from .metrics import summarize
     from .simulation import PlantMismatch, simulate
@@ -219,6 +230,6 @@ def _simulate(args: argparse.Namespace) -> int:
             ("errors", plotting.plot_errors(res)[0]),
         ):
             figure: Any = ax.figure
-            figure.savefig(args.out / f"{name}.png", dpi=110)
-        (args.out / "metrics.json").write_text(json.dumps(report, indent=2))
+            save_figure(figure, args.out / f"{name}.png", dpi=110)
+        write_text(args.out / "metrics.json", json.dumps(report, indent=2))
     return 0

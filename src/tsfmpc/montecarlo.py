@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ._atomic import atomic_file, sha256_of, write_text
 from ._typing import FloatArray
 from ._validation import as_components, check_positive, check_positive_int
 from .protocols import Controller, Reference
@@ -168,41 +169,91 @@ class StudyTable:
         return self.columns[name]
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the table as CSV and its metadata as JSON beside it.
+        """Write the table as CSV and its metadata as JSON beside it, atomically.
+
+        Each file is written whole or not at all (:mod:`tsfmpc._atomic`); the
+        JSON records the CSV's SHA-256, so that a table and metadata from
+        different writes (a process killed between the two) are refused by
+        :meth:`from_csv` instead of read as one.
 
         Parameters
         ----------
         path : str or Path
-            The CSV file; the metadata goes to the same name with ``.json``.
+            The CSV file, suffix ``.csv`` (any case); the metadata goes to the
+            same name with ``.json``.
 
         Returns
         -------
         Path
             The CSV path.
+
+        Raises
+        ------
+        ValueError
+            If the suffix is not ``.csv`` or the metadata is not
+            JSON-serializable (checked before anything is written).
         """
-        path = Path(path)
+        path = _csv_path(path)
         names = list(self.columns)
-        with path.open("w", newline="") as f:
+        dtypes = {n: self.columns[n].dtype.str for n in names}
+        try:
+            meta_text = json.dumps({"metadata": self.metadata, "dtypes": dtypes})
+        except (TypeError, ValueError) as exc:
+            raise ValueError(
+                f"the table's `metadata` must be JSON-serializable: {exc}"
+            ) from None
+        with atomic_file(path, "w") as f:
             writer = csv.writer(f)
             writer.writerow(names)
             for row in zip(*(self.columns[n].tolist() for n in names), strict=True):
                 writer.writerow([repr(v) if isinstance(v, float) else v for v in row])
-        dtypes = {n: self.columns[n].dtype.str for n in names}
-        meta = {"metadata": self.metadata, "dtypes": dtypes}
-        path.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n")
+        meta = {**json.loads(meta_text), "csv_sha256": sha256_of(path)}
+        write_text(path.with_suffix(".json"), json.dumps(meta, indent=2) + "\n")
         return path
 
     @classmethod
     def from_csv(cls, path: str | Path) -> StudyTable:
-        """Read a table written by :meth:`to_csv` (types from its JSON)."""
-        path = Path(path)
-        meta = json.loads(path.with_suffix(".json").read_text())
+        """Read a table written by :meth:`to_csv` (types from its JSON).
+
+        Parameters
+        ----------
+        path : str or Path
+            The CSV file.
+
+        Returns
+        -------
+        StudyTable
+            The table.
+
+        Raises
+        ------
+        ValueError
+            If the files are not such a pair, or the CSV is not the one its
+            JSON describes (different writes, or edited).
+        """
+        path = _csv_path(path)
+        meta_path = path.with_suffix(".json")
+        try:
+            meta = json.loads(meta_path.read_text())
+            dtypes = meta["dtypes"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ValueError(
+                f"{meta_path} is not the metadata of a StudyTable: {exc}"
+            ) from None
+        recorded = meta.get("csv_sha256")  # absent in tables from before it
+        if recorded is not None and recorded != sha256_of(path):
+            raise ValueError(
+                f"{path} does not match its metadata {meta_path.name} (written by "
+                "different runs, or edited): refusing to mix them"
+            )
         with path.open(newline="") as f:
             rows = list(csv.reader(f))
+        if not rows or set(rows[0]) != set(dtypes):
+            raise ValueError(f"{path}: its columns do not match {meta_path.name}")
         names, body = rows[0], rows[1:]
         columns = {}
         for i, name in enumerate(names):
-            dtype = np.dtype(meta["dtypes"][name])
+            dtype = np.dtype(dtypes[name])
             values = [r[i] for r in body]
             if dtype.kind == "b":
                 columns[name] = np.array([v == "True" for v in values], dtype=bool)
@@ -258,6 +309,13 @@ class StudyTable:
                 }
             )
         return out
+
+
+def _csv_path(path: str | Path) -> Path:
+    path = Path(path)
+    if path.suffix.lower() != ".csv":
+        raise ValueError(f"`path` must end in .csv, got {str(path)!r}")
+    return path
 
 
 def monte_carlo(

@@ -19,7 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
+from ._atomic import atomic_file, save_figure, write_text
+from ._outputs import StagedFolder
+from ._version import __version__
 from .controllers import TSFMPC, Kanayama, LQRTracker, TaylorMPC
 from .metrics import summarize
 from .protocols import Controller
@@ -129,7 +131,11 @@ BOUNDS: dict[str, dict[str, dict[str, float]]] = {
 
 
 def expected_files() -> list[str]:
-    """Return the names of every file `reproduce` writes (tables, figures)."""
+    """Return the names of every file `reproduce` writes (tables, figures).
+
+    The folder also holds ``manifest.json``, which lists these with their
+    SHA-256.
+    """
     names = [
         "summary.md",
         "table1.md",
@@ -164,13 +170,20 @@ def reproduce(
     h: float = DEFAULT_H,
     dt: float = DEFAULT_DT,
     progress: Callable[[str], None] | None = None,
+    overwrite: bool = False,
 ) -> dict[str, Any]:
     """Run the maneuvers, save figures and tables in `out`, return the summary.
+
+    The folder is complete or recognisably not: the run writes into
+    ``.OUT.partial`` beside it and moves that into place with a
+    ``manifest.json`` (files, SHA-256, configuration, version) only when every
+    output is written. Interrupted, it leaves `out` as it was; the same call
+    again resumes where it stopped (finished maneuvers are not rerun).
 
     Parameters
     ----------
     out : Path
-        Output folder (created).
+        Output folder (created; replaced when the run completes).
     quick : bool, optional
         Shorter runs (half the time) and a coarser step (10 ms), for smoke
         tests; checked against the quick `BOUNDS`.
@@ -181,6 +194,9 @@ def reproduce(
         defaults the run is 'custom' and no bounds apply.
     progress : callable, optional
         Called with a short message before each stage.
+    overwrite : bool, optional
+        Replace a complete folder made with another configuration, or a
+        non-empty folder that holds no complete output (refused otherwise).
 
     Returns
     -------
@@ -193,7 +209,6 @@ def reproduce(
     from .plotting import paper as figures
 
     say = progress or (lambda message: None)
-    out.mkdir(parents=True, exist_ok=True)
     if quick:
         dt = 1e-2
     custom = h != DEFAULT_H or (dt != DEFAULT_DT and not quick)
@@ -212,16 +227,25 @@ def reproduce(
         "Software": f"tsfmpc {__version__}",
         "Description": json.dumps(metadata),
     }
+    staged = StagedFolder(Path(out), metadata, overwrite=overwrite)
 
     def save(fig: Any, name: str) -> str:
-        fig.savefig(out / name, dpi=110, metadata=png_info)
+        save_figure(fig, staged.path(name), dpi=110, metadata=png_info)
         plt.close(fig)
         return name
 
     rows: list[dict[str, Any]] = []
     files: list[str] = []
     for m in MANEUVERS:
+        done = staged.finished(m.name)
+        if done is not None:  # resumed: this maneuver's outputs are intact
+            say(f"{m.name}: done before, kept")
+            rows += done["rows"]
+            files += done["files"]
+            continue
         ref = m.reference()
+        maneuver_rows: list[dict[str, Any]] = []
+        first = len(files)
         t_final = m.t_final / (2 if quick else 1)
         t_steady = m.t_steady / (2 if quick else 1)
         results: dict[str, SimulationResult] = {}
@@ -237,7 +261,7 @@ def reproduce(
                 rng=SEED,
             )
             results[label] = res
-            rows.append(_row(m, label, res, t_steady, mode))
+            maneuver_rows.append(_row(m, label, res, t_steady, mode))
         say(f"{m.name}: figures")
         main = results["TS-FMPC"]
         f_pos, f_path, f_err = m.figures
@@ -252,11 +276,21 @@ def reproduce(
         name = "fig7" if m.name == "maneuver1" else "extra"
         sweep = figures.plot_h_sweep(m, _h_sweep(m, ref, dt, t_final))
         files.append(save(sweep, f"{name}_{m.name}_h_sweep.png"))
-    say("maneuver2: initial poses near and far (Fig. 11)")
-    fig11, excursions = _initial_poses_figure(MANEUVERS[1], h, quick)
-    files.append(save(fig11, "fig11_maneuver2_initial_poses.png"))
+        staged.record(
+            m.name, files[first:], {"rows": maneuver_rows, "files": files[first:]}
+        )
+        rows += maneuver_rows
+    fig11_files = ["fig11_maneuver2_initial_poses.png", "fig11_initial_poses.md"]
+    excursions = staged.finished("fig11")
+    if excursions is None:
+        say("maneuver2: initial poses near and far (Fig. 11)")
+        fig11, excursions = _initial_poses_figure(MANEUVERS[1], h, quick)
+        save(fig11, fig11_files[0])
+        lines = _excursion_table(excursions)
+        write_text(staged.path(fig11_files[1]), "\n".join(lines) + "\n")
+        staged.record("fig11", fig11_files, excursions)
+    files.append(fig11_files[0])
     fig11_md = _excursion_table(excursions)
-    (out / "fig11_initial_poses.md").write_text("\n".join(fig11_md) + "\n")
     checks = _check_bounds(rows, mode)
     table = {
         "rows": rows,
@@ -264,10 +298,10 @@ def reproduce(
         "bounds": checks,
         "fig11_initial_poses": excursions,
     }
-    (out / "table1.json").write_text(json.dumps(table, indent=2) + "\n")
-    _write_csv(out / "table1.csv", rows, metadata)
+    write_text(staged.path("table1.json"), json.dumps(table, indent=2) + "\n")
+    _write_csv(staged.path("table1.csv"), rows, metadata)
     md = _markdown_table(rows)
-    (out / "table1.md").write_text("\n".join(md) + "\n")
+    write_text(staged.path("table1.md"), "\n".join(md) + "\n")
     summary = [
         "# tsfmpc reproduction",
         "",
@@ -300,7 +334,8 @@ def reproduce(
         "",
     ]
     summary += [f"![{f}]({f})" for f in files]
-    (out / "summary.md").write_text("\n".join(summary) + "\n")
+    write_text(staged.path("summary.md"), "\n".join(summary) + "\n")
+    staged.commit(expected_files())
     return table
 
 
@@ -360,7 +395,7 @@ def _write_csv(
         "mode": metadata["mode"],
         "version": metadata["version"],
     }
-    with path.open("w", newline="") as f:
+    with atomic_file(path, "w") as f:
         writer = csv.DictWriter(f, fieldnames=fields + list(extra))
         writer.writeheader()
         for r in rows:

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import enum
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from dataclasses import fields as dataclass_fields
 from pathlib import Path
@@ -13,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from .._atomic import atomic_file
 from .._typing import BoolArray, FloatArray
 from ..protocols import ReferenceSample
 
@@ -145,16 +144,8 @@ class SimulationResult:
             "metadata": self.metadata,
         }
         arrays = {name: getattr(self, name) for name in self._ARRAYS}
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, info=np.array(json.dumps(info)), **arrays)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_file(path) as f:
+            np.savez(f, info=np.array(json.dumps(info)), **arrays)
         return path
 
     @classmethod

@@ -16,6 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._atomic import save_figure, write_text
+from .._outputs import write_manifest
 from ..montecarlo import StudyTable, monte_carlo
 from ..references import ReferenceTrajectory, circle, figure_eight, line
 from ..simulation import ActuatorLimits
@@ -238,6 +240,11 @@ def write_report(
 ) -> None:
     """Write a study's table, figure and Markdown summary into `out`.
 
+    Each file is written atomically; ``name.manifest.json`` (the four files
+    with their SHA-256, the table's metadata, the version) is removed first
+    and written last, so the study's outputs are complete exactly when it is
+    there and its hashes match (:func:`tsfmpc._outputs.read_manifest`).
+
     Parameters
     ----------
     out : Path
@@ -254,7 +261,11 @@ def write_report(
     """
     import matplotlib.pyplot as plt
 
+    manifest = out / f"{name}.manifest.json"
+    manifest.unlink(missing_ok=True)
     table.to_csv(out / f"{name}.csv")
-    figure.savefig(out / f"{name}.png", dpi=110)
+    save_figure(figure, out / f"{name}.png", dpi=110)
     plt.close(figure)
-    (out / f"{name}.md").write_text("\n".join(markdown) + "\n")
+    write_text(out / f"{name}.md", "\n".join(markdown) + "\n")
+    files = [f"{name}.{suffix}" for suffix in ("csv", "json", "png", "md")]
+    write_manifest(manifest, files, table.metadata)

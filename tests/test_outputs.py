@@ -1,0 +1,195 @@
+"""Nothing lost: atomic saves, output folders complete or recognisably not."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from tsfmpc import SimulationResult, TaylorMPC, circle, simulate
+from tsfmpc._outputs import MANIFEST, StagedFolder, read_manifest
+from tsfmpc.montecarlo import StudyTable
+
+
+def big_result(n_robots=2000):
+    ref = circle()
+    q0 = ref(0.0).q + np.zeros((n_robots, 3))
+    return simulate(TaylorMPC(h=0.5), ref, q0, t_final=2.0, dt=0.01)
+
+
+def kill_while_running(code, marker_path, timeout=60.0):
+    """Start `code` in a fresh interpreter; SIGKILL it once `marker_path` appears."""
+    proc = subprocess.Popen([sys.executable, "-c", textwrap.dedent(code)])
+    deadline = time.monotonic() + timeout
+    while not marker_path.exists():
+        assert proc.poll() is None, "the writer ended before it was killed"
+        assert time.monotonic() < deadline, "the writer never started writing"
+        time.sleep(0.001)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+
+
+def test_a_save_killed_midway_leaves_the_good_file_intact(tmp_path):
+    good = big_result(10)
+    target = good.save(tmp_path / "run.npz")
+    # the writer signals once it is inside np.savez (the temporary file is open)
+    code = f"""
+        import pathlib, numpy as np
+        import tsfmpc.simulation.result as result
+        from tsfmpc import SimulationResult, TaylorMPC, circle, simulate
+        savez = np.savez
+        def slow_savez(f, **arrays):
+            pathlib.Path({str(tmp_path / "writing")!r}).touch()
+            savez(f, **arrays)
+            import time; time.sleep(60)
+        result.np.savez = slow_savez
+        ref = circle()
+        res = simulate(TaylorMPC(h=0.5), ref, ref(0.0).q + np.zeros((4000, 3)),
+                       t_final=2.0, dt=0.01)
+        res.save({str(target)!r})
+    """
+    kill_while_running(code, tmp_path / "writing")
+    back = SimulationResult.load(target)
+    np.testing.assert_array_equal(back.q, good.q)
+    assert back.metadata == good.metadata
+
+
+def test_to_csv_killed_midway_leaves_the_good_table_intact(tmp_path):
+    good = StudyTable({"robot": np.arange(3), "x": np.array([0.1, 0.2, 0.3])}, {"n": 3})
+    target = good.to_csv(tmp_path / "t.csv")
+    code = f"""
+        import pathlib, numpy as np
+        import tsfmpc._atomic as atomic
+        from tsfmpc.montecarlo import StudyTable
+        replace = atomic.os.replace
+        def stalled(src, dst):
+            pathlib.Path({str(tmp_path / "writing")!r}).touch()
+            import time; time.sleep(60)
+        atomic.os.replace = stalled
+        n = 200_000
+        StudyTable({{"robot": np.arange(n), "x": np.ones(n)}}, {{"n": n}}).to_csv(
+            {str(target)!r})
+    """
+    kill_while_running(code, tmp_path / "writing")
+    back = StudyTable.from_csv(target)
+    np.testing.assert_array_equal(back["x"], good["x"])
+    assert back.metadata == {"n": 3}
+
+
+def test_a_table_and_metadata_from_different_writes_are_refused(tmp_path):
+    a = StudyTable({"x": np.array([1.0, 2.0])}, {"run": "a"})
+    b = StudyTable({"x": np.array([3.0, 4.0])}, {"run": "b"})
+    path = a.to_csv(tmp_path / "t.csv")
+    meta_a = (tmp_path / "t.json").read_text()
+    b.to_csv(path)
+    (tmp_path / "t.json").write_text(meta_a)  # as if killed between the two files
+    with pytest.raises(ValueError, match="does not match its metadata"):
+        StudyTable.from_csv(path)
+
+
+def test_table_paths_and_metadata_are_checked_before_writing(tmp_path):
+    table = StudyTable({"x": np.array([1.0])}, {"ok": 1})
+    with pytest.raises(ValueError, match=r"must end in \.csv"):
+        table.to_csv(tmp_path / "t.json")
+    table.to_csv(tmp_path / "t.CSV")  # any case
+    bad = StudyTable({"x": np.array([2.0])}, {"not json": object()})
+    with pytest.raises(ValueError, match="JSON-serializable"):
+        bad.to_csv(tmp_path / "t.CSV")
+    assert StudyTable.from_csv(tmp_path / "t.CSV").metadata == {"ok": 1}
+
+
+def test_a_result_saved_into_a_folder_name_is_refused(tmp_path):
+    res = big_result(2)
+    (tmp_path / "d.npz").mkdir()
+    with pytest.raises(IsADirectoryError, match="must be a file"):
+        res.save(tmp_path / "d.npz")
+    assert res.save(tmp_path / "r.NPZ").name == "r.NPZ"
+
+
+def test_staged_folder_refuses_a_folder_it_did_not_write(tmp_path):
+    (tmp_path / "mine.txt").write_text("a user's file")
+    with pytest.raises(FileExistsError, match="not empty"):
+        StagedFolder(tmp_path, {"a": 1}, overwrite=False)
+    assert (tmp_path / "mine.txt").read_text() == "a user's file"
+
+
+def test_staged_folder_resumes_and_commits(tmp_path):
+    out = tmp_path / "out"
+    first = StagedFolder(out, {"a": 1}, overwrite=False)
+    first.path("one.txt").write_text("1")
+    first.record("one", ["one.txt"], {"value": 1})
+    del first  # interrupted: nothing in `out`
+    assert not out.exists()
+    again = StagedFolder(out, {"a": 1}, overwrite=False)
+    assert again.finished("one") == {"value": 1}
+    again.path("two.txt").write_text("2")
+    again.commit(["one.txt", "two.txt"])
+    manifest = read_manifest(out / MANIFEST)
+    assert manifest["configuration"] == {"a": 1}
+    assert set(manifest["files"]) == {"one.txt", "two.txt"}
+    assert not (tmp_path / ".out.partial").exists()
+    # another configuration does not resume, and must ask to replace
+    with pytest.raises(FileExistsError, match=r"a: 1 -> 2"):
+        StagedFolder(out, {"a": 2}, overwrite=False)
+    other = StagedFolder(out, {"a": 2}, overwrite=True)
+    assert other.finished("one") is None
+
+
+def test_a_corrupted_file_makes_the_manifest_incomplete(tmp_path):
+    out = tmp_path / "out"
+    staged = StagedFolder(out, {"a": 1}, overwrite=False)
+    staged.path("one.txt").write_text("1")
+    staged.commit(["one.txt"])
+    assert read_manifest(out / MANIFEST) is not None
+    (out / "one.txt").write_text("changed")
+    assert read_manifest(out / MANIFEST) is None
+
+
+def run_cli(*args):
+    return subprocess.Popen(
+        [sys.executable, "-m", "tsfmpc", "reproduce", "--quick", *map(str, args)],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+    )
+
+
+@pytest.mark.slow
+def test_sigint_during_reproduce_keeps_the_old_folder_and_the_rerun_finishes(tmp_path):
+    out = tmp_path / "results"
+    first = run_cli("--out", out)
+    first.communicate(timeout=300)
+    assert first.returncode == 0
+    before = read_manifest(out / MANIFEST)
+    assert before is not None
+    files = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    proc = run_cli("--out", out, "--h", "0.2", "--overwrite")
+    for line in proc.stderr:  # wait until maneuver 1 is done and saved
+        if line.startswith("[tsfmpc] maneuver2"):
+            proc.send_signal(signal.SIGINT)
+            break
+    proc.communicate(timeout=120)
+    assert proc.returncode != 0
+    # the old folder is intact, byte for byte, and still the complete one
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == files
+    assert read_manifest(out / MANIFEST) == before
+    staging = tmp_path / ".results.partial"
+    assert not (staging / MANIFEST).exists()  # nothing new passes as complete
+    journal = json.loads((staging / ".journal.json").read_text())
+    assert list(journal["steps"]) == ["maneuver1"]
+
+    rerun = run_cli("--out", out, "--h", "0.2", "--overwrite")
+    _, err = rerun.communicate(timeout=300)
+    assert rerun.returncode == 0, err
+    assert "maneuver1: done before, kept" in err
+    after = read_manifest(out / MANIFEST)
+    assert after["configuration"]["h"] == 0.2
+    assert not staging.exists()
+    assert os.listdir(tmp_path) == ["results"]
