@@ -193,3 +193,49 @@ def test_sigint_during_reproduce_keeps_the_old_folder_and_the_rerun_finishes(tmp
     assert after["configuration"]["h"] == 0.2
     assert not staging.exists()
     assert os.listdir(tmp_path) == ["results"]
+
+
+def tampered(tmp_path, res, **changes):
+    """Save `res` with some of its stored entries replaced."""
+    path = res.save(tmp_path / "good.npz")
+    with np.load(path) as data:
+        stored = {k: data[k] for k in data.files}
+    info = json.loads(str(stored["info"]))
+    for key, value in changes.items():
+        if key in info:
+            info[key] = value
+        else:
+            stored[key] = value
+    stored["info"] = np.array(json.dumps(info))
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, **stored)
+    return bad
+
+
+@pytest.mark.parametrize(
+    ("changes", "match"),
+    [
+        ({"format": "tsfmpc.SimulationResult/99"}, "newer tsfmpc"),
+        ({"format": "something else/1"}, "unknown file format"),
+        ({"success": "no"}, "success"),
+        ({"status": "FINE"}, "malformed"),
+        ({"metadata": [1, 2]}, "metadata"),
+        ({"u": np.zeros((3, 2))}, r"`u` must have shape"),
+        ({"q_ref": np.zeros((5, 3), dtype=np.float32)}, "float64"),
+    ],
+)
+def test_load_checks_what_it_reads(tmp_path, changes, match):
+    res = simulate(TaylorMPC(h=0.5), circle(), circle()(0.0).q, t_final=1.0, dt=0.1)
+    with pytest.raises(ValueError, match=match):
+        SimulationResult.load(tampered(tmp_path, res, **changes))
+
+
+def test_load_names_a_file_of_another_kind(tmp_path):
+    text = tmp_path / "notes.npz"
+    text.write_text("not an archive")
+    with pytest.raises(ValueError, match="is not a saved SimulationResult"):
+        SimulationResult.load(text)
+    other = tmp_path / "other.npz"
+    np.savez(other, x=np.zeros(3))
+    with pytest.raises(ValueError, match="is not a saved SimulationResult"):
+        SimulationResult.load(other)

@@ -150,7 +150,7 @@ class SimulationResult:
 
     @classmethod
     def load(cls, path: str | Path) -> SimulationResult:
-        """Load a result written by :meth:`save`.
+        """Load a result written by :meth:`save`, checking what it reads.
 
         Parameters
         ----------
@@ -161,30 +161,55 @@ class SimulationResult:
         -------
         SimulationResult
             Equal, array for array, to the saved one.
+
+        Raises
+        ------
+        ValueError
+            If the file is not a saved result (another kind of file, a newer
+            format, arrays whose shapes or types do not fit together, or
+            malformed metadata); the message says which.
         """
-        with np.load(Path(path), allow_pickle=False) as data:
-            info = json.loads(str(data["info"]))
-            arrays = {name: data[name] for name in cls._ARRAYS}
-        fmt = info.get("format", "tsfmpc.SimulationResult/1")
-        if fmt not in ("tsfmpc.SimulationResult/1", cls.FORMAT):
-            raise ValueError(f"{path}: unknown result format {fmt!r}")
-        success = info["success"]
-        if isinstance(success, list):
-            success = np.array(success, dtype=bool)
-            status: Any = status_array([Status(s) for s in info["status"]])
-        else:
-            status = Status(info["status"])
-        failures = tuple(
-            Failure(int(f["robot"]), float(f["t"]), str(f["reason"]))
-            for f in info.get("failures", ())
-        )
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                info = json.loads(str(data["info"]))
+                arrays = {name: data[name] for name in cls._ARRAYS}
+        except (OSError, ValueError, KeyError) as exc:
+            raise ValueError(
+                f"{path} is not a saved SimulationResult (.npz written by "
+                f"SimulationResult.save): {exc}"
+            ) from None
+        if not isinstance(info, dict):
+            raise ValueError(f"{path}: its `info` record is not a JSON object")
+        fmt = str(info.get("format", "tsfmpc.SimulationResult/1"))
+        kind, _, major = fmt.partition("/")
+        if kind != "tsfmpc.SimulationResult" or not major.isdigit():
+            raise ValueError(f"{path}: unknown file format {fmt!r}")
+        if int(major) > int(cls.FORMAT.rsplit("/", 1)[1]):
+            raise ValueError(
+                f"{path} was written by a newer tsfmpc (format {fmt}); this version "
+                f"reads up to {cls.FORMAT}: upgrade tsfmpc"
+            )
+        _check_record(path, arrays)
+        batch = arrays["q"].ndim == 3
+        try:
+            success, status = _outcome(info, len(arrays["q"][0]) if batch else None)
+            failures = tuple(
+                Failure(int(f["robot"]), float(f["t"]), str(f["reason"]))
+                for f in info.get("failures", ())
+            )
+            message, metadata = info["message"], info["metadata"]
+            if not isinstance(message, str) or not isinstance(metadata, dict):
+                raise TypeError("`message` must be a str and `metadata` a dict")
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{path}: malformed result record: {exc}") from None
         return cls(
             **arrays,
             success=success,
             status=status,
-            message=info["message"],
+            message=message,
             failures=failures,
-            metadata=info["metadata"],
+            metadata=metadata,
         )
 
     @property
@@ -212,6 +237,52 @@ class SimulationError(RuntimeError):
     def __init__(self, message: str, result: SimulationResult) -> None:
         super().__init__(message)
         self.result = result
+
+
+def _check_record(path: Path, arrays: dict[str, Any]) -> None:
+    """Raise unless the arrays are float64 with shapes that fit one run."""
+    for name, arr in arrays.items():
+        if arr.dtype != np.float64:
+            raise ValueError(f"{path}: `{name}` must be float64, got {arr.dtype}")
+    t, q = arrays["t"], arrays["q"]
+    n = len(t)
+    if t.ndim != 1 or n < 1 or q.ndim not in (2, 3) or q.shape[-1] != 3:
+        raise ValueError(f"{path}: `t` {t.shape} and `q` {q.shape} are not a record")
+    batch = q.shape[1:-1]
+    expected = {
+        "q": (n, *batch, 3),
+        "q_ref": (n, 3),
+        "v_ref": (n,),
+        "omega_ref": (n,),
+        "e": (n, *batch, 3),
+        "u": (n - 1, *batch, 2),
+        "q_measured": (n - 1, *batch, 3),
+    }
+    for name, shape in expected.items():
+        if arrays[name].shape != shape:
+            raise ValueError(
+                f"{path}: `{name}` must have shape {shape} for {n} records, "
+                f"got {arrays[name].shape}"
+            )
+
+
+def _outcome(info: dict[str, Any], n_robots: int | None) -> tuple[Any, Any]:
+    """Return the per-robot (batch) or single success and status of a record."""
+    success = info["success"]
+    if n_robots is None:
+        if not isinstance(success, bool):
+            raise TypeError(f"`success` must be a bool, got {success!r}")
+        return success, Status(info["status"])
+    if not (
+        isinstance(success, list)
+        and len(success) == n_robots
+        and all(isinstance(v, bool) for v in success)
+    ):
+        raise TypeError(f"`success` must be {n_robots} bools, got {success!r}")
+    status = info["status"]
+    if not isinstance(status, list) or len(status) != n_robots:
+        raise TypeError(f"`status` must list {n_robots} values, got {status!r}")
+    return np.array(success), status_array([Status(v) for v in status])
 
 
 def status_array(values: list[Status]) -> Any:
