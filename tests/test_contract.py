@@ -349,3 +349,59 @@ def test_at_50_hz_the_compensator_keeps_its_benefit_under_mismatch(
             )  # fmt: skip
             out.append(float(summarize(res, t_start=t_steady).rmse_position))
         assert out[0] >= 3.0 * out[1], (gains, out)
+
+
+def test_statuses_compare_per_robot_and_select_keeps_the_survivors():
+    ref, q0, bad, plant = fleet(n=30, n_bad=3)
+    res = simulate(
+        TaylorMPC(h=0.5), ref, q0, plant=plant, ignore_errors=True, **SETTINGS
+    )
+    np.testing.assert_array_equal(res.status == Status.DIVERGED, ~res.success)
+    with pytest.raises(ValueError, match="select"):
+        summarize(res)
+    survivors = res.select(res.success)
+    assert survivors.all_succeeded
+    assert survivors.q.shape[1] == 27
+    assert np.isfinite(float(summarize(survivors).rmse_position.max()))
+    stopped = res.select(bad)
+    assert [f.robot for f in stopped.failures] == [0, 1, 2]
+
+
+def test_each_stopped_robot_gets_its_own_error_and_the_last_step_counts():
+    ref = circle(radius=2.0, speed=1.0)
+    q0 = np.repeat(ref(0.0).q[None], 3, axis=0)
+    plant = PlantMismatch(k_v=np.array([1.0, -30.0, -60.0]))
+    res = simulate(
+        TaylorMPC(h=0.5), ref, q0, plant=plant, ignore_errors=True, **SETTINGS
+    )
+    reasons = {f.robot: f.reason for f in res.failures}
+    assert reasons[1] != reasons[2]  # not the group's worst for both
+    # a robot that leaves the bound only in the last step is stopped at t_final
+    late = simulate(
+        TaylorMPC(h=0.5), ref, ref(0.0).q, t_final=1.0, dt=0.1,
+        plant=PlantMismatch(k_v=-3.0), divergence_bound=2.5, ignore_errors=True,
+    )  # fmt: skip
+    if not late.all_succeeded:
+        assert late.t[-1] == pytest.approx(late.failures[0].t)
+
+
+def test_passes_without_a_period_is_refused():
+    with pytest.raises(ValueError, match="`passes` = 2 needs a `period`"):
+        TaylorMPC(h=0.1, passes=2)
+
+
+def test_a_half_declared_controller_is_still_read():
+    """Declaring only the capabilities (no bound) is honoured."""
+
+    class OnlyPeriod:
+        def __call__(self, t, q, ref):
+            return Kanayama()(t, q, ref)
+
+        def capabilities(self):
+            return Capabilities(period=0.05)
+
+    with pytest.raises(ValueError, match="declared period"):
+        simulate(OnlyPeriod(), circle(), [0.0, 0.0, 0.0], t_final=1.0, dt=0.01,
+                 control_period=0.02)  # fmt: skip
+    res = simulate(OnlyPeriod(), circle(), circle()(0.0).q, t_final=1.0, dt=0.01)
+    assert res.metadata["control_period"] == 0.05

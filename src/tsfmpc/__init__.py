@@ -39,6 +39,7 @@ from .protocols import (
     Capabilities,
     Controller,
     DeclaresCapabilities,
+    DeclaresStabilityBound,
     Reference,
     ReferenceSample,
 )
@@ -71,6 +72,7 @@ __all__ = [
     "Capabilities",
     "Controller",
     "DeclaresCapabilities",
+    "DeclaresStabilityBound",
     "Failure",
     "FuzzyCompensator",
     "Kanayama",

@@ -2,4 +2,4 @@
 
 from ._deprecated import moved
 
-moved(__name__, "tsfmpc.controllers.tsfmpc", globals())
+moved(__name__, "tsfmpc.controllers.tsfmpc", globals(), ("LABELS",))

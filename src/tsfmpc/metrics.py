@@ -175,9 +175,16 @@ def summarize(result: SimulationResult, *, t_start: float = 0.0) -> Metrics:
     Raises
     ------
     ValueError
-        If the window holds no sample.
+        If the window holds no sample, or the result has stopped robots
+        (their rows are NaN: summarize ``result.select(result.success)``).
     """
     t0 = check_finite_float(t_start, "t_start")
+    if not result.all_succeeded:
+        raise ValueError(
+            f"`result` has robots that were stopped ({result.failed_robots[:10]}): "
+            "their record ends at the stop; summarize "
+            "result.select(result.success) for the others"
+        )
     window = result.t >= t0 - 1e-12
     if not window.any():
         raise ValueError(

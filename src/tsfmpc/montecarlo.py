@@ -2,7 +2,7 @@
 
 :func:`monte_carlo` runs one controller on one reference from many initial
 errors: the robots are split into chunks, each chunk is one batched
-:func:`~tsfmpc.simulate.simulate` call (not a Python loop over robots), and the
+:func:`~tsfmpc.simulate` call (not a Python loop over robots), and the
 chunks run in process or through any :class:`concurrent.futures.Executor` the
 caller passes (a process pool, a ``dask.distributed`` client's executor, Ray's).
 Every chunk draws its noise from its own child of one ``SeedSequence``, so the
@@ -347,7 +347,7 @@ def monte_carlo(
     initial_errors : array_like, shape (N, 3)
         Robot-frame errors ``(e_x, e_y, e_theta)`` at ``t = 0``.
     t_final, dt, control_period, measurement_noise, plant, limits
-        As for :func:`~tsfmpc.simulate.simulate`.
+        As for :func:`~tsfmpc.simulate`.
     seed : int, optional
         Seeds the noise: chunk ``i`` uses child ``i`` of ``SeedSequence(seed)``.
     chunk_size : int, optional

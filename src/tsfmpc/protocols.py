@@ -8,7 +8,8 @@ input ``u = (v, omega)`` (``(2,)`` or ``(N, 2)``), held until the next call.
 Any function of that shape is a controller.
 
 Beyond the call, a controller may **declare** what the loop around it must
-know, by implementing :class:`DeclaresCapabilities`:
+know, by implementing either or both of two methods (the protocols
+:class:`DeclaresCapabilities` and :class:`DeclaresStabilityBound`):
 
 ``capabilities()`` -> :class:`Capabilities`
     its sample period (a controller designed for a period refuses to run at
@@ -43,6 +44,7 @@ __all__ = [
     "Capabilities",
     "Controller",
     "DeclaresCapabilities",
+    "DeclaresStabilityBound",
     "Reference",
     "ReferenceSample",
     "capabilities_of",
@@ -175,15 +177,16 @@ class Capabilities:
 
 @runtime_checkable
 class DeclaresCapabilities(Protocol):
-    """A controller that declares its period, lead and stability bound."""
-
-    def __call__(self, t: float, q: FloatArray, ref: ReferenceSample, /) -> FloatArray:
-        """Return the input ``u = (v, omega)`` for pose `q` and reference `ref`."""
-        ...
+    """A controller that declares its period, reference lead and lateral behaviour."""
 
     def capabilities(self) -> Capabilities:
         """Return what the loop around this controller must know."""
         ...
+
+
+@runtime_checkable
+class DeclaresStabilityBound(Protocol):
+    """A controller that knows its largest stable control period on a reference."""
 
     def largest_stable_period(self, reference: ReferenceSample) -> float | None:
         """Return the largest stable control period (s) on `reference`, or None."""
@@ -234,7 +237,7 @@ def stable_period_of(controller: object, reference: ReferenceSample) -> float | 
         The bound in s (``inf``: any period), or None when the controller
         knows none.
     """
-    if not isinstance(controller, DeclaresCapabilities):
+    if not isinstance(controller, DeclaresStabilityBound):
         return None
     bound = controller.largest_stable_period(reference)
     if bound is None:

@@ -35,6 +35,7 @@ from .protocols import ReferenceSample
 __all__ = [
     "ReferenceSample",
     "ReferenceTrajectory",
+    "SpinReference",
     "circle",
     "figure_eight",
     "from_curve",

@@ -2,4 +2,4 @@
 
 from ._deprecated import moved
 
-moved(__name__, "tsfmpc.references", globals())
+moved(__name__, "tsfmpc.references", globals(), ("MIN_SPEED",))

@@ -63,7 +63,13 @@ class KernelController:
     def __post_init__(self) -> None:
         if self.period is not None:
             object.__setattr__(self, "period", check_positive(self.period, "period"))
-        object.__setattr__(self, "passes", check_positive_int(self.passes, "passes"))
+        passes = check_positive_int(self.passes, "passes")
+        if passes != 1 and self.period is None:
+            raise ValueError(
+                f"`passes` = {passes} needs a `period` (the mid-sample prediction "
+                "it repeats runs only with one), got period=None"
+            )
+        object.__setattr__(self, "passes", passes)
 
     def __repr__(self) -> str:
         """Show the law's own parameters first, then the sampling options."""

@@ -57,8 +57,9 @@ class Kanayama(KernelController):
     ``e_x`` at the rate 10/s of the paper's law at ``h = 0.1`` s. The 1990
     paper's ``(10, 64, 16)`` suit slow robots: on maneuver 2 (6 m/s, 20 m away)
     they ask for 1e4 rad/s and the 1 kHz sampled loop fails. With ``v_r = 0``
-    only ``e_x`` is controlled. No sampled stability bound is derived
-    (:meth:`largest_stable_period` returns None).
+    only ``e_x`` is controlled. No sampled stability bound is derived in
+    closed form: :meth:`largest_stable_period` is the frozen-time
+    linearization of :class:`~tsfmpc.controllers.base.KernelController`.
 
     Examples
     --------
@@ -188,6 +189,12 @@ class LQRTracker(KernelController):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        for name in ("q_weights", "r_weights"):
+            if np.ndim(getattr(self, name)) != 1:
+                raise TypeError(
+                    f"`{name}` must be a sequence of positive numbers, "
+                    f"got {getattr(self, name)!r}"
+                )
         q = tuple(check_positive(v, "q_weights") for v in self.q_weights)
         r = tuple(check_positive(v, "r_weights") for v in self.r_weights)
         if len(q) != 3 or len(r) != 2:

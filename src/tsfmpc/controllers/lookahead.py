@@ -58,8 +58,10 @@ class LookaheadTaylorMPC(KernelController):
 
     Notes
     -----
-    No sampled stability bound is derived for this law
-    (:meth:`largest_stable_period` returns None).
+    No sampled stability bound is derived in closed form for this law:
+    :meth:`largest_stable_period` is the frozen-time linearization of
+    :class:`~tsfmpc.controllers.base.KernelController` (the heading follows at
+    ``v_r / b``, which bounds the period on fast references).
 
     Examples
     --------

@@ -42,7 +42,7 @@ from ..fuzzy import Mamdani, MembershipFunction, Rule, Variable
 from ..models import tracking_error
 from ..protocols import Capabilities, ReferenceSample
 from .base import Input, KernelController, Pose
-from .taylor import TaylorMPC, tsmpc_outputs
+from .taylor import TaylorMPC
 
 __all__ = ["TSFMPC", "FuzzyCompensator", "output_rule_base"]
 
@@ -143,7 +143,7 @@ class FuzzyCompensator:
     lateral_scale: float = 0.25
     lateral_gain: float = 0.5
     system: Mamdani = field(init=False, repr=False, compare=False)
-    #: ``sup f(x) / x`` of the rule base's map, on a grid of 4,001 points.
+    #: ``sup f(x) / x`` of the rule base's map (a grid of 4,001 points, +1e-6).
     f_slope: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -171,7 +171,8 @@ class FuzzyCompensator:
         # sup f(x) / x on a grid of (0, 1] (f = 0 in the dead zone, constant past 1)
         x = np.linspace(0.0, 1.0, 4001)[1:]
         x = x[x > self.deadzone]
-        slope = float(np.max(system.evaluate(x[:, None]).value[:, 0] / x))
+        # + 1e-6 relative: the grid's sup is ~3e-7 below the true one
+        slope = float(np.max(system.evaluate(x[:, None]).value[:, 0] / x)) * 1.000001
         object.__setattr__(self, "f_slope", slope)
 
     @property
@@ -442,12 +443,8 @@ class TSFMPC(KernelController):
             the applied compensator.
         """
         e = tracking_error(q, ref.q)
-        y = tsmpc_outputs(
-            e,
-            ref.omega,
-            sign_at_zero=self.sign_at_zero,
-            omega_deadband=self.omega_deadband,
-        )
+        s = self.law.sign(np.asarray(ref.omega, dtype=float))  # as the law does
+        y = np.stack(np.broadcast_arrays(e[..., 0] - s * e[..., 1], e[..., 2]), -1)
         if self.applied_compensator is None:
             zeros = np.zeros_like(y)
             return (

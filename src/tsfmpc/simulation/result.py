@@ -24,6 +24,10 @@ class Status(str, enum.Enum):
     SUCCESS = "SUCCESS"
     DIVERGED = "DIVERGED"
 
+    def __str__(self) -> str:
+        """Return the value, so that numpy compares arrays of statuses elementwise."""
+        return self.value
+
 
 @dataclass(frozen=True)
 class Failure:
@@ -102,12 +106,55 @@ class SimulationResult:
     @property
     def all_succeeded(self) -> bool:
         """True when every robot ran to the end."""
-        return not self.failures
+        return bool(np.all(self.success))
 
     @property
     def failed_robots(self) -> list[int]:
         """Indices of the robots that were stopped."""
         return [f.robot for f in self.failures]
+
+    def select(self, robots: Any) -> SimulationResult:
+        """Return the record of some robots of a batch (e.g. ``result.success``).
+
+        Parameters
+        ----------
+        robots : array_like of int or bool
+            Indices, or a mask of shape ``(N,)``.
+
+        Returns
+        -------
+        SimulationResult
+            The same run restricted to those robots, their failures renumbered.
+
+        Examples
+        --------
+        The metrics of the robots that ran to the end:
+        ``summarize(result.select(result.success))``.
+        """
+        if np.ndim(self.success) != 1:
+            raise ValueError("`select` needs a batch result (q of shape (n, N, 3))")
+        index = np.arange(np.size(self.success))[np.asarray(robots)]
+        index = np.atleast_1d(index)
+        renumber = {int(old): new for new, old in enumerate(index.tolist())}
+        return SimulationResult(
+            t=self.t,
+            q=self.q[:, index],
+            q_ref=self.q_ref,
+            v_ref=self.v_ref,
+            omega_ref=self.omega_ref,
+            e=self.e[:, index],
+            u=self.u[:, index],
+            q_measured=self.q_measured[:, index],
+            success=np.asarray(self.success)[index],
+            status=self.status[index],
+            message=self.message,
+            failures=tuple(
+                Failure(renumber[f.robot], f.t, f.reason)
+                for f in self.failures
+                if f.robot in renumber
+            ),
+            metadata=self.metadata,
+        )
 
     def save(self, path: str | Path) -> Path:
         """Save the arrays and the JSON metadata to an ``.npz`` file, atomically.

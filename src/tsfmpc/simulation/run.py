@@ -254,10 +254,13 @@ def _message(failures: tuple[Failure, ...], settings: Settings, n_steps: int) ->
         return failures[0].reason
     shown = "; ".join(f"robot {f.robot}: {f.reason}" for f in failures[:10])
     more = f"; and {len(failures) - 10} more" if len(failures) > 10 else ""
-    return (
-        f"{len(failures)} of {len(settings.q0)} robots stopped "
-        f"(the others completed {n_steps} steps): {shown}{more}"
+    n = len(settings.q0)
+    rest = (
+        f"(the others completed {n_steps} steps)"
+        if len(failures) < n
+        else "(all of them)"
     )
+    return f"{len(failures)} of {n} robots stopped {rest}: {shown}{more}"
 
 
 def _reference_ahead(
@@ -335,12 +338,25 @@ class _Loop:
         self.alive = np.ones(n, dtype=bool)
         self.stopped_at = np.full(n, settings.n_steps)
 
-    def _stop(self, robots: Any, k: int, what: str) -> None:
+    def _stop(self, robots: Any, k: int, what: Any) -> None:
+        """Stop `robots` at step `k`; `what` is a reason, or one per robot."""
         t = float(self.ref.t[k])
         for i in np.flatnonzero(robots).tolist():
-            self.failures.append(Failure(int(i), t, _diverged(t, what)))
+            reason = what if isinstance(what, str) else what[i]
+            self.failures.append(Failure(int(i), t, _diverged(t, reason)))
             self.stopped_at[i] = k
         self.alive[robots] = False
+
+    def _stop_far(self, worst: Any, k: int) -> Any:
+        """Stop the running robots whose position error `worst` (N,) is too large."""
+        bad = ~(worst <= self.s.bound) & self.alive  # also catches NaN
+        if bad.any():
+            reasons = {
+                int(i): _position(float(worst[i]), self.s.bound)
+                for i in np.flatnonzero(bad)
+            }
+            self._stop(bad, k, reasons)
+        return bad
 
     def run(self) -> int:
         """Run the steps; return the number done (up to the last robot's stop)."""
@@ -378,9 +394,8 @@ class _Loop:
                         return k
                 else:
                     worst_a = np.maximum(np.abs(x - x_r), np.abs(y - y_r))
-                    bad = ~(worst_a <= bound) & self.alive  # also catches NaN
+                    bad = self._stop_far(worst_a, k)
                     if bad.any():
-                        self._stop(bad, k, _position(float(worst_a[bad].max()), bound))
                         if not self.alive.any():
                             return k
                         # park the stopped robots (finite) where the reference is
@@ -444,19 +459,14 @@ class _Loop:
                     row[:] = (x, y, th)
                 else:
                     row[:, 0], row[:, 1], row[:, 2] = x, y, th
+        # the state at t_final is checked like any sample's; its row is kept
         x_r, y_r = ref_q[-1, 0], ref_q[-1, 1]
         if single:
             last = max(abs(x - x_r), abs(y - y_r))
             if not last <= bound:
-                self._stop(True, s.n_steps - 1, _position(last, bound))
-                return s.n_steps - 1
-            return s.n_steps
-        worst_a = np.maximum(np.abs(x - x_r), np.abs(y - y_r))
-        bad = ~(worst_a <= bound) & self.alive
-        if bad.any():
-            self._stop(bad, s.n_steps, _position(float(worst_a[bad].max()), bound))
-            if not self.alive.any():
-                return s.n_steps - 1
+                self._stop(True, s.n_steps, _position(last, bound))
+        else:
+            self._stop_far(np.maximum(np.abs(x - x_r), np.abs(y - y_r)), s.n_steps)
         return s.n_steps
 
 

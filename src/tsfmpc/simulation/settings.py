@@ -89,7 +89,11 @@ def make_settings(
     n_steps = _steps(t_final, dt, "t_final")
     capabilities = capabilities_of(controller)
     period = _control_period(control_period, capabilities.period, dt)
-    hold = _steps(period, dt, "control_period")
+    hold = _steps(
+        period,
+        dt,
+        "control_period" if control_period is not None else "the controller's period",
+    )
     if hold > n_steps:
         raise ValueError(
             f"`control_period` must be <= t_final = {t_final:g} s, got {period:g}"
@@ -128,8 +132,9 @@ def _steps(duration: float, dt: float, name: str) -> int:
     ratio = duration / dt
     n = round(ratio)
     if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
+        label = name if name.startswith("the ") else f"`{name}`"
         raise ValueError(
-            f"`{name}` must be a positive multiple of `dt` = {dt}, got {duration} "
+            f"{label} must be a positive multiple of `dt` = {dt}, got {duration} "
             f"({ratio:.6g} steps)"
         )
     return int(n)
@@ -142,9 +147,9 @@ def _control_period(requested: Any, declared: float | None, dt: float) -> float:
     period = check_positive(requested, "control_period")
     if declared is not None and abs(period - declared) > 1e-9 * declared:
         raise ValueError(
-            f"`control_period` = {period:g} s differs from the controller's "
-            f"period {declared:g} s: build the controller with period={period:g} "
-            "or pass control_period=None"
+            f"`control_period` = {period!r} s differs from the controller's "
+            f"declared period {declared!r} s: pass control_period=None to run it "
+            "at its own, or use a controller built for this period"
         )
     return period
 
