@@ -8,6 +8,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from tsfmpc import (
+    TSFMPC,
     PlantMismatch,
     SimulationResult,
     Status,
@@ -324,3 +325,50 @@ def test_reference_is_not_evaluated_beyond_t_final():
 
     simulate(TaylorMPC(h=0.1), guarded, [0, 0, 1.1], t_final=2.0, dt=1e-2)
     assert max(calls) == pytest.approx(2.0)
+
+
+def test_a_run_that_would_not_fit_is_refused_before_any_work():
+    ref = figure_eight()
+    q0 = np.zeros((10**6, 3))
+    with pytest.raises(MemoryError, match=r"about 298 GiB .*`record_every` to \d+"):
+        simulate(TaylorMPC(h=0.1), ref, q0, t_final=2.0, dt=1e-3)
+    with pytest.raises(MemoryError, match="above the memory limit"):
+        simulate(TaylorMPC(h=0.1), ref, q0[:10], t_final=2.0, dt=1e-3, memory_limit=1e6)
+    with pytest.raises(ValueError, match="memory_limit"):
+        simulate(TaylorMPC(h=0.1), ref, q0[:1], t_final=1.0, dt=0.1, memory_limit=-1)
+
+
+@pytest.mark.slow
+def test_memory_follows_what_is_kept_not_the_number_of_steps():
+    """2e5 steps of one robot keeping one record: peak set by one block.
+
+    The reference is evaluated in blocks; before, the whole grid was built
+    (measured 105 MB for 2e5 steps).
+    """
+    import tracemalloc
+
+    tracemalloc.start()
+    res = simulate(
+        TaylorMPC(h=0.1), figure_eight(), [0.0, 2.0, np.pi / 4],
+        t_final=200.0, dt=1e-3, record_every=200_000,
+    )  # fmt: skip
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert res.q.shape == (2, 3)
+    # one reference block (65,536 steps, true and seen, with the curve's
+    # temporaries) is ~21 MB by the estimate; measured peak ~12 MB
+    assert peak < 40e6, peak
+
+
+def test_the_record_is_the_same_whatever_the_reference_block(monkeypatch):
+    """Blocks of 7 steps give the run of one block, bit for bit."""
+    import tsfmpc.simulation.run as run
+
+    # a controller with a lead: the seen reference comes in blocks too
+    args = (TSFMPC(h=0.1, period=0.02), figure_eight(), [0.0, 2.0, np.pi / 4])
+    kw = {"t_final": 2.01, "dt": 0.01, "record_every": 3}
+    one = simulate(*args, **kw)
+    monkeypatch.setattr(run, "REFERENCE_BLOCK", 7)
+    many = simulate(*args, **kw)
+    for name in SimulationResult._ARRAYS:
+        np.testing.assert_array_equal(getattr(many, name), getattr(one, name))

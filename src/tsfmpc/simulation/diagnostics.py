@@ -67,11 +67,11 @@ def warn_saturation(fraction: float) -> None:
         )
 
 
-def warn_sign_chatter(ref: ReferenceSample, deadband: float, t_final: float) -> None:
-    """Warn when sgn(omega_ref) flips often: v then jumps by 2 e_y / h each time."""
-    s = np.sign(ref.omega) * (np.abs(ref.omega) > deadband)
-    nonzero = s[s != 0]
-    flips = int(np.count_nonzero(nonzero[1:] != nonzero[:-1]))
+def warn_sign_chatter(flips: int, t_final: float) -> None:
+    """Warn when sgn(omega_ref) flips often: v then jumps by 2 e_y / h each time.
+
+    `flips` counts the sign changes over every step, outside the deadband.
+    """
     if flips > CHATTER_RATE * t_final:
         warnings.warn(
             f"sgn(omega_ref) changes sign {flips / t_final:.3g} times per second: "

@@ -60,6 +60,7 @@ def simulate(
     record_every: int = 1,
     divergence_bound: float = 1e3,
     ignore_errors: bool = False,
+    memory_limit: float | None = None,
 ) -> SimulationResult:
     """Simulate a unicycle tracking `reference` under `controller`.
 
@@ -115,6 +116,11 @@ def simulate(
         Return the record with the failed robots flagged instead of raising.
         Either way a diverged robot is stopped where that is detected (its
         rows are NaN after it) and the others of the batch run to the end.
+    memory_limit : float, optional
+        Bytes the run may take (default: half of this machine's memory). The
+        memory follows what is kept (records of every robot every
+        `record_every` steps; the reference is evaluated in blocks); a run
+        whose estimate exceeds the limit is refused before any work.
 
     Returns
     -------
@@ -125,6 +131,9 @@ def simulate(
     ------
     ValueError
         For invalid arguments (each named in the message).
+    MemoryError
+        Before any work, when the record would exceed `memory_limit`; the
+        message gives the estimate and a `record_every` that fits.
     SimulationError
         A ``RuntimeError``: some robot's state or input became non-finite, or
         its error exceeded `divergence_bound` (unless `ignore_errors`). The
@@ -155,19 +164,18 @@ def simulate(
         rng=rng,
         record_every=record_every,
         divergence_bound=divergence_bound,
+        memory_limit=memory_limit,
     )
     n_steps, every = settings.n_steps, settings.every
-    t_grid: FloatArray = np.arange(n_steps + 1, dtype=np.float64) * settings.dt
-    ref = reference(t_grid)
-    if not isinstance(ref, ReferenceSample) or ref.q.shape != (n_steps + 1, 3):
-        raise ValueError(
-            "`reference(t)` must return a ReferenceSample with q of shape "
-            f"{(n_steps + 1, 3)} for t of shape {t_grid.shape}"
-        )
     caps = settings.capabilities
-    ref_seen = _reference_ahead(reference, ref, t_grid, caps.reference_lead)
-    warn_beyond_stable_period(stable_period_of(controller, ref), settings.period, ref)
-    loop = _Loop(controller, settings, ref, ref_seen)
+    blocks = _ReferenceBlocks(reference, settings.dt, n_steps, caps.reference_lead)
+    # the stability check reads the reference over the run: all of it when it
+    # fits one block (the usual case), else a survey of one block's size
+    survey = blocks.survey()
+    warn_beyond_stable_period(
+        stable_period_of(controller, survey), settings.period, survey
+    )
+    loop = _Loop(controller, settings, blocks, caps.omega_deadband)
     n_done = loop.run()
     failures = tuple(sorted(loop.failures, key=lambda f: f.robot))
 
@@ -177,8 +185,8 @@ def simulate(
         loop.u[: rows.stop - 1],
         loop.q_measured[: rows.stop - 1],
     )
-    q_ref = ref.q[::every][rows]
-    t_rec = t_grid[::every][rows]
+    q_ref = loop.q_ref[rows]
+    t_rec = np.arange(rows.stop, dtype=np.float64) * (every * settings.dt)
     if settings.batch and failures:
         for f in failures:  # a stopped robot has no record after its stop
             stop = loop.stopped_at[f.robot]
@@ -227,8 +235,8 @@ def simulate(
         t=t_rec,
         q=q_rec,
         q_ref=q_ref,
-        v_ref=ref.v[::every][rows],
-        omega_ref=ref.omega[::every][rows],
+        v_ref=loop.v_ref[rows],
+        omega_ref=loop.omega_ref[rows],
         e=e,
         u=u_rec,
         q_measured=seen_rec,
@@ -243,7 +251,7 @@ def simulate(
     warn_saturation(saturated)
     if not caps.controls_lateral_on_straights:
         warn_straight_segments(result, caps.omega_deadband)
-        warn_sign_chatter(ref, caps.omega_deadband, settings.t_final)
+        warn_sign_chatter(loop.sign_flips, settings.t_final)
     return result
 
 
@@ -263,20 +271,58 @@ def _message(failures: tuple[Failure, ...], settings: Settings, n_steps: int) ->
     return f"{len(failures)} of {n} robots stopped {rest}: {shown}{more}"
 
 
-def _reference_ahead(
-    reference: Reference, ref: ReferenceSample, t_grid: FloatArray, lead: float
-) -> ReferenceSample:
-    """Return the reference samples the controller sees, at ``t + lead``.
+#: Reference samples evaluated at once: the memory a run takes follows what it
+#: keeps (``record_every``), not its number of steps.
+REFERENCE_BLOCK = 1 << 16
 
-    A reference with a ``t_max`` is held at its end.
+
+class _ReferenceBlocks:
+    """The reference on the step grid ``k dt``, evaluated block by block.
+
+    Each block holds the true reference at ``t_k`` and the one the controller
+    sees at ``t_k + lead`` (held at the reference's ``t_max``, if it has one).
     """
-    if lead == 0.0:
-        return ref
-    t_seen = t_grid + lead
-    t_max = getattr(reference, "t_max", None)
-    if t_max is not None:
-        t_seen = np.minimum(t_seen, float(t_max))
-    return reference(t_seen)
+
+    def __init__(self, reference: Reference, dt: float, n_steps: int, lead: float):
+        self.reference, self.dt, self.n_steps, self.lead = (
+            reference,
+            dt,
+            n_steps,
+            lead,
+        )
+        self.t_max = getattr(reference, "t_max", None)
+        self._first: tuple[ReferenceSample, ReferenceSample] | None = None
+
+    def _evaluate(self, t: FloatArray) -> ReferenceSample:
+        sample = self.reference(t)
+        if not isinstance(sample, ReferenceSample) or sample.q.shape != (len(t), 3):
+            raise ValueError(
+                "`reference(t)` must return a ReferenceSample with q of shape "
+                f"{(len(t), 3)} for t of shape {t.shape}"
+            )
+        return sample
+
+    def block(self, start: int) -> tuple[ReferenceSample, ReferenceSample]:
+        """Return the true and the seen reference at steps ``start`` to ``+ B``."""
+        if start == 0 and self._first is not None:
+            return self._first
+        stop = min(start + REFERENCE_BLOCK, self.n_steps + 1)
+        t = np.arange(start, stop, dtype=np.float64) * self.dt
+        true = self._evaluate(t)
+        if self.lead == 0.0:
+            return true, true
+        t_seen = t + self.lead
+        if self.t_max is not None:
+            t_seen = np.minimum(t_seen, float(self.t_max))
+        return true, self._evaluate(t_seen)
+
+    def survey(self) -> ReferenceSample:
+        """Return the reference over the run: every step if they fit one block."""
+        if self.n_steps + 1 <= REFERENCE_BLOCK:
+            self._first = self.block(0)  # the loop's first block: evaluated once
+            return self._first[0]
+        t_final = self.n_steps * self.dt
+        return self._evaluate(np.linspace(0.0, t_final, REFERENCE_BLOCK))
 
 
 class _NoiseStream:
@@ -317,14 +363,14 @@ class _Loop:
         self,
         controller: Controller,
         settings: Settings,
-        ref: ReferenceSample,
-        ref_seen: ReferenceSample,
+        blocks: _ReferenceBlocks,
+        deadband: float,
     ) -> None:
-        self.controller, self.s, self.ref, self.ref_seen = (
+        self.controller, self.s, self.blocks, self.deadband = (
             controller,
             settings,
-            ref,
-            ref_seen,
+            blocks,
+            deadband,
         )
         self.saturated = self.commands = 0  # robot-samples limited / commanded
         batch = settings.q0.shape[:-1]
@@ -333,14 +379,36 @@ class _Loop:
         self.u = np.empty((n_rec, *batch, 2))
         self.q_measured = np.empty((n_rec, *batch, 3))
         self.q[0] = settings.q0
+        self.q_ref = np.empty((n_rec + 1, 3))
+        self.v_ref = np.empty(n_rec + 1)
+        self.omega_ref = np.empty(n_rec + 1)
         self.failures: list[Failure] = []
         n = len(settings.q0) if settings.batch else 1
         self.alive = np.ones(n, dtype=bool)
         self.stopped_at = np.full(n, settings.n_steps)
+        self.sign_flips = 0  # of sgn(omega_ref) outside the deadband, all steps
+        self._last_sign = 0.0
+
+    def _take(self, true: ReferenceSample, start: int) -> None:
+        """Keep the recorded rows of a reference block and count its sign flips."""
+        every = self.s.every
+        first = -(-start // every) * every  # the first recorded step in the block
+        rows = slice(first // every, None)
+        picked = slice(first - start, None, every)
+        n = len(true.v[picked])
+        self.q_ref[rows][:n] = true.q[picked]
+        self.v_ref[rows][:n] = true.v[picked]
+        self.omega_ref[rows][:n] = true.omega[picked]
+        sign = np.sign(true.omega) * (np.abs(true.omega) > self.deadband)
+        nonzero = sign[sign != 0]
+        if nonzero.size:
+            self.sign_flips += int(np.count_nonzero(nonzero[1:] != nonzero[:-1]))
+            self.sign_flips += int(self._last_sign not in (0.0, nonzero[0]))
+            self._last_sign = float(nonzero[-1])
 
     def _stop(self, robots: Any, k: int, what: Any) -> None:
         """Stop `robots` at step `k`; `what` is a reason, or one per robot."""
-        t = float(self.ref.t[k])
+        t = float(k * self.s.dt)
         for i in np.flatnonzero(robots).tolist():
             reason = what if isinstance(what, str) else what[i]
             self.failures.append(Failure(int(i), t, _diverged(t, reason)))
@@ -368,8 +436,7 @@ class _Loop:
         else:
             x, y, th = (s.q0[:, i].copy() for i in range(3))
         cos_th, sin_th = ops.cos(th), ops.sin(th)
-        ref_q, t_ref = self.ref.q, self.ref.t
-        seen = self.ref_seen
+        block_stop = 0
         sigma = np.broadcast_to(s.sigma, (3,))
         noise = _NoiseStream(s.rng, sigma, s.q0.shape) if s.rng else None
         dt, every, hold, bound = s.dt, s.every, s.hold, s.bound
@@ -385,8 +452,14 @@ class _Loop:
         limited_before: FloatArray | None = None
         all_alive = True
         for k in range(s.n_steps):
+            if k == block_stop:  # the next block of the reference
+                true, seen = self.blocks.block(k)
+                self._take(true, k)
+                block_start, block_stop = k, k + len(true.v)
+                ref_q = true.q
             if k % hold == 0:
-                x_r, y_r = ref_q[k, 0], ref_q[k, 1]
+                i = k - block_start
+                x_r, y_r = ref_q[i, 0], ref_q[i, 1]
                 if single:
                     worst = max(abs(x - x_r), abs(y - y_r))
                     if not worst <= bound:  # also catches NaN
@@ -399,7 +472,7 @@ class _Loop:
                         if not self.alive.any():
                             return k
                         # park the stopped robots (finite) where the reference is
-                        x[bad], y[bad], th[bad] = x_r, y_r, ref_q[k, 2]
+                        x[bad], y[bad], th[bad] = x_r, y_r, ref_q[i, 2]
                         cos_th, sin_th = np.cos(th), np.sin(th)
                         all_alive = False
                 q_seen = np.array((x, y, th)) if single else np.stack((x, y, th), -1)
@@ -410,10 +483,10 @@ class _Loop:
                     history.append(q_seen)
                     q_seen = history[0]
                 sample = ReferenceSample.trusted(
-                    seen.t[k], seen.q[k], seen.v[k], seen.omega[k]
+                    seen.t[i], seen.q[i], seen.v[i], seen.omega[i]
                 )
                 u = np.asarray(
-                    self.controller(float(t_ref[k]), q_seen, sample), dtype=np.float64
+                    self.controller(float(true.t[i]), q_seen, sample), dtype=np.float64
                 )
                 if u.shape != shape_u:
                     raise ValueError(
@@ -460,7 +533,11 @@ class _Loop:
                 else:
                     row[:, 0], row[:, 1], row[:, 2] = x, y, th
         # the state at t_final is checked like any sample's; its row is kept
-        x_r, y_r = ref_q[-1, 0], ref_q[-1, 1]
+        if s.n_steps == block_stop:  # t_final starts a block of its own
+            true, _ = self.blocks.block(s.n_steps)
+            self._take(true, s.n_steps)
+            block_start, ref_q = s.n_steps, true.q
+        x_r, y_r = ref_q[s.n_steps - block_start, 0], ref_q[s.n_steps - block_start, 1]
         if single:
             last = max(abs(x - x_r), abs(y - y_r))
             if not last <= bound:

@@ -8,6 +8,8 @@ it returns.
 
 from __future__ import annotations
 
+import math
+import os
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -26,7 +28,26 @@ from ..protocols import Capabilities, capabilities_of
 from .limits import ActuatorLimits
 from .plant import PlantMismatch
 
-__all__ = ["Settings", "make_settings"]
+__all__ = ["Settings", "estimate_memory", "make_settings", "memory_budget"]
+
+#: Bytes per kept (record row, robot): q, e, u, the measured pose and the error's
+#: temporaries when the record is built.
+BYTES_PER_ROBOT_ROW = 8 * 20
+#: Bytes of one block of the reference (true and seen) and its temporaries.
+BYTES_REFERENCE = 8 * 40 * (1 << 16)
+
+
+def estimate_memory(n_rows: int, n_robots: int) -> int:
+    """Return the bytes a run keeping `n_rows` records of `n_robots` needs."""
+    return BYTES_PER_ROBOT_ROW * n_rows * n_robots + 8 * 5 * n_rows + BYTES_REFERENCE
+
+
+def memory_budget() -> int:
+    """Half of this machine's physical memory (8 GiB where it cannot be read)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2
+    except (AttributeError, ValueError, OSError):
+        return 8 << 30
 
 
 @dataclass(frozen=True)
@@ -70,6 +91,7 @@ def make_settings(
     rng: np.random.Generator | int | None,
     record_every: int,
     divergence_bound: float,
+    memory_limit: float | None = None,
 ) -> Settings:
     """Validate the arguments of :func:`~tsfmpc.simulate`; see there."""
     if not callable(controller):
@@ -103,6 +125,7 @@ def make_settings(
         raise ValueError(
             f"`record_every` must divide the number of steps {n_steps}, got {every}"
         )
+    _check_memory(n_steps, every, len(q0) if q0.ndim == 2 else 1, memory_limit)
     sigma = _noise(measurement_noise)
     noisy = bool(np.any(sigma > 0))
     if noisy and rng is None:
@@ -138,6 +161,34 @@ def _steps(duration: float, dt: float, name: str) -> int:
             f"({ratio:.6g} steps)"
         )
     return int(n)
+
+
+def _check_memory(
+    n_steps: int, every: int, n_robots: int, memory_limit: float | None
+) -> None:
+    """Refuse, before any work, a run whose record would not fit the budget."""
+    budget = memory_budget() if memory_limit is None else memory_limit
+    if memory_limit is not None:
+        budget = check_positive(memory_limit, "memory_limit")
+    need = estimate_memory(n_steps // every + 1, n_robots)
+    if need <= budget:
+        return
+    rows = (budget - BYTES_REFERENCE) // (BYTES_PER_ROBOT_ROW * n_robots + 40)
+    hint = ""
+    if rows >= 2:
+        wanted = math.ceil(n_steps / (rows - 1))
+        divisor = next(
+            (d for d in range(wanted, n_steps + 1) if n_steps % d == 0), n_steps
+        )
+        fits = estimate_memory(n_steps // divisor + 1, n_robots)
+        hint = f"raise `record_every` to {divisor} (about {fits / 2**30:.3g} GiB), "
+    origin = "half this machine's memory" if memory_limit is None else "given"
+    raise MemoryError(
+        f"simulate would keep about {need / 2**30:.3g} GiB ({n_steps // every + 1} "
+        f"records of {n_robots} robots at record_every={every}), above the memory "
+        f"limit {budget / 2**30:.3g} GiB ({origin}): {hint}simulate fewer robots "
+        "per call (monte_carlo's chunk_size), or pass a larger `memory_limit`"
+    )
 
 
 def _control_period(requested: Any, declared: float | None, dt: float) -> float:
