@@ -372,3 +372,17 @@ def test_the_record_is_the_same_whatever_the_reference_block(monkeypatch):
     many = simulate(*args, **kw)
     for name in SimulationResult._ARRAYS:
         np.testing.assert_array_equal(getattr(many, name), getattr(one, name))
+
+
+def test_a_robot_of_a_noisy_batch_equals_its_single_run_with_its_seed():
+    ref = circle()
+    q0 = ref(0.0).q + np.array([[0.1, 0.0, 0.0], [0.0, 0.2, 0.1], [0.0, 0.0, -0.2]])
+    seeds = [np.random.SeedSequence(5, spawn_key=(r,)) for r in range(3)]
+    kw = {"t_final": 2.0, "dt": 0.01, "measurement_noise": 1e-3}
+    batch = simulate(TaylorMPC(h=0.5), ref, q0, rng=seeds, **kw)
+    for r in range(3):
+        single = simulate(TaylorMPC(h=0.5), ref, q0[r], rng=seeds[r], **kw)
+        np.testing.assert_array_equal(batch.q_measured[:, r], single.q_measured)
+        np.testing.assert_allclose(batch.q[:, r], single.q, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="one seed per robot"):
+        simulate(TaylorMPC(h=0.5), ref, q0, rng=seeds[:2], **kw)

@@ -1,6 +1,6 @@
 """Monte Carlo studies: deterministic, chunk- and executor-independent, tidy."""
 
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -35,14 +35,28 @@ def test_poses_from_errors_inverts_the_tracking_error(rng):
     )
 
 
-def test_table_does_not_depend_on_chunking(rng):
-    e0 = random_initial_errors(23, rng, (0.5, 0.5, 1.0))
-    kwargs = {"t_final": 4.0, "dt": 1e-2, "seed": 3}
-    a = monte_carlo(TaylorMPC(h=0.1), circle(), e0, chunk_size=1000, **kwargs)
-    b = monte_carlo(TaylorMPC(h=0.1), circle(), e0, chunk_size=5, **kwargs)
-    for name in a.columns:
-        np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-12)
-    assert len(a) == 23
+@pytest.mark.parametrize(
+    "ctrl", [TaylorMPC(h=0.1), TSFMPC(h=0.1)], ids=["taylor", "tsfmpc"]
+)
+def test_a_noisy_table_does_not_depend_on_chunking_or_executor(rng, ctrl):
+    """Each robot draws its own noise stream: bit-identical tables."""
+    e0 = random_initial_errors(64, rng, (0.5, 0.5, 1.0))
+    kwargs = {"t_final": 3.0, "dt": 1e-2, "seed": 3, "measurement_noise": 1e-3}
+    tables = [
+        monte_carlo(ctrl, circle(), e0, chunk_size=size, **kwargs)
+        for size in (1, 7, 64, 1000)
+    ]
+    with ThreadPoolExecutor(2) as threads:
+        tables.append(monte_carlo(ctrl, circle(), e0, executor=threads, **kwargs))
+    with ProcessPoolExecutor(2) as pool:
+        tables.append(
+            monte_carlo(ctrl, circle(), e0, chunk_size=9, executor=pool, **kwargs)
+        )
+    for other in tables[1:]:
+        for name in tables[0].columns:
+            np.testing.assert_array_equal(other[name], tables[0][name])
+    assert len(tables[0]) == 64
+    assert tables[0]["tail_max_error"].std() > 0  # the robots' noise differs
 
 
 def test_same_seed_same_table_in_process_or_in_a_process_pool(rng):

@@ -5,8 +5,9 @@ errors: the robots are split into chunks, each chunk is one batched
 :func:`~tsfmpc.simulate` call (not a Python loop over robots), and the
 chunks run in process or through any :class:`concurrent.futures.Executor` the
 caller passes (a process pool, a ``dask.distributed`` client's executor, Ray's).
-Every chunk draws its noise from its own child of one ``SeedSequence``, so the
-same seed gives the same table whatever the executor. The result is a
+Every robot draws its noise from its own child of one ``SeedSequence`` (robot
+``r``: child ``r``), so the same seed gives the same table, bit for bit,
+whatever the chunk size and the executor. The result is a
 :class:`StudyTable`: one row per robot, a column per parameter and metric,
 saved as CSV and loaded again.
 """
@@ -349,7 +350,9 @@ def monte_carlo(
     t_final, dt, control_period, measurement_noise, plant, limits
         As for :func:`~tsfmpc.simulate`.
     seed : int, optional
-        Seeds the noise: chunk ``i`` uses child ``i`` of ``SeedSequence(seed)``.
+        Seeds the noise: robot ``r`` draws from child ``r`` of
+        ``SeedSequence(seed)`` (``spawn_key=(r,)``), the nominal robot of
+        every chunk from ``SeedSequence(seed)`` itself.
     chunk_size : int, optional
         Robots per batched simulation.
     executor : concurrent.futures.Executor, optional
@@ -380,7 +383,7 @@ def monte_carlo(
         raise ValueError(f"`initial_errors` must have shape (N, 3), got {e0.shape}")
     size = check_positive_int(chunk_size, "chunk_size")
     starts = range(0, len(e0), size)
-    children = np.random.SeedSequence(int(seed)).spawn(len(starts))
+    root = int(seed)
     sim = {
         "t_final": t_final,
         "dt": dt,
@@ -396,11 +399,15 @@ def monte_carlo(
             reference,
             # first robot on the reference: the nominal one of the chunk
             poses_from_errors(q_start, np.vstack([np.zeros(3), e0[i : i + size]])),
-            child,
+            [np.random.SeedSequence(root)]
+            + [
+                np.random.SeedSequence(root, spawn_key=(r,))
+                for r in range(i, min(i + size, len(e0)))
+            ],
             sim,
             tolerance,
         )
-        for i, child in zip(starts, children, strict=True)
+        for i in starts
     ]
     mapper: Callable[..., Iterable[dict[str, FloatArray]]] = (
         executor.map if executor is not None else map
@@ -435,14 +442,14 @@ def monte_carlo(
 
 def _chunk_job(job: tuple[Any, ...]) -> dict[str, FloatArray]:
     """Metrics of one chunk's robots ``q0[1:]``; ``q0[0]`` is the nominal robot."""
-    controller, reference, q0, child, sim, tolerance = job
+    controller, reference, q0, seeds, sim, tolerance = job
     n_steps = round(sim["t_final"] / sim["dt"])
     every = math.gcd(n_steps, max(1, n_steps // 200))  # about 200 records per run
     res = simulate(
         controller,
         reference,
         q0,
-        rng=np.random.default_rng(child),
+        rng=seeds,  # one stream per robot: the table does not depend on chunking
         record_every=every,
         ignore_errors=True,
         **sim,
@@ -454,7 +461,10 @@ def _chunk_job(job: tuple[Any, ...]) -> dict[str, FloatArray]:
     e = res.e[tail]  # (time, robot, 3); robot 0 is the nominal one
     deviation = np.abs(e[:, 1:] - e[:, :1]).max(axis=0)  # (robot, 3)
     worst = np.abs(e[:, 1:]).max(axis=(0, 2))
-    rmse = np.sqrt(np.mean(e[:, 1:, 0] ** 2 + e[:, 1:, 1] ** 2, axis=0))
+    # each robot's mean over its own contiguous row: the summation order (and so
+    # the last bit) does not depend on how many robots share the chunk
+    squared = np.ascontiguousarray((e[:, 1:, 0] ** 2 + e[:, 1:, 1] ** 2).T)
+    rmse = np.sqrt(squared.mean(axis=1))
     n = len(q0) - 1
     inf = np.full(n, np.inf)
     return {

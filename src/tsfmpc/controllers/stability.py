@@ -203,7 +203,7 @@ def sampled_spectral_radius(
 @functools.lru_cache(maxsize=4096)
 def _frozen_bound(build: Any, v_ref: float, omega_ref: float) -> float:
     """First unstable period on a log grid of 1 ms ... 2 s, then bisected."""
-    grid = np.geomspace(1e-3, 2.0, 56)
+    grid = np.geomspace(1e-3, 2.0, 34)  # steps of 26 %
     for i, ts in enumerate(grid):
         if sampled_spectral_radius(build(float(ts)), float(ts), v_ref, omega_ref) > (
             MARGIN
@@ -211,7 +211,7 @@ def _frozen_bound(build: Any, v_ref: float, omega_ref: float) -> float:
             if i == 0:
                 return 0.0
             lo, hi = float(grid[i - 1]), float(ts)
-            for _ in range(20):
+            for _ in range(14):  # to 1.4e-5 relative
                 mid = math.sqrt(lo * hi)
                 radius = sampled_spectral_radius(build(mid), mid, v_ref, omega_ref)
                 lo, hi = (lo, mid) if radius > MARGIN else (mid, hi)
@@ -225,7 +225,7 @@ def frozen_time_stable_period(build: Any, reference: ReferenceSample) -> float:
     The smallest, over samples of the reference (its fastest and its most
     curved instants and 12 spread in time), of the first period at which
     :func:`sampled_spectral_radius` exceeds 1 (log grid of 1 ms ... 2 s,
-    then bisected to 1e-6 relative). A linearization at frozen ``(v_r,
+    then bisected to 1.4e-5 relative). A linearization at frozen ``(v_r,
     omega_r)``: a guide for references whose feed-forward varies slowly
     against the period, not a proof.
 

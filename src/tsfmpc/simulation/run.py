@@ -56,7 +56,7 @@ def simulate(
     plant: PlantMismatch | None = None,
     measurement_delay: int = 0,
     limits: ActuatorLimits | None = None,
-    rng: np.random.Generator | int | None = None,
+    rng: Any = None,
     record_every: int = 1,
     divergence_bound: float = 1e3,
     ignore_errors: bool = False,
@@ -104,8 +104,11 @@ def simulate(
         Bounds applied to every command before the plant; ``u`` records the
         limited command and ``saturated_fraction`` how often a bound acted
         (a ``UserWarning`` above 25 %). The first command is not rate-limited.
-    rng : numpy.random.Generator or int, optional
-        Source of the noise (a seed or a generator). Required when noise is on.
+    rng : int, SeedSequence, Generator or sequence of seeds, optional
+        Source of the noise: one seed or generator for the run, or (a batch)
+        one seed per robot, so that robot ``i``'s noise is that of a single
+        run with ``rng[i]`` whatever the batch around it. Required when
+        noise is on.
     record_every : int, optional
         Keep every k-th step only, so memory is what is kept (a multiple of the
         control period in steps is advised; ``t_final / dt`` must be divisible).
@@ -326,21 +329,34 @@ class _ReferenceBlocks:
 
 
 class _NoiseStream:
-    """White Gaussian pose noise drawn in blocks (same numbers for any block size)."""
+    """White Gaussian pose noise drawn in blocks (same numbers for any block size).
+
+    From one generator for the whole batch, or one per robot: then robot ``i``
+    draws its own ``(samples, 3)`` sequence, the same as a single run with
+    that robot's seed, whatever the batch around it.
+    """
 
     def __init__(
-        self, rng: np.random.Generator, sigma: FloatArray, shape: tuple[int, ...]
+        self,
+        rng: np.random.Generator | list[np.random.Generator],
+        sigma: FloatArray,
+        shape: tuple[int, ...],
     ) -> None:
         self.rng, self.sigma, self.shape = rng, sigma, shape
-        self.block = max(1, 65536 // max(1, int(np.prod(shape)) // 3))
+        per_robot = 16 if isinstance(rng, list) else 1  # generator calls amortized
+        self.block = max(per_robot, 65536 // max(1, int(np.prod(shape)) // 3))
         self.buffer: FloatArray = np.empty((0, *shape))
         self.index = 0
 
     def next(self) -> FloatArray:
         if self.index == len(self.buffer):
-            self.buffer = (
-                self.rng.standard_normal((self.block, *self.shape)) * self.sigma
-            )
+            if isinstance(self.rng, list):
+                draws = [g.standard_normal((self.block, 3)) for g in self.rng]
+                self.buffer = np.stack(draws, axis=1) * self.sigma
+            else:
+                self.buffer = (
+                    self.rng.standard_normal((self.block, *self.shape)) * self.sigma
+                )
             self.index = 0
         self.index += 1
         row: FloatArray = self.buffer[self.index - 1]
@@ -438,7 +454,7 @@ class _Loop:
         cos_th, sin_th = ops.cos(th), ops.sin(th)
         block_stop = 0
         sigma = np.broadcast_to(s.sigma, (3,))
-        noise = _NoiseStream(s.rng, sigma, s.q0.shape) if s.rng else None
+        noise = _NoiseStream(s.rng, sigma, s.q0.shape) if s.rng is not None else None
         dt, every, hold, bound = s.dt, s.every, s.hold, s.bound
         p = s.plant
         shape_u = (*s.q0.shape[:-1], 2)

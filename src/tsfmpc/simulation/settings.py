@@ -65,7 +65,7 @@ class Settings:
     plant: PlantMismatch
     delay: int
     limits: ActuatorLimits | None
-    rng: np.random.Generator | None
+    rng: np.random.Generator | list[np.random.Generator] | None
     seed: int | None
     bound: float
     capabilities: Capabilities
@@ -88,7 +88,7 @@ def make_settings(
     plant: PlantMismatch | None,
     measurement_delay: int,
     limits: ActuatorLimits | None,
-    rng: np.random.Generator | int | None,
+    rng: Any,
     record_every: int,
     divergence_bound: float,
     memory_limit: float | None = None,
@@ -144,7 +144,7 @@ def make_settings(
         plant=_plant(plant, q0),
         delay=_delay(measurement_delay),
         limits=limits,
-        rng=np.random.default_rng(rng) if noisy else None,
+        rng=_noise_source(rng, q0) if noisy else None,
         seed=int(rng) if isinstance(rng, (int, np.integer)) else None,
         bound=check_positive(divergence_bound, "divergence_bound"),
         capabilities=capabilities,
@@ -213,6 +213,27 @@ def _noise(measurement_noise: npt.ArrayLike) -> FloatArray:
             f"shape (3,), got {sigma.tolist()}"
         )
     return sigma
+
+
+def _noise_source(
+    rng: Any, q0: FloatArray
+) -> np.random.Generator | list[np.random.Generator]:
+    """One generator for the run, or one per robot (a sequence of seeds)."""
+    if isinstance(rng, (list, tuple)):
+        if q0.ndim != 2 or len(rng) != len(q0):
+            n = len(q0) if q0.ndim == 2 else 1
+            raise ValueError(
+                f"`rng` as a sequence must hold one seed per robot ({n}), "
+                f"got {len(rng)}"
+            )
+        return [np.random.default_rng(r) for r in rng]
+    try:
+        return np.random.default_rng(rng)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(
+            "`rng` must be a seed, a SeedSequence, a Generator or one seed per "
+            f"robot, got {rng!r}"
+        ) from exc
 
 
 def _plant(plant: PlantMismatch | None, q0: FloatArray) -> PlantMismatch:
