@@ -93,11 +93,17 @@ def arc(x: Any, y: Any, th: Any, v: Any, w: Any, tau: float, ops: Ops) -> Any:
     )
 
 
+#: The shortest prediction time (s) the laws accept.
+MIN_H = 1e-6
+
+
 def check_law_options(
     h: Any, sign_at_zero: Any, omega_deadband: Any
 ) -> tuple[float, float, float]:
     """Validate the prediction time and the ``sgn(omega_ref)`` options."""
     h = check_positive(h, "h")
+    if h < MIN_H:  # below it, e / h overflows for errors of a physical scale
+        raise ValueError(f"`h` must be at least {MIN_H:g} s, got {h!r}")
     s0 = check_finite_float(sign_at_zero, "sign_at_zero")
     if not -1.0 <= s0 <= 1.0:
         raise ValueError(f"`sign_at_zero` must be in [-1, 1], got {s0}")

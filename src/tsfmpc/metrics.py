@@ -43,6 +43,8 @@ def rmse(e: npt.ArrayLike, *, axis: int = 0) -> FloatArray:
     array(3.)
     """
     e = as_finite_array(e, "e")
+    if e.ndim == 0 or e.shape[axis] == 0:
+        raise ValueError(f"`e` must hold at least one sample along axis {axis}")
     return np.asarray(np.sqrt(np.mean(e**2, axis=axis)))
 
 
@@ -208,6 +210,8 @@ def summarize(result: SimulationResult, *, t_start: float = 0.0) -> Metrics:
 def _time_series(t: npt.ArrayLike, e: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
     t = as_finite_array(t, "t")
     e = as_finite_array(e, "e")
+    if t.ndim == 1 and np.any(np.diff(t) <= 0.0):
+        raise ValueError(f"`t` must be increasing, got {t[:5].tolist()}...")
     if t.ndim != 1 or e.ndim == 0 or e.shape[0] != t.shape[0]:
         raise ValueError(
             f"`e` must have shape (n_t, ...) with n_t = len(t) = {t.shape}, "

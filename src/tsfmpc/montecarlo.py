@@ -64,9 +64,12 @@ def wilson_interval(
     [0.4902, 0.9433]
     """
     n = check_positive_int(trials, "trials")
+    if isinstance(successes, bool) or not isinstance(successes, (int, np.integer)):
+        raise TypeError(f"`successes` must be an int, got {successes!r}")
     k = int(successes)
     if not 0 <= k <= n:
         raise ValueError(f"`successes` must be in [0, {n}], got {successes}")
+    z = check_positive(z, "z")
     p = k / n
     denominator = 1.0 + z * z / n
     center = (p + z * z / (2 * n)) / denominator
@@ -381,7 +384,16 @@ def monte_carlo(
     e0 = as_components(initial_errors, "initial_errors", 3, ("e_x", "e_y", "e_theta"))
     if e0.ndim != 2:
         raise ValueError(f"`initial_errors` must have shape (N, 3), got {e0.shape}")
+    if len(e0) == 0:
+        raise ValueError("`initial_errors` must hold at least one robot, got none")
     size = check_positive_int(chunk_size, "chunk_size")
+    tolerance = check_positive(tolerance, "tolerance")
+    check_positive(t_final, "t_final")
+    check_positive(dt, "dt")
+    reserved = {"robot", "e0_x", "e0_y", "e0_theta", *_METRIC_COLUMNS}
+    clash = sorted(reserved & set(labels or {}))
+    if clash:
+        raise ValueError(f"`labels` must not name the table's own columns, got {clash}")
     starts = range(0, len(e0), size)
     root = int(seed)
     sim = {
@@ -438,6 +450,20 @@ def monte_carlo(
         "labels": labels or {},
     }
     return StudyTable(columns, metadata)
+
+
+_METRIC_COLUMNS = (
+    "converged",
+    "converged_x_theta",
+    "diverged",
+    "tail_max_error",
+    "tail_deviation",
+    "tail_rmse_position",
+    "final_e_x",
+    "final_e_y",
+    "final_e_theta",
+    "saturated_fraction",
+)
 
 
 def _chunk_job(job: tuple[Any, ...]) -> dict[str, FloatArray]:

@@ -135,8 +135,10 @@ class ReferenceTrajectory:
                 f"t = {where}: its heading atan2(y', x') is undefined there"
             )
         theta = np.arctan2(dp[..., 1], dp[..., 0])
-        omega = (dp[..., 0] * ddp[..., 1] - dp[..., 1] * ddp[..., 0]) / speed**2
+        with np.errstate(over="ignore", invalid="ignore"):
+            omega = (dp[..., 0] * ddp[..., 1] - dp[..., 1] * ddp[..., 0]) / speed**2
         q = np.stack((p[..., 0], p[..., 1], theta), -1)
+        _check_sample(self.name, t, q, speed, omega)
         return ReferenceSample.trusted(t, q, speed, omega)
 
     def _curve(self, f: CurveFunction, t: FloatArray, what: str) -> FloatArray:
@@ -515,10 +517,11 @@ class SpinReference:
         t = as_finite_array(t, "t")
         x = np.full(t.shape, self.center[0])
         y = np.full(t.shape, self.center[1])
-        q = np.stack([x, y, self.heading + self.rate * t], -1)
-        return ReferenceSample.trusted(
-            t, q, np.zeros(t.shape), np.full(t.shape, self.rate)
-        )
+        with np.errstate(over="ignore"):
+            q = np.stack([x, y, self.heading + self.rate * t], -1)
+        v, omega = np.zeros(t.shape), np.full(t.shape, self.rate)
+        _check_sample(self.name, t, q, v, omega)
+        return ReferenceSample.trusted(t, q, v, omega)
 
 
 def spin(
@@ -556,6 +559,17 @@ _BUILDERS: dict[str, Callable[..., ReferenceTrajectory]] = {
     "circle": circle,
     "line": line,
 }
+
+
+def _check_sample(name: str, t: Any, q: Any, v: Any, omega: Any) -> None:
+    """Raise when a reference's numbers overflowed (huge parameters or times)."""
+    finite = np.isfinite(q).all(axis=-1) & np.isfinite(v) & np.isfinite(omega)
+    if not finite.all():
+        where = float(np.broadcast_to(t, finite.shape).flat[int(np.argmin(finite))])
+        raise ValueError(
+            f"reference {name!r} is not finite at t = {where}: its parameters or "
+            "the time overflow floating point (use a physical scale)"
+        )
 
 
 def _rebuild(name: str, params: dict[str, Any]) -> ReferenceTrajectory:

@@ -19,6 +19,7 @@ decoupling, so that ``y_i' = -y_i / h - phi_i`` (used by the fuzzy compensator).
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -75,7 +76,8 @@ def tsmpc_input(
     omega_ref : array_like, shape (...)
         Reference turn rate in rad/s.
     h : float
-        Prediction time in s, positive. The outputs decay as ``exp(-t / h)``.
+        Prediction time in s, at least 1e-6 (a microsecond). The outputs
+        decay as ``exp(-t / h)``.
     sign_at_zero : float, optional
         The value used for ``sgn(omega_ref)`` where ``|omega_ref| <=
         omega_deadband``; in [-1, 1]. The default 0 is numpy's ``sign(0)`` and
@@ -123,10 +125,28 @@ def tsmpc_input(
         ex, ey, eth = e.tolist()
         w_ref = float(omega_ref)
         s = SCALAR.sign(w_ref, db, s0, eps)
-        return np.array(taylor_input(ex, ey, eth, float(v_ref), w_ref, s, h, SCALAR))
+        v, w = taylor_input(ex, ey, eth, float(v_ref), w_ref, s, h, SCALAR)
+        if not (math.isfinite(v) and math.isfinite(w)):
+            raise ValueError(_overflow(h))
+        return np.array((v, w))
     s = ARRAY.sign(omega_ref, db, s0, eps)
-    u = taylor_input(*split(e), v_ref, omega_ref, s, h, ARRAY)
-    return np.stack(np.broadcast_arrays(*u), -1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        u = np.stack(
+            np.broadcast_arrays(
+                *taylor_input(*split(e), v_ref, omega_ref, s, h, ARRAY)
+            ),
+            -1,
+        )
+    if not np.isfinite(u).all():
+        raise ValueError(_overflow(h))
+    return u
+
+
+def _overflow(h: float) -> str:
+    return (
+        f"the input overflows for these arguments (h={h!r}, e, v_ref, omega_ref "
+        "up to ~1e308 / h): use errors and speeds of a physical scale"
+    )
 
 
 def tsmpc_outputs(

@@ -224,6 +224,10 @@ class Variable:
 
     def __post_init__(self) -> None:
         lo, hi = (check_finite_float(v, "universe") for v in self.universe)
+        if not math.isfinite(hi - lo):
+            raise ValueError(
+                f"`universe` of {self.name!r} must have a finite width, got {(lo, hi)}"
+            )
         if not lo < hi:
             raise ValueError(
                 f"`universe` of {self.name!r} must have low < high, got {(lo, hi)}"

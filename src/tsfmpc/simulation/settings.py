@@ -104,8 +104,10 @@ def make_settings(
             f"`reference` must be callable as reference(t), got {reference!r}"
         )
     q0 = as_components(q0, "q0", 3, POSE)
-    if q0.ndim > 2:
-        raise ValueError(f"`q0` must have shape (3,) or (N, 3), got {q0.shape}")
+    if q0.ndim > 2 or (q0.ndim == 2 and len(q0) == 0):
+        raise ValueError(
+            f"`q0` must have shape (3,) or (N, 3) with N >= 1, got {q0.shape}"
+        )
     dt = check_positive(dt, "dt")
     t_final = check_positive(t_final, "t_final")
     n_steps = _steps(t_final, dt, "t_final")
