@@ -11,6 +11,14 @@ CTRL = T.TaylorMPC(h=0.1)
 GOOD_Q0 = [0.0, 2.0, 0.7]
 
 
+def MC(**overrides):
+    import tsfmpc.montecarlo
+
+    kwargs = {"t_final": 1.0, "dt": 0.1}
+    kwargs.update(overrides)
+    return tsfmpc.montecarlo.monte_carlo(CTRL, REF, np.zeros((2, 3)), **kwargs)
+
+
 def sim(**overrides):
     kwargs = {"t_final": 1.0, "dt": 0.01}
     kwargs.update(overrides)
@@ -291,6 +299,126 @@ CASES = [
         lambda: T.wheel_speeds_from_unicycle([1, 0], wheel_radius=0, track_width=1),
         ValueError,
         "`wheel_radius`",
+    ),
+    # -- nothing silent (strings, complex, overflow, degenerate counts) --
+    (
+        "q0-strings",
+        lambda: sim(q0=["1", "0", "1.5"]),
+        TypeError,
+        "`q0` must hold real numbers",
+    ),
+    (
+        "q0-complex",
+        lambda: sim(q0=[1 + 2j, 0, 0]),
+        TypeError,
+        "`q0` must hold real numbers",
+    ),
+    (
+        "e-complex-array",
+        lambda: T.tsmpc_input(np.array([1j, 0, 0]), 1.0, 0.0, h=0.1),
+        TypeError,
+        "`e` must hold real",
+    ),
+    (
+        "h-denormal",
+        lambda: T.tsmpc_input([0, 0, 1], 1, 0, h=5e-324),
+        ValueError,
+        "`h` must be at least 1e-06",
+    ),
+    (
+        "tsmpc-overflow",
+        lambda: T.tsmpc_input(np.full((2, 3), 1e303), 1.0, 0.0, h=1e-6),
+        ValueError,
+        "overflows",
+    ),
+    (
+        "figure-eight-overflow",
+        lambda: T.figure_eight(amplitude=1e160)(1.0),
+        ValueError,
+        "not finite at t = 1.0",
+    ),
+    (
+        "spin-overflow",
+        lambda: T.spin(rate=1e308)(2.0),
+        ValueError,
+        "not finite at t = 2.0",
+    ),
+    (
+        "universe-infinite-width",
+        lambda: T.fuzzy.Variable(
+            "x",
+            (-1e308, 1e308),
+            {"a": T.fuzzy.MembershipFunction("triangular", (-1.0, 0.0, 1.0))},
+        ),
+        ValueError,
+        "finite width",
+    ),
+    ("q0-empty-batch", lambda: sim(q0=np.zeros((0, 3))), ValueError, "N >= 1"),
+    ("mc-tolerance-nan", lambda: MC(tolerance=np.nan), ValueError, "`tolerance`"),
+    ("mc-tolerance-zero", lambda: MC(tolerance=0.0), ValueError, "`tolerance`"),
+    ("mc-dt-zero", lambda: MC(dt=0.0), ValueError, "`dt`"),
+    (
+        "mc-labels-clash",
+        lambda: MC(labels={"robot": 5}),
+        ValueError,
+        "must not name the table's own columns",
+    ),
+    (
+        "mc-no-robots",
+        lambda: T.montecarlo.monte_carlo(
+            CTRL, REF, np.zeros((0, 3)), t_final=1.0, dt=0.1
+        ),
+        ValueError,
+        "at least one robot",
+    ),
+    (
+        "wilson-z-nan",
+        lambda: T.montecarlo.wilson_interval(3, 10, z=np.nan),
+        ValueError,
+        "`z`",
+    ),
+    (
+        "wilson-z-negative",
+        lambda: T.montecarlo.wilson_interval(3, 10, z=-2.0),
+        ValueError,
+        "`z`",
+    ),
+    (
+        "wilson-successes-float",
+        lambda: T.montecarlo.wilson_interval(3.5, 10),
+        TypeError,
+        "`successes`",
+    ),
+    (
+        "iae-decreasing-t",
+        lambda: T.iae([1.0, 0.0], [1.0, 1.0]),
+        ValueError,
+        "`t` must be increasing",
+    ),
+    ("rmse-empty", lambda: T.rmse(np.zeros((0, 3))), ValueError, "at least one sample"),
+    (
+        "passes-unbounded",
+        lambda: T.TaylorMPC(h=0.1, period=0.01, passes=10**9),
+        ValueError,
+        "`passes`",
+    ),
+    (
+        "memory-refused",
+        lambda: sim(q0=np.zeros((10**6, 3)), t_final=2.0, dt=1e-3),
+        MemoryError,
+        "record_every",
+    ),
+    (
+        "memory-limit-negative",
+        lambda: sim(memory_limit=-1.0),
+        ValueError,
+        "`memory_limit`",
+    ),
+    (
+        "lqr-weights-scalar",
+        lambda: T.LQRTracker(q_weights=100.0),
+        TypeError,
+        "`q_weights`",
     ),
 ]
 

@@ -35,6 +35,9 @@ Input = tuple[Any, Any]
 
 _SAMPLING = ("period", "passes")
 
+#: An upper bound on the mid-sample passes (each is one more law evaluation).
+MAX_PASSES = 100
+
 
 @dataclass(frozen=True, repr=False)
 class KernelController:
@@ -64,6 +67,8 @@ class KernelController:
         if self.period is not None:
             object.__setattr__(self, "period", check_positive(self.period, "period"))
         passes = check_positive_int(self.passes, "passes")
+        if passes > MAX_PASSES:
+            raise ValueError(f"`passes` must be at most {MAX_PASSES}, got {passes}")
         if passes != 1 and self.period is None:
             raise ValueError(
                 f"`passes` = {passes} needs a `period` (the mid-sample prediction "

@@ -130,7 +130,10 @@ class MidSample:
                 "without one instead of wrapping it"
             )
         object.__setattr__(self, "period", check_positive(self.period, "period"))
-        object.__setattr__(self, "passes", check_positive_int(self.passes, "passes"))
+        passes = check_positive_int(self.passes, "passes")
+        if passes > 100:  # as KernelController's MAX_PASSES
+            raise ValueError(f"`passes` must be at most 100, got {passes}")
+        object.__setattr__(self, "passes", passes)
 
     def capabilities(self) -> Capabilities:
         """Return the wrapped controller's declaration, with this period and lead."""
