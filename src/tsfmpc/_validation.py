@@ -7,9 +7,11 @@ Private helpers elsewhere assume their inputs already passed through here.
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
-from typing import Any
+from collections.abc import Callable
+from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -22,6 +24,7 @@ __all__ = [
     "check_finite_float",
     "check_positive",
     "check_positive_int",
+    "finite_output",
 ]
 
 
@@ -109,6 +112,42 @@ def check_positive_int(value: Any, name: str) -> int:
     if value < 1:
         raise ValueError(f"`{name}` must be a positive integer, got {value}")
     return int(value)
+
+
+P = ParamSpec("P")
+R = TypeVar("R")
+
+
+def finite_output(function: Callable[P, R]) -> Callable[P, R]:
+    """Make a public function refuse to return non-finite numbers.
+
+    The computation runs without numpy's floating-point warnings; if what it
+    returns holds NaN or inf (the inputs overflowed floating point), a
+    ``ValueError`` naming the function says so instead.
+    """
+
+    @functools.wraps(function)
+    def checked(*args: P.args, **kwargs: P.kwargs) -> R:
+        try:
+            with np.errstate(all="ignore"):
+                value = function(*args, **kwargs)
+        except ValueError as exc:
+            if "broadcast" not in str(exc):
+                raise
+            raise ValueError(
+                f"`{function.__name__}`'s array arguments must broadcast against "
+                f"each other: {exc}"
+            ) from None
+        parts = value if isinstance(value, tuple) else (value,)
+        if not all(np.isfinite(np.asarray(p, dtype=float)).all() for p in parts):
+            raise ValueError(
+                f"`{function.__name__}` overflows floating point for these "
+                "arguments (values beyond a physical scale): its result is not "
+                "finite"
+            )
+        return value
+
+    return checked
 
 
 def _check_finite(arr: FloatArray, name: str) -> None:

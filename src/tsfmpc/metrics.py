@@ -8,7 +8,12 @@ import numpy as np
 import numpy.typing as npt
 
 from ._typing import FloatArray
-from ._validation import as_finite_array, check_finite_float, check_positive
+from ._validation import (
+    as_finite_array,
+    check_finite_float,
+    check_positive,
+    finite_output,
+)
 from .simulation import SimulationResult
 
 __all__ = [
@@ -22,6 +27,7 @@ __all__ = [
 ]
 
 
+@finite_output
 def rmse(e: npt.ArrayLike, *, axis: int = 0) -> FloatArray:
     """Return the root-mean-square of `e` along `axis`.
 
@@ -48,6 +54,7 @@ def rmse(e: npt.ArrayLike, *, axis: int = 0) -> FloatArray:
     return np.asarray(np.sqrt(np.mean(e**2, axis=axis)))
 
 
+@finite_output
 def iae(t: npt.ArrayLike, e: npt.ArrayLike) -> FloatArray:
     """Return the integral of ``|e|`` over time (trapezoidal rule).
 
@@ -67,6 +74,7 @@ def iae(t: npt.ArrayLike, e: npt.ArrayLike) -> FloatArray:
     return np.asarray(np.trapezoid(np.abs(e), t, axis=0))
 
 
+@finite_output
 def ise(t: npt.ArrayLike, e: npt.ArrayLike) -> FloatArray:
     """Return the integral of ``e^2`` over time (trapezoidal rule).
 
@@ -86,6 +94,7 @@ def ise(t: npt.ArrayLike, e: npt.ArrayLike) -> FloatArray:
     return np.asarray(np.trapezoid(e**2, t, axis=0))
 
 
+@finite_output
 def control_energy(result: SimulationResult) -> FloatArray:
     """Return ``int (v^2 + omega^2) dt`` of the held input.
 

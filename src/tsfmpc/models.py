@@ -19,7 +19,12 @@ import numpy.typing as npt
 from ._kernels import error_components, split
 from ._ops import ARRAY
 from ._typing import FloatArray
-from ._validation import as_components, as_finite_array, check_positive
+from ._validation import (
+    as_components,
+    as_finite_array,
+    check_positive,
+    finite_output,
+)
 
 __all__ = [
     "error_dynamics",
@@ -35,6 +40,7 @@ ERROR = ("e_x", "e_y", "e_theta")
 WHEELS = ("w_left", "w_right")
 
 
+@finite_output
 def unicycle(t: float, q: npt.ArrayLike, u: npt.ArrayLike) -> FloatArray:
     """Return the time derivative of the pose of a unicycle, Eq. (2).
 
@@ -66,6 +72,7 @@ def unicycle(t: float, q: npt.ArrayLike, u: npt.ArrayLike) -> FloatArray:
     )
 
 
+@finite_output
 def tracking_error(q: npt.ArrayLike, q_ref: npt.ArrayLike) -> FloatArray:
     """Return the tracking error in the robot frame, Eq. (3).
 
@@ -97,6 +104,7 @@ def tracking_error(q: npt.ArrayLike, q_ref: npt.ArrayLike) -> FloatArray:
     return np.stack(np.broadcast_arrays(*e), -1)
 
 
+@finite_output
 def error_dynamics(
     e: npt.ArrayLike,
     u: npt.ArrayLike,
@@ -139,6 +147,7 @@ def error_dynamics(
     return np.stack(np.broadcast_arrays(*de), -1)
 
 
+@finite_output
 def wheel_speeds_from_unicycle(
     u: npt.ArrayLike, *, wheel_radius: float, track_width: float
 ) -> FloatArray:
@@ -168,6 +177,7 @@ def wheel_speeds_from_unicycle(
     return np.stack(((v - omega * half) / r, (v + omega * half) / r), -1)
 
 
+@finite_output
 def unicycle_from_wheel_speeds(
     w: npt.ArrayLike, *, wheel_radius: float, track_width: float
 ) -> FloatArray:

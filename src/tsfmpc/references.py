@@ -119,6 +119,16 @@ class ReferenceTrajectory:
             If `t` is non-finite, beyond `t_max`, or where the speed vanishes.
         """
         t = as_finite_array(t, "t")
+        try:
+            with np.errstate(all="ignore"):  # overflow is caught by _check_sample
+                return self._evaluate(t)
+        except OverflowError:
+            raise ValueError(
+                f"reference {self.name!r} overflows floating point at these times "
+                "(its parameters are beyond a physical scale)"
+            ) from None
+
+    def _evaluate(self, t: FloatArray) -> ReferenceSample:
         if self.t_max is not None and t.size and float(t.max()) > self.t_max:
             raise ValueError(
                 f"`t` must be <= t_max = {self.t_max} for reference "
@@ -135,8 +145,7 @@ class ReferenceTrajectory:
                 f"t = {where}: its heading atan2(y', x') is undefined there"
             )
         theta = np.arctan2(dp[..., 1], dp[..., 0])
-        with np.errstate(over="ignore", invalid="ignore"):
-            omega = (dp[..., 0] * ddp[..., 1] - dp[..., 1] * ddp[..., 0]) / speed**2
+        omega = (dp[..., 0] * ddp[..., 1] - dp[..., 1] * ddp[..., 0]) / speed**2
         q = np.stack((p[..., 0], p[..., 1], theta), -1)
         _check_sample(self.name, t, q, speed, omega)
         return ReferenceSample.trusted(t, q, speed, omega)
@@ -517,7 +526,7 @@ class SpinReference:
         t = as_finite_array(t, "t")
         x = np.full(t.shape, self.center[0])
         y = np.full(t.shape, self.center[1])
-        with np.errstate(over="ignore"):
+        with np.errstate(all="ignore"):  # overflow is caught by _check_sample
             q = np.stack([x, y, self.heading + self.rate * t], -1)
         v, omega = np.zeros(t.shape), np.full(t.shape, self.rate)
         _check_sample(self.name, t, q, v, omega)

@@ -11,6 +11,7 @@ simulator reads (:class:`~tsfmpc.protocols.Capabilities`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, ClassVar
 
@@ -34,6 +35,14 @@ Pose = tuple[Any, Any, Any]
 Input = tuple[Any, Any]
 
 _SAMPLING = ("period", "passes")
+
+
+def _overflow(controller: object) -> str:
+    return (
+        f"{controller!r} gives a non-finite input for this `q` and `ref`: its "
+        "parameters or the pose are beyond a physical scale"
+    )
+
 
 #: An upper bound on the mid-sample passes (each is one more law evaluation).
 MAX_PASSES = 100
@@ -140,10 +149,21 @@ class KernelController:
         if q.ndim == 1 and ref.q.ndim == 1:
             # One robot: plain floats through math are ~10x faster than numpy.
             pose, pose_r = tuple(q.tolist()), tuple(ref.q.tolist())
-            u = self._evaluate(pose, pose_r, float(ref.v), float(ref.omega), SCALAR)
-            return np.array(u)
-        v, w = self._evaluate(split(q), split(ref.q), ref.v, ref.omega, ARRAY)
-        return np.stack(np.broadcast_arrays(v, w), -1)
+            try:
+                v, w = self._evaluate(
+                    pose, pose_r, float(ref.v), float(ref.omega), SCALAR
+                )
+            except (OverflowError, ValueError):  # math's domain/range errors
+                v = w = math.nan
+            if not (math.isfinite(v) and math.isfinite(w)):
+                raise ValueError(_overflow(self))
+            return np.array((v, w))
+        with np.errstate(all="ignore"):
+            v, w = self._evaluate(split(q), split(ref.q), ref.v, ref.omega, ARRAY)
+            u = np.stack(np.broadcast_arrays(v, w), -1)
+        if not np.isfinite(u).all():
+            raise ValueError(_overflow(self))
+        return u
 
     def _evaluate(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:
         if self.period is None:

@@ -24,7 +24,7 @@ import numpy.typing as npt
 from .._kernels import error_components
 from .._ops import SCALAR, Ops
 from .._typing import FloatArray
-from .._validation import check_positive
+from .._validation import as_finite_array, check_finite_float, check_positive
 from .base import Input, KernelController, Pose
 
 __all__ = ["Kanayama", "LQRTracker", "lqr_gain"]
@@ -125,9 +125,16 @@ def lqr_gain(
     ValueError
         If ``v_ref = omega_ref = 0`` (``e_y`` is then not stabilizable).
     """
-    q = np.asarray(q_weights, dtype=float)
-    r = np.asarray(r_weights, dtype=float)
-    return _lqr_gain(float(v_ref), float(omega_ref), q, 1.0 / r)
+    v = check_finite_float(v_ref, "v_ref")
+    w = check_finite_float(omega_ref, "omega_ref")
+    q = as_finite_array(q_weights, "q_weights")
+    r = as_finite_array(r_weights, "r_weights")
+    if q.shape != (3,) or r.shape != (2,) or q.min() <= 0 or r.min() <= 0:
+        raise ValueError(
+            "`q_weights` and `r_weights` must be 3 and 2 positive numbers, "
+            f"got {q.tolist()} and {r.tolist()}"
+        )
+    return _lqr_gain(v, w, q, 1.0 / r)
 
 
 def _lqr_gain(v_r: float, w_r: float, q: FloatArray, r_inv: FloatArray) -> FloatArray:
@@ -140,9 +147,15 @@ def _lqr_gain(v_r: float, w_r: float, q: FloatArray, r_inv: FloatArray) -> Float
     eigenvalues, vectors = np.linalg.eig(hamiltonian)
     stable = vectors[:, eigenvalues.real < 0.0]
     if stable.shape[1] != 3 or np.min(np.abs(eigenvalues.real)) < 1e-9:
+        why = (
+            "`v_ref` and `omega_ref` both zero: e_y cannot be steered"
+            if v_r == 0.0 and w_r == 0.0
+            else "the Riccati solution is ill-conditioned: `v_ref`, `omega_ref` "
+            "or the weights are far from a physical scale"
+        )
         raise ValueError(
             "the linearized error model is not stabilizable at "
-            f"v_ref={v_r}, omega_ref={w_r} (both zero: e_y cannot be steered)"
+            f"v_ref={v_r}, omega_ref={w_r}: {why}"
         )
     p = np.real(np.linalg.solve(stable[:3].T, stable[3:].T)).T  # U2 U1^-1
     p = 0.5 * (p + p.T)

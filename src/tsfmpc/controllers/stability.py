@@ -123,13 +123,14 @@ def max_stable_ratio(
     Parameters
     ----------
     omega_h : float
-        ``|omega_r| h``, >= 0.
+        ``|omega_r| h``, in [0, 1000].
     passes : int, optional
         0: the law at the sample's start (``TaylorMPC()``); ``n >= 1``: the
         mid-sample law with ``n`` passes (``TaylorMPC(period=..., passes=n)``).
     k_v, k_omega : float, optional
-        Actuator gains of the plant (``PlantMismatch``), linearized at zero
-        error: the heading loop alone then needs ``Ts/h < 2 / k_omega``.
+        Actuator gains of the plant (``PlantMismatch``) in [0.001, 1000],
+        linearized at zero error: the heading loop alone then needs
+        ``Ts/h < 2 / k_omega``.
 
     Returns
     -------
@@ -142,13 +143,16 @@ def max_stable_ratio(
     2.0
     """
     w = check_finite_float(omega_h, "omega_h")
-    if w < 0.0:
-        raise ValueError(f"`omega_h` must be >= 0, got {w}")
+    if not 0.0 <= w <= 1e3:
+        raise ValueError(f"`omega_h` must be in [0, 1000], got {w}")
     if isinstance(passes, bool) or not isinstance(passes, (int, np.integer)):
         raise TypeError(f"`passes` must be an int >= 0, got {passes!r}")
     if passes < 0:
         raise ValueError(f"`passes` must be an int >= 0, got {passes}")
     gains = (check_positive(k_v, "k_v"), check_positive(k_omega, "k_omega"))
+    for name, gain in zip(("k_v", "k_omega"), gains, strict=True):
+        if not 1e-3 <= gain <= 1e3:
+            raise ValueError(f"`{name}` must be in [0.001, 1000], got {gain}")
     return _max_ratio(round(w, 9), int(passes), gains)
 
 

@@ -312,10 +312,16 @@ class FuzzyCompensator:
             if return_activations:
                 return np.array(pair), np.array(strengths)
             return np.array(pair)
-        (phi1, phi2), act = self._batch(
-            y[..., 0], y[..., 1], e_y, v_ref, return_activations
-        )
-        phi = np.stack(np.broadcast_arrays(phi1, phi2), -1)
+        with np.errstate(all="ignore"):  # huge errors saturate; checked below
+            (phi1, phi2), act = self._batch(
+                y[..., 0], y[..., 1], e_y, v_ref, return_activations
+            )
+            phi = np.stack(np.broadcast_arrays(phi1, phi2), -1)
+        if not np.isfinite(phi).all():
+            raise ValueError(
+                "the compensation is not finite for these `y`, `e_y`, `v_ref` "
+                "(beyond a physical scale)"
+            )
         return (phi, act) if return_activations else phi
 
 

@@ -30,6 +30,8 @@ from .plant import PlantMismatch
 
 __all__ = ["Settings", "estimate_memory", "make_settings", "memory_budget"]
 
+#: The most steps one run may take (about a day for one robot at 1e5 steps/s).
+MAX_STEPS = 10**10
 #: Bytes per kept (record row, robot): q, e, u, the measured pose and the error's
 #: temporaries when the record is built.
 BYTES_PER_ROBOT_ROW = 8 * 20
@@ -155,6 +157,12 @@ def make_settings(
 
 def _steps(duration: float, dt: float, name: str) -> int:
     ratio = duration / dt
+    if not ratio <= MAX_STEPS:  # also inf
+        label = name if name.startswith("the ") else f"`{name}`"
+        raise ValueError(
+            f"{label} / `dt` = {ratio:.3g} steps is beyond the {MAX_STEPS:.0e} a "
+            "run may take: lengthen `dt` or shorten the duration"
+        )
     n = round(ratio)
     if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
         label = name if name.startswith("the ") else f"`{name}`"
@@ -179,11 +187,14 @@ def _check_memory(
     hint = ""
     if rows >= 2:
         wanted = math.ceil(n_steps / (rows - 1))
-        divisor = next(
-            (d for d in range(wanted, n_steps + 1) if n_steps % d == 0), n_steps
-        )
-        fits = estimate_memory(n_steps // divisor + 1, n_robots)
-        hint = f"raise `record_every` to {divisor} (about {fits / 2**30:.3g} GiB), "
+        # the next divisor of the step count, looked for in a bounded range
+        candidates = range(wanted, min(n_steps, wanted + 10**5) + 1)
+        divisor = next((d for d in candidates if n_steps % d == 0), None)
+        if divisor is None:
+            hint = f"raise `record_every` to a divisor of {n_steps} >= {wanted}, "
+        else:
+            fits = estimate_memory(n_steps // divisor + 1, n_robots)
+            hint = f"raise `record_every` to {divisor} (about {fits / 2**30:.3g} GiB), "
     origin = "half this machine's memory" if memory_limit is None else "given"
     raise MemoryError(
         f"simulate would keep about {need / 2**30:.3g} GiB ({n_steps // every + 1} "

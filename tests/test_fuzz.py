@@ -1,0 +1,308 @@
+"""Fuzz the public API: every call raises a named error or returns finite numbers.
+
+Each target draws hostile arguments (NaN, inf, huge and tiny values, ints, bools,
+strings, complex numbers, None, ragged lists, arrays of wrong shapes) and calls
+one public entry point. An outcome is acceptable when the call
+
+* returns, and every number it returns is finite; or
+* raises ``ValueError``, ``TypeError`` or ``MemoryError`` whose message names
+  what was wrong (a backquoted argument name, or the reference/input it is
+  about).
+
+Anything else is a finding: a silent non-finite output, another exception
+(``IndexError``, ``ZeroDivisionError``, a numpy ``RuntimeWarning`` turned into
+an error), a message that names nothing, or a call over 10 s (a hang).
+
+In the suite each target gets 500 examples (derandomized). As a script it runs
+a longer campaign and prints the counts::
+
+    python tests/test_fuzz.py --examples 20000
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import time
+import warnings
+from collections import Counter
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import tsfmpc as T
+from tsfmpc.montecarlo import wilson_interval
+
+# -- hostile values ----------------------------------------------------------------
+
+SPECIAL = [
+    0.0,
+    -0.0,
+    1.0,
+    -1.0,
+    math.nan,
+    math.inf,
+    -math.inf,
+    1e308,
+    -1e308,
+    1e-308,
+    5e-324,
+    1e160,
+    2.0**53,
+    0.1,
+    3.0,
+]
+scalars = st.one_of(
+    st.sampled_from(SPECIAL),
+    st.floats(allow_nan=True, allow_infinity=True, width=64),
+    st.integers(-(10**6), 10**6),
+    st.booleans(),
+    st.sampled_from(["1", "", "nan", None, 1 + 2j, b"x"]),
+)
+finite_floats = st.floats(-1e3, 1e3, allow_nan=False)
+
+
+def vectors(size: int) -> st.SearchStrategy[Any]:
+    """A pose-like argument: mostly right-sized, sometimes hostile."""
+    return st.one_of(
+        st.lists(finite_floats, min_size=size, max_size=size),
+        st.lists(scalars, min_size=size, max_size=size),
+        st.lists(scalars, min_size=0, max_size=size + 2),
+        st.builds(
+            lambda n, fill: np.full((n, size), fill),
+            st.integers(0, 4),
+            st.sampled_from(SPECIAL),
+        ),
+        st.builds(lambda: np.zeros((size, 1))),
+        st.builds(lambda: [[0.0] * size, [0.0] * (size - 1)]),  # ragged
+        scalars,
+    )
+
+
+# -- the targets ---------------------------------------------------------------------
+
+REF = T.figure_eight()
+
+
+def ref_sample(t: Any) -> Any:
+    return REF(t)
+
+
+TARGETS: dict[str, tuple[Callable[..., Any], dict[str, st.SearchStrategy[Any]]]] = {
+    "wrap_angle": (T.wrap_angle, {"a": st.one_of(scalars, vectors(3))}),
+    "unicycle": (
+        lambda q, u: T.unicycle(0.0, q, u),
+        {"q": vectors(3), "u": vectors(2)},
+    ),
+    "tracking_error": (T.tracking_error, {"q": vectors(3), "q_ref": vectors(3)}),
+    "error_dynamics": (
+        lambda e, u, v_ref, omega_ref: T.error_dynamics(e, u, v_ref, omega_ref),
+        {"e": vectors(3), "u": vectors(2), "v_ref": scalars, "omega_ref": scalars},
+    ),
+    "wheel_speeds": (
+        lambda u, r, l: T.wheel_speeds_from_unicycle(u, wheel_radius=r, track_width=l),
+        {"u": vectors(2), "r": scalars, "l": scalars},
+    ),
+    "tsmpc_input": (
+        lambda e, v_ref, omega_ref, h, db: T.tsmpc_input(
+            e, v_ref, omega_ref, h=h, omega_deadband=db
+        ),
+        {
+            "e": vectors(3),
+            "v_ref": scalars,
+            "omega_ref": scalars,
+            "h": scalars,
+            "db": scalars,
+        },
+    ),
+    "controllers": (
+        lambda kind, h, q, t, period: {
+            "taylor": lambda: T.TaylorMPC(h=h, period=period),
+            "tsfmpc": lambda: T.TSFMPC(h=h, period=period),
+            "lookahead": lambda: T.LookaheadTaylorMPC(h=h, period=period),
+            "kanayama": lambda: T.Kanayama(k_x=h, period=period),
+            "lqr": lambda: T.LQRTracker(min_speed=h, period=period),
+        }[kind]()(0.0, q, ref_sample(t)),
+        {
+            "kind": st.sampled_from(["taylor", "tsfmpc", "lookahead", "kanayama", "lqr"]),
+            "h": scalars,
+            "q": vectors(3),
+            "t": st.one_of(finite_floats, scalars),
+            "period": st.one_of(st.none(), scalars),
+        },
+    ),
+    "references": (
+        lambda kind, p, t: {
+            "figure_eight": lambda: T.figure_eight(amplitude=p),
+            "limacon": lambda: T.limacon(radius=p),
+            "circle": lambda: T.circle(radius=p),
+            "line": lambda: T.line(speed=p),
+            "spin": lambda: T.spin(rate=p),
+        }[kind]()(t),
+        {
+            "kind": st.sampled_from(["figure_eight", "limacon", "circle", "line", "spin"]),
+            "p": scalars,
+            "t": st.one_of(scalars, vectors(4)),
+        },
+    ),
+    "metrics": (
+        lambda kind, t, e: {
+            "rmse": lambda: T.rmse(e),
+            "iae": lambda: T.iae(t, e),
+            "ise": lambda: T.ise(t, e),
+        }[kind](),
+        {
+            "kind": st.sampled_from(["rmse", "iae", "ise"]),
+            "t": vectors(3),
+            "e": vectors(3),
+        },
+    ),
+    "lqr_gain": (T.lqr_gain, {"v_ref": scalars, "omega_ref": scalars}),
+    "max_stable_ratio": (
+        lambda omega_h, k_v, k_omega: T.max_stable_ratio(
+            omega_h, k_v=k_v, k_omega=k_omega
+        ),
+        {"omega_h": scalars, "k_v": scalars, "k_omega": scalars},
+    ),
+    "wilson_interval": (
+        wilson_interval,
+        {"successes": scalars, "trials": scalars, "z": scalars},
+    ),
+    "compensator": (
+        lambda y, e_y, v_ref: T.FuzzyCompensator()(y, e_y, v_ref),
+        {"y": vectors(2), "e_y": scalars, "v_ref": scalars},
+    ),
+    "simulate": (
+        lambda q0, h, t_final, dt, noise, every: T.simulate(
+            T.TaylorMPC(h=h),
+            REF,
+            q0,
+            t_final=t_final,
+            dt=dt,
+            measurement_noise=noise,
+            rng=0,
+            record_every=every,
+            ignore_errors=True,
+        ),
+        {
+            "q0": vectors(3),
+            "h": st.one_of(st.just(0.1), scalars),
+            "t_final": st.one_of(st.just(0.2), scalars),
+            "dt": st.one_of(st.just(0.01), scalars),
+            "noise": st.one_of(st.just(0.0), scalars),
+            "every": st.one_of(st.just(1), scalars),
+        },
+    ),
+}
+
+# -- classifying an outcome --------------------------------------------------------
+
+NAMED = re.compile(r"`[A-Za-z_][\w.]*`|reference|input|record|rule|universe")
+HANG = 10.0
+
+
+def numbers_in(value: Any) -> list[Any]:
+    """Every numeric array or number inside a return value."""
+    if isinstance(value, T.SimulationResult):
+        ok = np.atleast_1d(value.success)
+        parts = [value.t, value.q_ref, value.v_ref, value.omega_ref]
+        if ok.all():
+            parts += [value.q, value.e, value.u, value.q_measured]
+        return parts
+    if isinstance(value, T.ReferenceSample):
+        return [value.t, value.q, value.v, value.omega]
+    if isinstance(value, (tuple, list)):
+        return [n for v in value for n in numbers_in(v)]
+    if isinstance(value, (int, float, np.ndarray, np.generic)):
+        return [value]
+    return []
+
+
+def outcome(call: Callable[[], Any]) -> str:
+    """Classify one call: 'finite', 'refused', or a finding."""
+    start = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # a numpy warning is a finding
+            value = call()
+    except (ValueError, TypeError, MemoryError) as exc:
+        kind = "refused" if NAMED.search(str(exc)) else "error without a message"
+    except Exception as exc:  # noqa: BLE001 - every other exception is a finding
+        kind = f"unexpected {type(exc).__name__}"
+    else:
+        numbers = numbers_in(value)
+        finite = all(np.all(np.isfinite(np.asarray(n, dtype=float))) for n in numbers)
+        kind = "finite" if finite else "silent non-finite"
+    if time.perf_counter() - start > HANG:
+        return "hang over 10 s"
+    return kind
+
+
+ACCEPTABLE = {"finite", "refused"}
+
+
+def run_target(name: str, examples: int, seed: int) -> Counter[str]:
+    function, strategies = TARGETS[name]
+    counts: Counter[str] = Counter()
+    findings: list[str] = []
+
+    @settings(
+        max_examples=examples,
+        derandomize=seed == 0,
+        database=None,
+        deadline=None,
+        suppress_health_check=list(HealthCheck),
+    )
+    @given(st.fixed_dictionaries(strategies))
+    def probe(kwargs: dict[str, Any]) -> None:
+        kind = outcome(lambda: function(**kwargs))
+        counts[kind] += 1
+        if kind not in ACCEPTABLE and len(findings) < 5:
+            findings.append(f"{kind}: {name}({kwargs!r})")
+
+    probe()
+    counts["_findings"] = 0
+    for line in findings:
+        print(line)
+    return counts
+
+
+@pytest.mark.parametrize("name", sorted(TARGETS))
+def test_public_api_refuses_clearly_or_returns_finite_numbers(name):
+    counts = run_target(name, examples=500, seed=0)
+    bad = {k: v for k, v in counts.items() if k not in ACCEPTABLE and v}
+    assert not bad, bad
+    assert counts["finite"] + counts["refused"] >= 500
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--examples", type=int, default=20000, help="in all")
+    parser.add_argument("--seed", type=int, default=1, help="0: derandomized")
+    args = parser.parse_args()
+    per_target = max(1, args.examples // len(TARGETS))
+    total: Counter[str] = Counter()
+    print("| target | calls | finite | refused | findings |")
+    print("|---|---|---|---|---|")
+    for name in sorted(TARGETS):
+        counts = run_target(name, per_target, args.seed)
+        counts.pop("_findings", None)
+        bad = sum(v for k, v in counts.items() if k not in ACCEPTABLE)
+        print(
+            f"| {name} | {sum(counts.values())} | {counts['finite']} | "
+            f"{counts['refused']} | {bad} |",
+            flush=True,
+        )
+        total.update(counts)
+    print(f"\nall targets: {sum(total.values())} calls")
+    for kind, n in sorted(total.items()):
+        print(f"  {kind}: {n}")
+
+
+if __name__ == "__main__":
+    main()
