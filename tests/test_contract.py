@@ -405,3 +405,34 @@ def test_a_half_declared_controller_is_still_read():
                  control_period=0.02)  # fmt: skip
     res = simulate(OnlyPeriod(), circle(), circle()(0.0).q, t_final=1.0, dt=0.01)
     assert res.metadata["control_period"] == 0.05
+
+
+@pytest.mark.parametrize(
+    ("build", "bound"),
+    [
+        (lambda **kw: TaylorMPC(h=0.1, **kw), 0.0),
+        (lambda **kw: LookaheadTaylorMPC(h=0.1, **kw), 0.0),
+        (lambda **kw: Kanayama(**kw), 0.0),
+        # the fuzzy engine: one sample on floats (the chain centroid written
+        # out), a batch as matrix products; measured 8.9e-15 m after 5 s
+        (lambda **kw: TSFMPC(h=0.1, **kw), 1e-12),
+        # the gain applied as a matrix product in a batch, a dot product of
+        # floats alone; measured 2.2e-16 m
+        (lambda **kw: LQRTracker(**kw), 1e-12),
+    ],
+    ids=["taylor", "lookahead", "kanayama", "tsfmpc", "lqr"],
+)
+@pytest.mark.parametrize("period", [None, 0.02])
+def test_a_batch_equals_its_single_runs(build, bound, period, rng):
+    """Bit for bit where one robot and a batch do the same arithmetic."""
+    ref = figure_eight()
+    q0 = ref(0.0).q + rng.normal(scale=0.3, size=(6, 3))
+    kw = {"t_final": 5.0, "dt": 1e-3, "record_every": 10}
+    ctrl = build(period=period)
+    batch = simulate(ctrl, ref, q0, **kw)
+    for i in range(len(q0)):
+        single = simulate(ctrl, ref, q0[i], **kw)
+        if bound == 0.0:
+            np.testing.assert_array_equal(batch.q[:, i], single.q)
+        else:
+            np.testing.assert_allclose(batch.q[:, i], single.q, rtol=0, atol=bound)

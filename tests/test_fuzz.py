@@ -68,7 +68,7 @@ finite_floats = st.floats(-1e3, 1e3, allow_nan=False)
 
 
 def vectors(size: int) -> st.SearchStrategy[Any]:
-    """A pose-like argument: mostly right-sized, sometimes hostile."""
+    """Draw a pose-like argument: mostly right-sized, sometimes hostile."""
     return st.one_of(
         st.lists(finite_floats, min_size=size, max_size=size),
         st.lists(scalars, min_size=size, max_size=size),
@@ -87,6 +87,8 @@ def vectors(size: int) -> st.SearchStrategy[Any]:
 # -- the targets ---------------------------------------------------------------------
 
 REF = T.figure_eight()
+CONTROLLERS = ["taylor", "tsfmpc", "lookahead", "kanayama", "lqr"]
+REFERENCES = ["figure_eight", "limacon", "circle", "line", "spin"]
 
 
 def ref_sample(t: Any) -> Any:
@@ -105,8 +107,8 @@ TARGETS: dict[str, tuple[Callable[..., Any], dict[str, st.SearchStrategy[Any]]]]
         {"e": vectors(3), "u": vectors(2), "v_ref": scalars, "omega_ref": scalars},
     ),
     "wheel_speeds": (
-        lambda u, r, l: T.wheel_speeds_from_unicycle(u, wheel_radius=r, track_width=l),
-        {"u": vectors(2), "r": scalars, "l": scalars},
+        lambda u, r, b: T.wheel_speeds_from_unicycle(u, wheel_radius=r, track_width=b),
+        {"u": vectors(2), "r": scalars, "b": scalars},
     ),
     "tsmpc_input": (
         lambda e, v_ref, omega_ref, h, db: T.tsmpc_input(
@@ -129,7 +131,9 @@ TARGETS: dict[str, tuple[Callable[..., Any], dict[str, st.SearchStrategy[Any]]]]
             "lqr": lambda: T.LQRTracker(min_speed=h, period=period),
         }[kind]()(0.0, q, ref_sample(t)),
         {
-            "kind": st.sampled_from(["taylor", "tsfmpc", "lookahead", "kanayama", "lqr"]),
+            "kind": st.sampled_from(
+                ["taylor", "tsfmpc", "lookahead", "kanayama", "lqr"]
+            ),
             "h": scalars,
             "q": vectors(3),
             "t": st.one_of(finite_floats, scalars),
@@ -145,7 +149,9 @@ TARGETS: dict[str, tuple[Callable[..., Any], dict[str, st.SearchStrategy[Any]]]]
             "spin": lambda: T.spin(rate=p),
         }[kind]()(t),
         {
-            "kind": st.sampled_from(["figure_eight", "limacon", "circle", "line", "spin"]),
+            "kind": st.sampled_from(
+                ["figure_eight", "limacon", "circle", "line", "spin"]
+            ),
             "p": scalars,
             "t": st.one_of(scalars, vectors(4)),
         },
@@ -232,7 +238,7 @@ def outcome(call: Callable[[], Any]) -> str:
             value = call()
     except (ValueError, TypeError, MemoryError) as exc:
         kind = "refused" if NAMED.search(str(exc)) else "error without a message"
-    except Exception as exc:  # noqa: BLE001 - every other exception is a finding
+    except Exception as exc:
         kind = f"unexpected {type(exc).__name__}"
     else:
         numbers = numbers_in(value)
