@@ -1,4 +1,4 @@
-"""RELIABILITY R6: the bad-input outcome matrix ("nothing fails silently").
+"""The bad-input outcome matrix (R6 in docs/robustness.md): nothing fails silently.
 
 Every case is classified as
 * ``raised``: a documented exception whose message names the argument;
@@ -20,6 +20,8 @@ import numpy as np
 import pytest
 
 import tsfmpc as T
+import tsfmpc.montecarlo
+import tsfmpc.paper
 from tsfmpc.fuzzy import Mamdani, MembershipFunction, Rule, Variable
 
 REF = T.figure_eight()
@@ -142,6 +144,511 @@ RAISED = [
 ]
 
 
+# -- the argument checks of every public function (one row each) ------------------
+
+SAMPLE0 = REF(0.0)
+Q0 = [0.0, 2.0, 0.7]
+
+
+def sim_(**overrides):
+    kwargs = {"t_final": 1.0, "dt": 0.01}
+    kwargs.update(overrides)
+    q0 = kwargs.pop("q0", Q0)
+    return T.simulate(LAW, REF, q0, **kwargs)
+
+
+def MC(**overrides):
+    import tsfmpc.montecarlo
+
+    kwargs = {"t_final": 1.0, "dt": 0.1}
+    kwargs.update(overrides)
+    return tsfmpc.montecarlo.monte_carlo(LAW, REF, np.zeros((2, 3)), **kwargs)
+
+
+ARGUMENT_CHECKS = [
+    ("wrap-nan", lambda: T.wrap_angle(np.nan), ValueError, "`a` must be finite"),
+    ("wrap-str", lambda: T.wrap_angle("1"), TypeError, "`a`"),
+    (
+        "unicycle-q-shape",
+        lambda: T.unicycle(0, [1, 2], [1, 0]),
+        ValueError,
+        r"`q` must have shape \(\.\.\., 3\)",
+    ),
+    (
+        "unicycle-q-column",
+        lambda: T.unicycle(0, np.zeros((3, 1)), [1, 0]),
+        ValueError,
+        r"got shape \(3, 1\)",
+    ),
+    (
+        "unicycle-u-shape",
+        lambda: T.unicycle(0, [0, 0, 0], [1, 0, 0]),
+        ValueError,
+        "`u` must have shape",
+    ),
+    (
+        "unicycle-ragged",
+        lambda: T.unicycle(0, [[0, 0, 0], [1, 2]], [1, 0]),
+        ValueError,
+        "ragged",
+    ),
+    (
+        "unicycle-inf",
+        lambda: T.unicycle(0, [0, np.inf, 0], [1, 0]),
+        ValueError,
+        r"`q` must be finite, got inf at index \(1,\)",
+    ),
+    (
+        "error-q_ref-nan",
+        lambda: T.tracking_error([0, 0, 0], [0, 0, np.nan]),
+        ValueError,
+        "`q_ref` must be finite",
+    ),
+    (
+        "error-scalar",
+        lambda: T.tracking_error(1.0, [0, 0, 0]),
+        ValueError,
+        "`q` must have shape",
+    ),
+    (
+        "dyn-v_ref-nan",
+        lambda: T.error_dynamics([0, 0, 0], [1, 0], np.nan, 0),
+        ValueError,
+        "`v_ref`",
+    ),
+    (
+        "dyn-omega_ref-inf",
+        lambda: T.error_dynamics([0, 0, 0], [1, 0], 1, -np.inf),
+        ValueError,
+        "`omega_ref`",
+    ),
+    (
+        "law-h-zero",
+        lambda: T.tsmpc_input([0, 0, 0], 1, 0, h=0.0),
+        ValueError,
+        "`h` must be positive and finite, got 0.0",
+    ),
+    (
+        "law-h-negative",
+        lambda: T.tsmpc_input([0, 0, 0], 1, 0, h=-0.1),
+        ValueError,
+        "`h` must be positive",
+    ),
+    ("law-h-nan", lambda: T.tsmpc_input([0, 0, 0], 1, 0, h=np.nan), ValueError, "`h`"),
+    ("law-h-inf", lambda: T.tsmpc_input([0, 0, 0], 1, 0, h=np.inf), ValueError, "`h`"),
+    (
+        "law-h-str",
+        lambda: T.tsmpc_input([0, 0, 0], 1, 0, h="0.1"),
+        TypeError,
+        "`h` must be a positive real number, got '0.1'",
+    ),
+    (
+        "law-e-shape",
+        lambda: T.tsmpc_input([0, 0], 1, 0, h=0.1),
+        ValueError,
+        "`e` must have shape",
+    ),
+    (
+        "law-e-nan",
+        lambda: T.tsmpc_input([0, np.nan, 0], 1, 0, h=0.1),
+        ValueError,
+        "`e` must be finite",
+    ),
+    (
+        "law-sign-range",
+        lambda: T.tsmpc_input([0, 0, 0], 1, 0, h=0.1, sign_at_zero=2),
+        ValueError,
+        "`sign_at_zero` must be in",
+    ),
+    (
+        "law-deadband",
+        lambda: T.tsmpc_input([0, 0, 0], 1, 0, h=0.1, omega_deadband=-1),
+        ValueError,
+        "`omega_deadband`",
+    ),
+    (
+        "law-unknown-kw",
+        lambda: T.tsmpc_input([0, 0, 0], 1, 0, h=0.1, hh=1),
+        TypeError,
+        "hh",
+    ),
+    (
+        "law-positional-h",
+        lambda: T.tsmpc_input([0, 0, 0], 1, 0, 0.1),
+        TypeError,
+        "positional",
+    ),
+    ("mpc-h", lambda: T.TaylorMPC(h=-1), ValueError, "`h`"),
+    (
+        "mpc-q-nan",
+        lambda: LAW(0.0, [np.nan, 0, 0], SAMPLE0),
+        ValueError,
+        "`q` must be finite",
+    ),
+    (
+        "mpc-q-shape",
+        lambda: LAW(0.0, [0, 0, 0, 0], SAMPLE0),
+        ValueError,
+        "`q` must have shape",
+    ),
+    ("sim-dt-zero", lambda: sim_(dt=0.0), ValueError, "`dt` must be positive"),
+    ("sim-dt-negative", lambda: sim_(dt=-0.01), ValueError, "`dt`"),
+    (
+        "sim-t_final-zero",
+        lambda: sim_(t_final=0.0),
+        ValueError,
+        "`t_final` must be positive",
+    ),
+    (
+        "sim-t_final-not-multiple",
+        lambda: sim_(t_final=1.005, dt=0.01),
+        ValueError,
+        "`t_final` must be a positive multiple of `dt`",
+    ),
+    (
+        "sim-period-not-multiple",
+        lambda: sim_(control_period=0.015),
+        ValueError,
+        "`control_period` must be a positive multiple",
+    ),
+    (
+        "sim-period-negative",
+        lambda: sim_(control_period=-0.01),
+        ValueError,
+        "`control_period`",
+    ),
+    ("sim-q0-shape", lambda: sim_(q0=[0, 0]), ValueError, "`q0` must have shape"),
+    (
+        "sim-q0-3d",
+        lambda: sim_(q0=np.zeros((2, 2, 3))),
+        ValueError,
+        r"`q0` must have shape \(3,\) or \(N, 3\)",
+    ),
+    ("sim-q0-nan", lambda: sim_(q0=[0, np.nan, 0]), ValueError, "`q0` must be finite"),
+    (
+        "sim-noise-negative",
+        lambda: sim_(measurement_noise=-1, rng=0),
+        ValueError,
+        "`measurement_noise`",
+    ),
+    (
+        "sim-noise-shape",
+        lambda: sim_(measurement_noise=[1, 2], rng=0),
+        ValueError,
+        "`measurement_noise`",
+    ),
+    (
+        "sim-noise-no-rng",
+        lambda: sim_(measurement_noise=0.1),
+        ValueError,
+        "`rng` must be given",
+    ),
+    ("sim-record-every", lambda: sim_(record_every=0), ValueError, "`record_every`"),
+    (
+        "sim-record-every-divides",
+        lambda: sim_(record_every=7),
+        ValueError,
+        "`record_every` must divide",
+    ),
+    (
+        "sim-plant-type",
+        lambda: sim_(plant=(1, 1)),
+        TypeError,
+        "`plant` must be a PlantMismatch",
+    ),
+    ("sim-unknown-kw", lambda: sim_(horizon=3), TypeError, "horizon"),
+    (
+        "sim-controller-not-callable",
+        lambda: T.simulate(3, REF, Q0, t_final=1, dt=0.1),
+        TypeError,
+        "`controller` must be callable",
+    ),
+    (
+        "sim-controller-bad-shape",
+        lambda: T.simulate(lambda t, q, r: np.zeros(3), REF, Q0, t_final=1, dt=0.1),
+        ValueError,
+        "controller must return u of shape",
+    ),
+    (
+        "sim-controller-nan",
+        lambda: T.simulate(
+            lambda t, q, r: np.full(2, np.nan), REF, Q0, t_final=1, dt=0.1
+        ),
+        RuntimeError,
+        "non-finite input",
+    ),
+    (
+        "mismatch-nan",
+        lambda: T.PlantMismatch(k_v=np.nan),
+        ValueError,
+        "`k_v` must be finite",
+    ),
+    ("ref-amplitude", lambda: T.figure_eight(amplitude=0), ValueError, "`amplitude`"),
+    ("ref-period", lambda: T.figure_eight(period=-1), ValueError, "`period`"),
+    (
+        "ref-limacon-mod",
+        lambda: T.limacon(modulation=30),
+        ValueError,
+        "`modulation` must be in",
+    ),
+    ("ref-circle-radius", lambda: T.circle(radius=0), ValueError, "`radius`"),
+    ("ref-line-speed", lambda: T.line(speed=0), ValueError, "`speed`"),
+    ("ref-call-t-nan", lambda: REF(np.nan), ValueError, "`t` must be finite"),
+    (
+        "ref-curve-not-callable",
+        lambda: T.from_curve(lambda t: t, velocity=3),
+        TypeError,
+        "`velocity` must be callable",
+    ),
+    (
+        "ref-waypoints-few",
+        lambda: T.from_waypoints([[0, 0], [1, 1]], speed=1),
+        ValueError,
+        "n >= 3",
+    ),
+    (
+        "ref-waypoints-repeat",
+        lambda: T.from_waypoints([[0, 0], [0, 0], [1, 1]], speed=1),
+        ValueError,
+        "repeat",
+    ),
+    (
+        "ref-waypoints-bc",
+        lambda: T.from_waypoints([[0, 0], [1, 0], [2, 1]], speed=1, bc_type="x"),
+        ValueError,
+        "`bc_type` must be one of",
+    ),
+    (
+        "metrics-rmse-nan",
+        lambda: T.rmse([1.0, np.nan]),
+        ValueError,
+        "`e` must be finite",
+    ),
+    (
+        "metrics-iae-shape",
+        lambda: T.iae([0, 1, 2], [1, 2]),
+        ValueError,
+        "`e` must have shape",
+    ),
+    (
+        "wheels-radius",
+        lambda: T.wheel_speeds_from_unicycle([1, 0], wheel_radius=0, track_width=1),
+        ValueError,
+        "`wheel_radius`",
+    ),
+    # -- nothing silent (strings, complex, overflow, degenerate counts) --
+    (
+        "q0-strings",
+        lambda: sim_(q0=["1", "0", "1.5"]),
+        TypeError,
+        "`q0` must hold real numbers",
+    ),
+    (
+        "q0-complex",
+        lambda: sim_(q0=[1 + 2j, 0, 0]),
+        TypeError,
+        "`q0` must hold real numbers",
+    ),
+    (
+        "e-complex-array",
+        lambda: T.tsmpc_input(np.array([1j, 0, 0]), 1.0, 0.0, h=0.1),
+        TypeError,
+        "`e` must hold real",
+    ),
+    (
+        "h-denormal",
+        lambda: T.tsmpc_input([0, 0, 1], 1, 0, h=5e-324),
+        ValueError,
+        "`h` must be at least 1e-06",
+    ),
+    (
+        "tsmpc-overflow",
+        lambda: T.tsmpc_input(np.full((2, 3), 1e303), 1.0, 0.0, h=1e-6),
+        ValueError,
+        "overflows",
+    ),
+    (
+        "figure-eight-overflow",
+        lambda: T.figure_eight(amplitude=1e160)(1.0),
+        ValueError,
+        "not finite at t = 1.0",
+    ),
+    (
+        "spin-overflow",
+        lambda: T.spin(rate=1e308)(2.0),
+        ValueError,
+        "not finite at t = 2.0",
+    ),
+    (
+        "universe-infinite-width",
+        lambda: T.fuzzy.Variable(
+            "x",
+            (-1e308, 1e308),
+            {"a": T.fuzzy.MembershipFunction("triangular", (-1.0, 0.0, 1.0))},
+        ),
+        ValueError,
+        "finite width",
+    ),
+    ("q0-empty-batch", lambda: sim_(q0=np.zeros((0, 3))), ValueError, "N >= 1"),
+    ("mc-tolerance-nan", lambda: MC(tolerance=np.nan), ValueError, "`tolerance`"),
+    ("mc-tolerance-zero", lambda: MC(tolerance=0.0), ValueError, "`tolerance`"),
+    ("mc-dt-zero", lambda: MC(dt=0.0), ValueError, "`dt`"),
+    (
+        "mc-labels-clash",
+        lambda: MC(labels={"robot": 5}),
+        ValueError,
+        "must not name the table's own columns",
+    ),
+    (
+        "mc-no-robots",
+        lambda: T.montecarlo.monte_carlo(
+            LAW, REF, np.zeros((0, 3)), t_final=1.0, dt=0.1
+        ),
+        ValueError,
+        "at least one robot",
+    ),
+    (
+        "wilson-z-nan",
+        lambda: T.montecarlo.wilson_interval(3, 10, z=np.nan),
+        ValueError,
+        "`z`",
+    ),
+    (
+        "wilson-z-negative",
+        lambda: T.montecarlo.wilson_interval(3, 10, z=-2.0),
+        ValueError,
+        "`z`",
+    ),
+    (
+        "wilson-successes-float",
+        lambda: T.montecarlo.wilson_interval(3.5, 10),
+        TypeError,
+        "`successes`",
+    ),
+    (
+        "iae-decreasing-t",
+        lambda: T.iae([1.0, 0.0], [1.0, 1.0]),
+        ValueError,
+        "`t` must be increasing",
+    ),
+    ("rmse-empty", lambda: T.rmse(np.zeros((0, 3))), ValueError, "at least one sample"),
+    (
+        "passes-unbounded",
+        lambda: T.TaylorMPC(h=0.1, period=0.01, passes=10**9),
+        ValueError,
+        "`passes`",
+    ),
+    (
+        "memory-refused",
+        lambda: sim_(q0=np.zeros((10**6, 3)), t_final=2.0, dt=1e-3),
+        MemoryError,
+        "record_every",
+    ),
+    (
+        "memory-limit-negative",
+        lambda: sim_(memory_limit=-1.0),
+        ValueError,
+        "`memory_limit`",
+    ),
+    (
+        "lqr-weights-scalar",
+        lambda: T.LQRTracker(q_weights=100.0),
+        TypeError,
+        "`q_weights`",
+    ),
+]
+RAISED += ARGUMENT_CHECKS
+
+
+# -- files: what is read is checked, what is written is whole ---------------------
+
+
+def in_tmp(action):
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as folder:
+        return action(Path(folder))
+
+
+def _saved(folder, **info):
+    import json
+
+    res = sim_(t_final=0.1, dt=0.01)
+    path = res.save(folder / "r.npz")
+    with np.load(path) as data:
+        stored = {k: data[k] for k in data.files}
+    stored["info"] = np.array(json.dumps({**json.loads(str(stored["info"])), **info}))
+    np.savez(folder / "bad.npz", **stored)
+    return T.SimulationResult.load(folder / "bad.npz")
+
+
+def _table():
+    return T.montecarlo.StudyTable({"x": np.array([1.0])}, {"ok": 1})
+
+
+FILES = [
+    (
+        "load-newer-format",
+        lambda: in_tmp(lambda d: _saved(d, format="tsfmpc.SimulationResult/9")),
+        ValueError,
+        "newer tsfmpc",
+    ),
+    (
+        "load-success-not-bool",
+        lambda: in_tmp(lambda d: _saved(d, success="no")),
+        ValueError,
+        "`success`",
+    ),
+    (
+        "load-a-text-file",
+        lambda: in_tmp(
+            lambda d: (
+                (d / "x.npz").write_text("hi") and T.SimulationResult.load(d / "x.npz")
+            )
+        ),
+        ValueError,
+        "not a saved SimulationResult",
+    ),
+    (
+        "save-onto-a-folder",
+        lambda: in_tmp(
+            lambda d: ((d / "f.npz").mkdir(), sim_(t_final=0.1).save(d / "f.npz"))
+        ),
+        IsADirectoryError,
+        "must be a file",
+    ),
+    (
+        "to_csv-json-suffix",
+        lambda: in_tmp(lambda d: _table().to_csv(d / "t.json")),
+        ValueError,
+        r"must end in \.csv",
+    ),
+    (
+        "to_csv-metadata-not-json",
+        lambda: in_tmp(
+            lambda d: T.montecarlo.StudyTable(
+                {"x": np.ones(1)}, {"f": object()}
+            ).to_csv(d / "t.csv")
+        ),
+        ValueError,
+        "JSON-serializable",
+    ),
+    (
+        "staged-folder-not-ours",
+        lambda: in_tmp(
+            lambda d: (
+                (d / "mine.txt").write_text("x"),
+                T.paper.reproduce(d, quick=True),
+            )
+        ),
+        FileExistsError,
+        "not empty",
+    ),
+]
+RAISED += FILES
+
+
 def _compensator_parts():
     system = T.FuzzyCompensator().system
     return system.inputs, system.outputs, system.rules
@@ -216,7 +723,22 @@ WARNED = [
     ("saturation-most-samples", _warn_saturation),
     ("omega_r-round-off-chatter", _warn_chatter),
 ]
+
+
+def _limit_one_robot_diverges():
+    # a reversed speed gain on robot 1: it is stopped and named, robot 0 finishes
+    ref = T.circle()
+    q0 = np.repeat(ref(0.0).q[None], 2, axis=0)
+    plant = T.PlantMismatch(k_v=np.array([1.0, -1.0]))
+    res = T.simulate(
+        LAW, ref, q0, t_final=4.0, dt=0.01, plant=plant, divergence_bound=2.0,
+        ignore_errors=True,
+    )  # fmt: skip
+    return res.success.tolist() == [True, False] and res.failed_robots == [1]
+
+
 LIMITATION = [
+    ("batch-one-robot-diverges", _limit_one_robot_diverges),
     ("straight-line-e_y", _limit_straight),
     ("fuzzy-input-out-of-universe", _limit_clipped_fuzzy_input),
     ("theta-1e6-turns", _limit_huge_theta),
@@ -246,7 +768,9 @@ def test_warned_or_flagged_with_a_checked_outcome(check):
 
 
 def test_the_matrix_is_large_enough():
-    assert len(RAISED) + len(WARNED) + len(LIMITATION) >= 40
+    assert len(RAISED) + len(WARNED) + len(LIMITATION) >= 120
+    ids = [c[0] for c in RAISED + WARNED + LIMITATION]
+    assert len(ids) == len(set(ids)), "case ids must be unique"
 
 
 if __name__ == "__main__":

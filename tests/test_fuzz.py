@@ -91,6 +91,11 @@ CONTROLLERS = ["taylor", "tsfmpc", "lookahead", "kanayama", "lqr"]
 REFERENCES = ["figure_eight", "limacon", "circle", "line", "spin"]
 
 
+def _not_long(x: Any) -> bool:
+    real = isinstance(x, (int, float)) and not isinstance(x, bool)
+    return not (real and 50.0 < abs(x) < math.inf)
+
+
 def ref_sample(t: Any) -> Any:
     return REF(t)
 
@@ -198,7 +203,8 @@ TARGETS: dict[str, tuple[Callable[..., Any], dict[str, st.SearchStrategy[Any]]]]
         {
             "q0": vectors(3),
             "h": st.one_of(st.just(0.1), scalars),
-            "t_final": st.one_of(st.just(0.2), scalars),
+            # a legitimately long run is not a hang: durations up to 50 s
+            "t_final": st.one_of(st.just(0.2), scalars.filter(_not_long)),
             "dt": st.one_of(st.just(0.01), scalars),
             "noise": st.one_of(st.just(0.0), scalars),
             "every": st.one_of(st.just(1), scalars),
@@ -234,7 +240,9 @@ def outcome(call: Callable[[], Any]) -> str:
     start = time.perf_counter()
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("error")  # a numpy warning is a finding
+            warnings.simplefilter("error")  # a numpy warning is a finding, ...
+            # ... a documented UserWarning (a bound exceeded, saturation) is not
+            warnings.simplefilter("ignore", UserWarning)
             value = call()
     except (ValueError, TypeError, MemoryError) as exc:
         kind = "refused" if NAMED.search(str(exc)) else "error without a message"

@@ -32,7 +32,7 @@ def as_finite_array(value: npt.ArrayLike, name: str) -> FloatArray:
     """Return `value` as a finite float64 array, or raise naming `name`."""
     if type(value) is float and math.isfinite(value):  # fast path, hot loops
         return np.array(value)
-    if isinstance(value, (str, bytes, complex)) or value is None:
+    if isinstance(value, (str, bytes, complex, bool, np.bool_)) or value is None:
         raise TypeError(f"`{name}` must be a number or array of numbers, got {value!r}")
     raw = value if isinstance(value, np.ndarray) else None
     if raw is None and isinstance(value, (list, tuple)):
@@ -40,7 +40,7 @@ def as_finite_array(value: npt.ArrayLike, name: str) -> FloatArray:
             raw = np.asarray(value)
         except ValueError:  # ragged: reported below
             raw = None
-    if raw is not None and raw.dtype.kind not in "biuf":
+    if raw is not None and raw.dtype.kind not in "iuf":
         raise TypeError(
             f"`{name}` must hold real numbers, got {raw.dtype.name} values "
             f"{_short(value)}"
