@@ -239,3 +239,20 @@ def test_load_names_a_file_of_another_kind(tmp_path):
     np.savez(other, x=np.zeros(3))
     with pytest.raises(ValueError, match="is not a saved SimulationResult"):
         SimulationResult.load(other)
+
+
+def test_a_study_refuses_to_replace_one_made_with_other_settings(tmp_path, capsys):
+    from tsfmpc.cli import main
+
+    assert (
+        main(["study", "sampling", "--quick", "--quiet", "--out", str(tmp_path)]) == 0
+    )
+    manifest = read_manifest(tmp_path / "sampling.manifest.json")
+    assert manifest is not None
+    assert set(manifest["files"]) == {
+        f"sampling.{suffix}" for suffix in ("csv", "json", "png", "md")
+    }
+    before = (tmp_path / "sampling.csv").read_bytes()
+    assert main(["study", "sampling", "--quiet", "--out", str(tmp_path)]) == 2
+    assert "quick: True -> False" in capsys.readouterr().err
+    assert (tmp_path / "sampling.csv").read_bytes() == before

@@ -65,6 +65,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         + "\n".join(f"  {name:11s} {s.description}" for name, s in STUDIES.items()),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    study.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace a complete study made with other settings",
+    )
     study.add_argument("name", choices=tuple(STUDIES), help="the study (listed below)")
     study.add_argument("--out", type=Path, default=Path("tsfmpc-studies"))
     study.add_argument(
@@ -167,6 +172,7 @@ def _study(args: argparse.Namespace) -> int:
     if args.workers < 0:
         raise ValueError(f"`--workers` must be >= 0, got {args.workers}")
     run = STUDIES[args.name].run
+    _refuse_another_configuration(args)
     _draw_into_files()  # every study saves its figure
     kwargs: dict[str, Any] = {"seed": args.seed, "quick": args.quick}
     kwargs["progress"] = progress
@@ -181,6 +187,28 @@ def _study(args: argparse.Namespace) -> int:
     print((args.out / f"{args.name}.md").read_text(), end="")
     print(f"wrote {args.out / args.name}.csv, .json, .md and .png")
     return 0
+
+
+def _refuse_another_configuration(args: argparse.Namespace) -> None:
+    """Refuse to replace a complete study made with other settings (--overwrite)."""
+    from ._outputs import read_manifest
+
+    manifest = read_manifest(args.out / f"{args.name}.manifest.json")
+    if manifest is None or args.overwrite:
+        return
+    old = manifest["configuration"]
+    asked = {"quick": args.quick, "seed": args.seed, "n": args.n}
+    changed = [
+        f"{key}: {old[key]!r} -> {value!r}"
+        for key, value in asked.items()
+        if key in old and value is not None and old[key] != value
+    ]
+    if changed:
+        raise FileExistsError(
+            f"{args.out} holds a complete {args.name} study made with other settings "
+            f"({', '.join(changed)}); pass --overwrite to replace it, or choose "
+            "another folder"
+        )
 
 
 def _simulate(args: argparse.Namespace) -> int:

@@ -97,7 +97,7 @@ def trapezoidal(x: npt.ArrayLike, a: float, b: float, c: float, d: float) -> Flo
         Memberships in [0, 1], same shape as `x`.
     """
     x = np.asarray(x, dtype=np.float64)
-    # np.minimum/maximum propagate NaN (fmin/fmax would hide it, RELIABILITY F3)
+    # np.minimum/maximum propagate NaN (fmin/fmax would hide it)
     rise = np.ones_like(x) if b == a else (x - a) / (b - a)
     fall = np.ones_like(x) if d == c else (d - x) / (d - c)
     inside = (x >= a) & (x <= d)

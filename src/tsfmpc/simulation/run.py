@@ -99,7 +99,7 @@ def simulate(
         The controller sees the (noisy) pose measured this many control
         samples earlier (the first measurement until there is one that old),
         with the reference of the current sample. A one-sample delay halves
-        the heading loop's stable ``Ts/h`` (RELIABILITY T3).
+        the heading loop's stable ``Ts/h`` (docs/real_robot.md).
     limits : ActuatorLimits, optional
         Bounds applied to every command before the plant; ``u`` records the
         limited command and ``saturated_fraction`` how often a bound acted

@@ -1,4 +1,4 @@
-"""The robustness studies behind ``tsfmpc study NAME`` (RELIABILITY section 3).
+"""The robustness studies behind ``tsfmpc study NAME`` (docs/robustness.md).
 
 One module per study holds its computation and its Markdown summary; each
 study runs its grid (through :func:`~tsfmpc.montecarlo.monte_carlo` where it

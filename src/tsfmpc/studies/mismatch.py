@@ -41,8 +41,8 @@ def mismatch(
     RMSE over the second half of 20 s, on a circle (|omega_r| h = 0.1) and on the
     figure-eight. (b) Unequal radii
     ``(r_R - r_L) / r_hat`` in [-5 %, 5 %] (h = 0.5 s, 0.5 m/s): the drift of
-    ``e_y`` on a straight line against ``v_r sin(h b / k_omega)`` (RELIABILITY
-    P2) and the offset on a circle.
+    ``e_y`` on a straight line against ``v_r sin(h b / k_omega)`` (the
+    closed form of docs/robustness.md) and the offset on a circle.
 
     Parameters
     ----------

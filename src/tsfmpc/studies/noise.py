@@ -33,7 +33,7 @@ def noise(
     run 40 s at 50 Hz (``quick``: 8 robots, 20 s) for each noise std ``sigma``
     (the same on x, y, theta) and each ``h``; the std of the true heading error
     after ``10 h`` is compared with ``sigma sqrt(a / (2 - a))``, ``a = Ts/h``
-    (RELIABILITY N1), and the position RMSE is reported.
+    (docs/robustness.md), and the position RMSE is reported.
 
     Parameters
     ----------
