@@ -299,7 +299,7 @@ def main() -> None:
     parser.add_argument("--examples", type=int, default=20000, help="in all")
     parser.add_argument("--seed", type=int, default=1, help="0: derandomized")
     args = parser.parse_args()
-    per_target = max(1, args.examples // len(TARGETS))
+    per_target = max(1, math.ceil(args.examples / len(TARGETS)))
     total: Counter[str] = Counter()
     print("| target | calls | finite | refused | findings |")
     print("|---|---|---|---|---|")
