@@ -256,3 +256,36 @@ def test_a_study_refuses_to_replace_one_made_with_other_settings(tmp_path, capsy
     assert main(["study", "sampling", "--quiet", "--out", str(tmp_path)]) == 2
     assert "quick: True -> False" in capsys.readouterr().err
     assert (tmp_path / "sampling.csv").read_bytes() == before
+
+
+@pytest.mark.parametrize("dies", ["before the commit", "after the commit"])
+def test_a_table_and_its_metadata_are_one_unit(tmp_path, monkeypatch, dies):
+    import tsfmpc.montecarlo as mc
+
+    old = StudyTable({"x": np.array([1.0, 2.0])}, {"run": "old"})
+    new = StudyTable({"x": np.array([3.0, 4.0, 5.0])}, {"run": "new"})
+    path = old.to_csv(tmp_path / "t.csv")
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt  # the process stops here
+
+    if dies == "before the commit":  # the JSON is never replaced
+        monkeypatch.setattr(mc, "write_text", killed)
+    else:  # renames: the pending CSV, the JSON (the commit), then the CSV: killed
+        replace, calls = mc.os.replace, []
+
+        def third_killed(*args, **kwargs):
+            calls.append(args)
+            if len(calls) == 3:
+                raise KeyboardInterrupt
+            return replace(*args, **kwargs)
+
+        monkeypatch.setattr(mc.os, "replace", third_killed)
+    with pytest.raises(KeyboardInterrupt):
+        new.to_csv(path)
+    monkeypatch.undo()
+    back = StudyTable.from_csv(path)
+    expected = old if dies == "before the commit" else new
+    assert back.metadata == expected.metadata
+    np.testing.assert_array_equal(back["x"], expected["x"])
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []

@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
@@ -175,10 +176,13 @@ class StudyTable:
     def to_csv(self, path: str | Path) -> Path:
         """Write the table as CSV and its metadata as JSON beside it, atomically.
 
-        Each file is written whole or not at all (:mod:`tsfmpc._atomic`); the
-        JSON records the CSV's SHA-256, so that a table and metadata from
-        different writes (a process killed between the two) are refused by
-        :meth:`from_csv` instead of read as one.
+        The pair is one unit: :meth:`from_csv` reads both the old files or
+        both the new ones, whenever the writing process is killed. The new
+        CSV is written whole beside the old one, the JSON (recording the new
+        CSV's SHA-256) replaces the old atomically, which commits the write,
+        then the CSV is renamed into place; a read after a kill between the
+        last two steps finishes the rename. A CSV edited by hand no longer
+        matches its JSON and is refused.
 
         Parameters
         ----------
@@ -206,13 +210,18 @@ class StudyTable:
             raise ValueError(
                 f"the table's `metadata` must be JSON-serializable: {exc}"
             ) from None
-        with atomic_file(path, "w") as f:
+        # a two-file commit: the new CSV waits beside the old one; writing the
+        # JSON (which names the new CSV's hash) is the commit point; the rename
+        # after it is redone by `from_csv` if the process died in between
+        pending = _pending(path)
+        with atomic_file(pending, "w") as f:
             writer = csv.writer(f)
             writer.writerow(names)
             for row in zip(*(self.columns[n].tolist() for n in names), strict=True):
                 writer.writerow([repr(v) if isinstance(v, float) else v for v in row])
-        meta = {**json.loads(meta_text), "csv_sha256": sha256_of(path)}
+        meta = {**json.loads(meta_text), "csv_sha256": sha256_of(pending)}
         write_text(path.with_suffix(".json"), json.dumps(meta, indent=2) + "\n")
+        os.replace(pending, path)
         return path
 
     @classmethod
@@ -245,6 +254,12 @@ class StudyTable:
                 f"{meta_path} is not the metadata of a StudyTable: {exc}"
             ) from None
         recorded = meta.get("csv_sha256")  # absent in tables from before it
+        pending = _pending(path)
+        if pending.exists():  # a write that died: finish it if it committed
+            if recorded is not None and sha256_of(pending) == recorded:
+                os.replace(pending, path)
+            else:
+                pending.unlink()
         if recorded is not None and recorded != sha256_of(path):
             raise ValueError(
                 f"{path} does not match its metadata {meta_path.name} (written by "
@@ -313,6 +328,10 @@ class StudyTable:
                 }
             )
         return out
+
+
+def _pending(path: Path) -> Path:
+    return path.with_name(f".{path.name}.pending")
 
 
 def _csv_path(path: str | Path) -> Path:
