@@ -289,3 +289,60 @@ def test_a_table_and_its_metadata_are_one_unit(tmp_path, monkeypatch, dies):
     assert back.metadata == expected.metadata
     np.testing.assert_array_equal(back["x"], expected["x"])
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_monte_carlo_resumes_from_its_checkpoint_bit_for_bit(tmp_path):
+    from tsfmpc.montecarlo import monte_carlo, random_initial_errors
+
+    e0 = random_initial_errors(30, 4, (0.5, 0.5, 1.0))
+    kw = {"t_final": 2.0, "dt": 0.01, "measurement_noise": 1e-3, "seed": 2}
+    whole = monte_carlo(TaylorMPC(h=0.5), circle(), e0, chunk_size=7, **kw)
+    folder = tmp_path / "chunks"
+    first = monte_carlo(
+        TaylorMPC(h=0.5), circle(), e0, chunk_size=7, checkpoint=folder, **kw
+    )
+    for chunk in sorted(folder.glob("chunk-*.npz"))[2:]:
+        chunk.unlink()  # as if killed after two chunks
+    seen = []
+    again = monte_carlo(
+        TaylorMPC(h=0.5), circle(), e0, chunk_size=7, checkpoint=folder,
+        progress=seen.append, **kw,
+    )  # fmt: skip
+    assert len(seen) == 3  # the three missing chunks only
+    for name in whole.columns:
+        np.testing.assert_array_equal(first[name], whole[name])
+        np.testing.assert_array_equal(again[name], whole[name])
+    with pytest.raises(ValueError, match="another configuration"):
+        monte_carlo(
+            TaylorMPC(h=0.4), circle(), e0, chunk_size=7, checkpoint=folder, **kw
+        )
+
+
+@pytest.mark.slow
+def test_a_study_killed_midway_resumes_to_the_same_table(tmp_path):
+    def study(out):
+        return subprocess.Popen(
+            [sys.executable, "-m", "tsfmpc", "study", "basin", "--quick", "--quiet",
+             "--out", str(out)],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+
+    whole = tmp_path / "whole"
+    assert study(whole).wait(timeout=300) == 0
+    out = tmp_path / "killed"
+    proc = study(out)
+    partial = out / ".basin.partial"
+    deadline = time.monotonic() + 120
+    while len(list(partial.glob("*/chunk-*.npz"))) < 3:
+        assert proc.poll() is None, "the study ended before it was killed"
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert read_manifest(out / "basin.manifest.json") is None  # not complete
+    kept = len(list(partial.glob("*/chunk-*.npz")))
+    assert kept >= 3
+    assert study(out).wait(timeout=300) == 0
+    assert (out / "basin.csv").read_bytes() == (whole / "basin.csv").read_bytes()
+    assert read_manifest(out / "basin.manifest.json") is not None
+    assert not partial.exists()

@@ -15,12 +15,13 @@ saved as CSV and loaded again.
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import math
 import os
-from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Executor
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, as_completed
+from dataclasses import asdict, dataclass, field, is_dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,7 @@ from ._typing import FloatArray
 from ._validation import as_components, check_positive, check_positive_int
 from .protocols import Controller, Reference
 from .simulation import ActuatorLimits, PlantMismatch, simulate
+from .simulation.result import describe
 
 __all__ = [
     "StudyTable",
@@ -330,6 +332,51 @@ class StudyTable:
         return out
 
 
+def _plain(value: Any) -> Any:
+    """JSON for the settings of a run: arrays as lists, dataclasses as fields."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if is_dataclass(value) and not isinstance(value, type):
+        return {"type": type(value).__name__, **asdict(value)}
+    return describe(value)
+
+
+class _ChunkStore:
+    """Finished chunks of one `monte_carlo` call, one ``.npz`` each."""
+
+    def __init__(self, folder: Path, fingerprint: dict[str, Any]) -> None:
+        self.folder = folder
+        digest = hashlib.sha256(json.dumps(fingerprint, sort_keys=True).encode())
+        self.key = digest.hexdigest()
+        marker = folder / "configuration.json"
+        if marker.exists():
+            known = json.loads(marker.read_text()).get("key")
+            if known != self.key:
+                raise ValueError(
+                    f"`checkpoint` folder {folder} holds the chunks of another "
+                    "configuration: refusing to mix them (remove it, or use "
+                    "another folder)"
+                )
+        else:
+            folder.mkdir(parents=True, exist_ok=True)
+            write_text(marker, json.dumps({"key": self.key, **fingerprint}) + "\n")
+
+    def _path(self, k: int) -> Path:
+        return self.folder / f"chunk-{k:06d}.npz"
+
+    def load(self, k: int) -> dict[str, FloatArray] | None:
+        try:
+            with np.load(self._path(k), allow_pickle=False) as data:
+                return {name: data[name] for name in data.files}
+        except (OSError, ValueError, KeyError):
+            return None  # not there, or not whole: computed again
+
+    def save(self, k: int, part: dict[str, FloatArray]) -> None:
+        arrays: dict[str, Any] = dict(part)
+        with atomic_file(self._path(k)) as f:
+            np.savez(f, **arrays)
+
+
 def _pending(path: Path) -> Path:
     return path.with_name(f".{path.name}.pending")
 
@@ -358,6 +405,7 @@ def monte_carlo(
     tolerance: float = 1e-3,
     labels: dict[str, Any] | None = None,
     progress: Callable[[str], None] | None = None,
+    checkpoint: str | Path | None = None,
 ) -> StudyTable:
     """Run `controller` on `reference` from many initial errors; one row each.
 
@@ -390,6 +438,13 @@ def monte_carlo(
         Constant columns to add (e.g. the controller's and the study's names).
     progress : callable, optional
         Called with a message per finished chunk.
+    checkpoint : str or Path, optional
+        A folder that keeps every finished chunk (written atomically as it
+        completes, with the hash of the configuration): a rerun with the same
+        arguments skips the chunks found there, so an interrupted study loses
+        at most the chunks that were running, and gives the table an
+        uninterrupted run gives, bit for bit (each robot has its own noise
+        stream). A folder holding another configuration's chunks is refused.
 
     Returns
     -------
@@ -440,15 +495,39 @@ def monte_carlo(
         )
         for i in starts
     ]
-    mapper: Callable[..., Iterable[dict[str, FloatArray]]] = (
-        executor.map if executor is not None else map
-    )
-    parts = []
-    for k, part in enumerate(mapper(_chunk_job, jobs)):
-        parts.append(part)
+    store = None
+    if checkpoint is not None:
+        fingerprint = {
+            "controller": describe(controller),
+            "reference": describe(reference),
+            "initial_errors": hashlib.sha256(e0.tobytes()).hexdigest(),
+            "simulation": json.loads(json.dumps(sim, default=_plain)),
+            "seed": int(seed),
+            "chunk_size": size,
+            "tolerance": tolerance,
+        }
+        store = _ChunkStore(Path(checkpoint), fingerprint)
+    parts: dict[int, dict[str, FloatArray]] = {}
+    if store is not None:
+        parts = {k: part for k in range(len(jobs)) if (part := store.load(k))}
+    todo = [k for k in range(len(jobs)) if k not in parts]
+
+    def finished(k: int, part: dict[str, FloatArray]) -> None:
+        parts[k] = part
+        if store is not None:
+            store.save(k, part)
         if progress is not None:
-            progress(f"chunk {k + 1}/{len(jobs)} done")
-    metrics = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
+            progress(f"chunk {len(parts)}/{len(jobs)} done")
+
+    if executor is None:
+        for k in todo:
+            finished(k, _chunk_job(jobs[k]))
+    else:  # as they complete: a killed study keeps every chunk that finished
+        futures = {executor.submit(_chunk_job, jobs[k]): k for k in todo}
+        for future in as_completed(futures):
+            finished(futures[future], future.result())
+    ordered = [parts[k] for k in range(len(jobs))]
+    metrics = {name: np.concatenate([p[name] for p in ordered]) for name in ordered[0]}
     columns: dict[str, np.ndarray] = {
         "robot": np.arange(len(e0)),
         "e0_x": e0[:, 0],

@@ -8,6 +8,8 @@ and ``NAME.md`` (the Markdown summary that ``tsfmpc study NAME`` prints).
 
 from __future__ import annotations
 
+import re
+import shutil
 import warnings
 from collections.abc import Callable
 from concurrent.futures import Executor
@@ -108,6 +110,7 @@ def run_case(
     seed: int,
     executor: Executor | None,
     labels: dict[str, Any],
+    checkpoint: Path | None = None,
 ) -> StudyTable:
     """Run one case of a Monte Carlo study at 200 Hz (:data:`DT`).
 
@@ -132,6 +135,10 @@ def run_case(
         Runs the chunks.
     labels : dict
         Constant columns naming the case.
+    checkpoint : Path, optional
+        Where the case keeps its finished chunks (:func:`partial_folder`), so
+        that a rerun of an interrupted study resumes them; :func:`write_report`
+        removes them with the report.
 
     Returns
     -------
@@ -150,7 +157,16 @@ def run_case(
             seed=seed,
             executor=executor,
             labels=labels,
+            checkpoint=checkpoint,
         )
+
+
+def partial_folder(out: Path, study: str, labels: dict[str, Any]) -> Path:
+    """Where one case of a study keeps its finished chunks until the report."""
+    case = "-".join(
+        re.sub(r"[^A-Za-z0-9.]+", "_", f"{k}={v}") for k, v in sorted(labels.items())
+    )
+    return out / f".{study}.partial" / case
 
 
 def stack(tables: list[StudyTable], metadata: dict[str, Any]) -> StudyTable:
@@ -263,9 +279,11 @@ def write_report(
 
     manifest = out / f"{name}.manifest.json"
     manifest.unlink(missing_ok=True)
+    # the finished chunks kept for a resume are not needed once the report is out
     table.to_csv(out / f"{name}.csv")
     save_figure(figure, out / f"{name}.png", dpi=110)
     plt.close(figure)
     write_text(out / f"{name}.md", "\n".join(markdown) + "\n")
     files = [f"{name}.{suffix}" for suffix in ("csv", "json", "png", "md")]
     write_manifest(manifest, files, table.metadata)
+    shutil.rmtree(out / f".{name}.partial", ignore_errors=True)

@@ -14,6 +14,7 @@ from ._report import (
     DT,
     H,
     feed_forward_peaks,
+    partial_folder,
     quiet,
     references,
     run_case,
@@ -83,6 +84,11 @@ def basin(
         ):
             for saturation, lim in (("none", None), ("2x feed-forward", limits)):
                 say(f"basin: {ref_name}, {ctrl_name}, saturation {saturation}")
+                labels = {
+                    "reference": ref_name,
+                    "controller": ctrl_name,
+                    "saturation": saturation,
+                }
                 tables.append(
                     run_case(
                         ctrl,
@@ -92,11 +98,8 @@ def basin(
                         limits=lim,
                         seed=seed,
                         executor=executor,
-                        labels={
-                            "reference": ref_name,
-                            "controller": ctrl_name,
-                            "saturation": saturation,
-                        },
+                        labels=labels,
+                        checkpoint=partial_folder(out, "basin", labels),
                     )
                 )
     table = stack(

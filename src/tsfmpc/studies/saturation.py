@@ -16,6 +16,7 @@ from ._report import (
     DT,
     H,
     feed_forward_peaks,
+    partial_folder,
     quiet,
     references,
     run_case,
@@ -82,6 +83,11 @@ def saturation(
                     if math.isfinite(ratio)
                     else None
                 )
+                labels = {
+                    "reference": ref_name,
+                    "ratio": ratio,
+                    "mode": mode,
+                }
                 tables.append(
                     run_case(
                         TaylorMPC(h=H),
@@ -91,7 +97,8 @@ def saturation(
                         limits=limits,
                         seed=seed,
                         executor=executor,
-                        labels={"reference": ref_name, "ratio": ratio, "mode": mode},
+                        labels=labels,
+                        checkpoint=partial_folder(out, "saturation", labels),
                     )
                 )
     table = stack(
