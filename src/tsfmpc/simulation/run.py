@@ -91,8 +91,9 @@ def simulate(
         controller's declared period, else `dt`. A controller that declares a
         period refuses any other (``ValueError`` naming both).
     measurement_noise : float or array_like, shape (3,), optional
-        Standard deviation (m, m, rad) of white Gaussian noise added to the pose
-        the controller sees, drawn once per control sample. 0 disables it.
+        Standard deviation (m, m, rad; at most 1000) of white Gaussian noise
+        added to the pose the controller sees, drawn once per control sample.
+        0 disables it.
     plant : PlantMismatch, optional
         Actuation of the simulated robot (default: the ideal model).
     measurement_delay : int, optional

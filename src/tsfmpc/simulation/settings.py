@@ -220,10 +220,10 @@ def _control_period(requested: Any, declared: float | None, dt: float) -> float:
 
 def _noise(measurement_noise: npt.ArrayLike) -> FloatArray:
     sigma = as_finite_array(measurement_noise, "measurement_noise")
-    if sigma.shape not in ((), (3,)) or np.any(sigma < 0):
+    if sigma.shape not in ((), (3,)) or np.any(sigma < 0) or np.any(sigma > 1e3):
         raise ValueError(
-            "`measurement_noise` must be a standard deviation >= 0, a scalar or "
-            f"shape (3,), got {sigma.tolist()}"
+            "`measurement_noise` must be a standard deviation in [0, 1000] (m, m, "
+            f"rad), a scalar or shape (3,), got {sigma.tolist()}"
         )
     return sigma
 
