@@ -151,8 +151,9 @@ def simulate(
         (the paper's law) and the reference is straight (``omega_ref = 0``) while
         ``|e_y| > 1 mm`` for more than 0.1 s in total: that lateral error is not
         being removed; when the control period exceeds the controller's
-        declared stability bound on this reference; when actuator limits
-        changed more than 25 % of the commands.
+        declared stability bound on this reference (the nominal bound: plant
+        mismatch and measurement delay, which lower it, are not included);
+        when actuator limits changed more than 25 % of the commands.
     """
     settings = make_settings(
         controller,
