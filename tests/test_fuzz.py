@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
+from hypothesis import seed as hypothesis_seed
 from hypothesis import strategies as st
 
 import tsfmpc as T
@@ -273,6 +274,7 @@ def run_target(name: str, examples: int, seed: int) -> Counter[str]:
         suppress_health_check=list(HealthCheck),
     )
     @given(st.fixed_dictionaries(strategies))
+    @hypothesis_seed(seed)
     def probe(kwargs: dict[str, Any]) -> None:
         kind = outcome(lambda: function(**kwargs))
         counts[kind] += 1
@@ -297,7 +299,9 @@ def test_public_api_refuses_clearly_or_returns_finite_numbers(name):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--examples", type=int, default=20000, help="in all")
-    parser.add_argument("--seed", type=int, default=1, help="0: derandomized")
+    parser.add_argument(
+        "--seed", type=int, default=7, help="the campaign's seed (0: derandomized)"
+    )
     args = parser.parse_args()
     per_target = max(1, math.ceil(args.examples / len(TARGETS)))
     total: Counter[str] = Counter()
