@@ -172,7 +172,7 @@ def test_sigint_during_reproduce_keeps_the_old_folder_and_the_rerun_finishes(tmp
 
     proc = run_cli("--out", out, "--h", "0.2", "--overwrite")
     for line in proc.stderr:  # wait until maneuver 1 is done and saved
-        if line.startswith("[tsfmpc] maneuver2"):
+        if "] maneuver2: " in line:
             proc.send_signal(signal.SIGINT)
             break
     proc.communicate(timeout=120)
@@ -346,3 +346,32 @@ def test_a_study_killed_midway_resumes_to_the_same_table(tmp_path):
     assert (out / "basin.csv").read_bytes() == (whole / "basin.csv").read_bytes()
     assert read_manifest(out / "basin.manifest.json") is not None
     assert not partial.exists()
+
+
+def test_progress_draws_a_bar_on_a_terminal_and_lines_elsewhere():
+    import io
+
+    from tsfmpc._progress import ProgressReporter, format_bar
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty = Terminal()
+    report = ProgressReporter(tty)
+    for k in range(1, 5):
+        report(f"chunk {k}/4 done")
+    report("writing the report")
+    text = tty.getvalue()
+    assert "\r" in text
+    assert "[########################] 4/4 chunk done" in text
+    assert text.rstrip().endswith("[tsfmpc] writing the report")
+    log = io.StringIO()
+    plain = ProgressReporter(log)
+    plain("chunk 1/4 done")
+    assert log.getvalue() == "[tsfmpc] chunk 1/4 done\n"
+    quiet = io.StringIO()
+    ProgressReporter(quiet, enabled=False)("chunk 1/4 done")
+    assert quiet.getvalue() == ""
+    line = format_bar("chunks", 10, 40, 5.0)
+    assert "10/40 chunks, 2/s, 15 s left" in line

@@ -1,5 +1,6 @@
 """Monte Carlo studies: deterministic, chunk- and executor-independent, tidy."""
 
+import os
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
@@ -231,12 +232,11 @@ def test_saturation_study_counts_more_saturation_for_tighter_limits(tmp_path):
     assert (tmp_path / "saturation.md").read_text().count("|") > 50
 
 
-def test_a_dask_client_executor_gives_the_same_table(rng):
-    """dask.distributed is an optional extra (``pip install -e ".[dask]"``)."""
-    distributed = pytest.importorskip(
-        "distributed", reason="dask.distributed is not installed (optional extra)"
-    )
-    e0 = random_initial_errors(20, rng, (0.5, 0.5, 1.0))
+def test_a_dask_local_cluster_of_worker_processes_gives_the_same_table(rng):
+    """Two worker processes behind a scheduler: the jobs are pickled across."""
+    import distributed  # the dask extra, installed by CI
+
+    e0 = random_initial_errors(40, rng, (0.5, 0.5, 1.0))
     kwargs = {
         "t_final": 2.0,
         "dt": 1e-2,
@@ -244,12 +244,24 @@ def test_a_dask_client_executor_gives_the_same_table(rng):
         "chunk_size": 5,
         "measurement_noise": 1e-3,
     }
-    here = monte_carlo(TaylorMPC(h=0.1), figure_eight(), e0, **kwargs)
-    with distributed.Client(
-        processes=False, n_workers=1, threads_per_worker=2, dashboard_address=None
-    ) as client:
+    here = monte_carlo(TSFMPC(h=0.1), figure_eight(), e0, **kwargs)
+    with (
+        distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        workers = client.scheduler_info()["workers"]
+        assert len(workers) == 2
+        pids = set(client.run(os.getpid).values())
+        assert len(pids) == 2
+        assert os.getpid() not in pids
         there = monte_carlo(
-            TaylorMPC(h=0.1),
+            TSFMPC(h=0.1),
             figure_eight(),
             e0,
             executor=client.get_executor(),

@@ -5,10 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+from ._progress import ProgressReporter
 
 __all__ = ["main"]
 
@@ -78,7 +81,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     study.add_argument("--seed", type=int, default=2022)
     study.add_argument("--quick", action="store_true", help="short runs (smoke test)")
     study.add_argument(
-        "--workers", type=int, default=0, help="processes (0: in this process)"
+        "--workers",
+        type=int,
+        default=None,
+        help="worker processes (default: one per core; 1: in this process)",
+    )
+    study.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run the chunks on this dask.distributed scheduler (the dask extra)",
     )
     study.add_argument("--quiet", action="store_true", help="no progress on stderr")
     sim = sub.add_parser("simulate", help="simulate one reference and print metrics")
@@ -138,11 +150,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     from .paper import reproduce
 
     _draw_into_files()
-
-    def progress(message: str) -> None:
-        if not args.quiet:
-            print(f"[tsfmpc] {message}", file=sys.stderr, flush=True)
-
+    progress = ProgressReporter(enabled=not args.quiet)
     table = reproduce(
         args.out,
         quick=args.quick,
@@ -165,12 +173,10 @@ def _study(args: argparse.Namespace) -> int:
 
     from .studies import STUDIES
 
-    def progress(message: str) -> None:
-        if not args.quiet:
-            print(f"[tsfmpc] {message}", file=sys.stderr, flush=True)
-
-    if args.workers < 0:
-        raise ValueError(f"`--workers` must be >= 0, got {args.workers}")
+    progress = ProgressReporter(enabled=not args.quiet)
+    workers = (os.cpu_count() or 1) if args.workers is None else args.workers
+    if workers < 1:
+        raise ValueError(f"`--workers` must be >= 1, got {args.workers}")
     run = STUDIES[args.name].run
     _refuse_another_configuration(args)
     _draw_into_files()  # every study saves its figure
@@ -178,9 +184,19 @@ def _study(args: argparse.Namespace) -> int:
     kwargs["progress"] = progress
     if args.n is not None:
         kwargs["n"] = args.n
-    # each study writes its CSV, JSON, figure and a Markdown summary, printed here
-    if args.workers:
-        with ProcessPoolExecutor(args.workers) as pool:
+    # each study writes its CSV, JSON, figure and a Markdown summary, printed here;
+    # the table is the same whatever runs the chunks (one noise stream per robot)
+    if args.scheduler is not None:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ValueError(
+                "`--scheduler` needs dask.distributed: pip install 'tsfmpc[dask]'"
+            ) from None
+        with Client(args.scheduler) as client:  # type: ignore[no-untyped-call]
+            run(args.out, executor=client.get_executor(), **kwargs)
+    elif workers > 1:
+        with ProcessPoolExecutor(workers) as pool:
             run(args.out, executor=pool, **kwargs)
     else:
         run(args.out, **kwargs)

@@ -208,7 +208,16 @@ def reproduce(
 
     from .plotting import paper as figures
 
-    say = progress or (lambda message: None)
+    report = progress or (lambda message: None)
+    # every stage numbered, so that a progress bar knows how far the run is
+    n_stages = len(MANEUVERS) * (len(CONTROLLERS) + 2) + 1
+    stage = 0
+
+    def say(message: str, stages: int = 1) -> None:
+        nonlocal stage
+        stage += stages
+        report(f"[{stage}/{n_stages}] {message}")
+
     if quick:
         dt = 1e-2
     custom = h != DEFAULT_H or (dt != DEFAULT_DT and not quick)
@@ -239,7 +248,7 @@ def reproduce(
     for m in MANEUVERS:
         done = staged.finished(m.name)
         if done is not None:  # resumed: this maneuver's outputs are intact
-            say(f"{m.name}: done before, kept")
+            say(f"{m.name}: done before, kept", len(CONTROLLERS) + 2)
             rows += done["rows"]
             files += done["files"]
             continue
