@@ -285,3 +285,32 @@ def test_mismatch_study_drift_matches_p2_and_nominal_cell_is_the_best(tmp_path):
         nominal = m & (table["radius_ratio"] == 1.0) & (table["track_ratio"] == 1.0)
         assert table["value"][nominal][0] == table["value"][m].min(), case
     assert (tmp_path / "mismatch.png").exists()
+
+
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")  # inside Ray itself
+@pytest.mark.filterwarnings("ignore::ResourceWarning")
+def test_a_local_ray_instance_gives_the_same_table(rng):
+    """Ray (the ray extra, installed by CI) started by the executor, then stopped."""
+    import ray
+
+    from tsfmpc.executors import RayExecutor
+
+    e0 = random_initial_errors(30, rng, (0.5, 0.5, 1.0))
+    kwargs = {
+        "t_final": 2.0,
+        "dt": 1e-2,
+        "seed": 5,
+        "chunk_size": 6,
+        "measurement_noise": 1e-3,
+    }
+    here = monte_carlo(TSFMPC(h=0.1), figure_eight(), e0, **kwargs)
+    assert not ray.is_initialized()
+    with RayExecutor(num_cpus=2, address="local") as executor:
+        there = monte_carlo(
+            TSFMPC(h=0.1), figure_eight(), e0, executor=executor, **kwargs
+        )
+        workers = {n["NodeID"] for n in ray.nodes() if n["Alive"]}
+        assert len(workers) == 1  # one local node, its worker processes
+    assert not ray.is_initialized()
+    for name in here.columns:
+        np.testing.assert_array_equal(here[name], there[name])
