@@ -375,3 +375,16 @@ def test_progress_draws_a_bar_on_a_terminal_and_lines_elsewhere():
     assert quiet.getvalue() == ""
     line = format_bar("chunks", 10, 40, 5.0)
     assert "10/40 chunks, 2/s, 15 s left" in line
+
+
+def test_outputs_are_readable_as_open_would_make_them(tmp_path):
+    import stat
+
+    res = big_result(2)
+    path = res.save(tmp_path / "r.npz")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
+    path.chmod(0o640)  # a replaced file keeps its mode
+    res.save(path)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o640

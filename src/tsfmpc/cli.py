@@ -19,7 +19,7 @@ EPILOG = """examples:
   tsfmpc reproduce --out tsfmpc-results      # the paper's figures and table
   tsfmpc reproduce --quick --out /tmp/quick  # a short smoke run
   tsfmpc simulate --reference figure_eight --h 0.1 --q0 0 2 0.785 --out run1
-  tsfmpc simulate --reference limacon --controller lqr --q0 -20 -5 1.047 \
+  tsfmpc simulate --reference limacon --controller lqr --q0 -20 -5 1.047 \\
       --t-final 80 --kv 0.8 --komega 0.8
 """
 
@@ -133,6 +133,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, TypeError, FileExistsError) as exc:
         print(f"tsfmpc: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(
+            "\ntsfmpc: interrupted; what was finished is kept: the same command "
+            "again resumes",
+            file=sys.stderr,
+        )
+        return 130
 
 
 def _draw_into_files() -> None:

@@ -47,9 +47,7 @@ class RayExecutor(Executor):
             ray.init(**{"include_dashboard": False, **init})
         self._remote: dict[Callable[..., Any], Any] = {}
 
-    def submit(
-        self, fn: Callable[..., R], /, *args: Any, **kwargs: Any
-    ) -> Future[R]:
+    def submit(self, fn: Callable[..., R], /, *args: Any, **kwargs: Any) -> Future[R]:
         """Schedule ``fn(*args, **kwargs)`` on Ray; return its future."""
         remote = self._remote.get(fn)
         if remote is None:

@@ -221,6 +221,8 @@ class SimulationResult:
             with np.load(path, allow_pickle=False) as data:
                 info = json.loads(str(data["info"]))
                 arrays = {name: data[name] for name in cls._ARRAYS}
+        except FileNotFoundError:
+            raise
         except (OSError, ValueError, KeyError) as exc:
             raise ValueError(
                 f"{path} is not a saved SimulationResult (.npz written by "
@@ -345,6 +347,8 @@ def describe(obj: object) -> Any:
     if hasattr(obj, "__dataclass_fields__"):
         fields: dict[str, Any] = {}
         for key in (f.name for f in dataclass_fields(obj)):  # type: ignore[arg-type]
+            if key.startswith("_"):
+                continue  # private, derived state (compiled rule bases...)
             value = getattr(obj, key)
             if isinstance(value, (int, float, str, bool, type(None), list)):
                 fields[key] = value

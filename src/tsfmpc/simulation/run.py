@@ -65,7 +65,8 @@ def simulate(
     """Simulate a unicycle tracking `reference` under `controller`.
 
     The pose is integrated by RK4 with step `dt`; the controller is called as
-    ``controller(t_k, q_measured, reference(t_k))`` every `control_period` and
+    ``controller(t_k, q_measured, reference(t_k + lead))`` every
+    `control_period` (``lead``: the reference lead it declares, 0 by default) and
     its output is held in between (zero-order hold). For the unicycle with a
     held input the RK4 stages have a closed form (the heading advances exactly),
     which the simulator uses; it equals :func:`rk4_step` on
@@ -345,8 +346,12 @@ class _NoiseStream:
         shape: tuple[int, ...],
     ) -> None:
         self.rng, self.sigma, self.shape = rng, sigma, shape
-        per_robot = 16 if isinstance(rng, list) else 1  # generator calls amortized
-        self.block = max(per_robot, 65536 // max(1, int(np.prod(shape)) // 3))
+        robots = max(1, int(np.prod(shape)) // 3)
+        if isinstance(rng, list):  # one generator call per robot and block:
+            # blocks of ~2**21 numbers (16 MB) amortize them
+            self.block = min(4096, max(16, (1 << 21) // robots))
+        else:
+            self.block = max(1, 65536 // robots)
         self.buffer: FloatArray = np.empty((0, *shape))
         self.index = 0
 
