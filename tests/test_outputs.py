@@ -388,3 +388,35 @@ def test_outputs_are_readable_as_open_would_make_them(tmp_path):
     path.chmod(0o640)  # a replaced file keeps its mode
     res.save(path)
     assert stat.S_IMODE(path.stat().st_mode) == 0o640
+
+
+@pytest.mark.parametrize("name", ["noise", "sampling", "mismatch"])
+def test_a_study_of_plain_runs_resumes_them(tmp_path, monkeypatch, name):
+    """Interrupted at its report, the study's runs are kept; the rerun reuses them."""
+    import tsfmpc.studies._report as report
+    from tsfmpc.studies import STUDIES
+
+    run = STUDIES[name].run
+    whole = run(tmp_path / "whole", quick=True)
+    out = tmp_path / "interrupted"
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(report, "save_figure", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run(out, quick=True)
+    monkeypatch.undo()
+    assert read_manifest(out / f"{name}.manifest.json") is None
+    kept = list((out / f".{name}.partial" / "runs").glob("*.npz"))
+    assert kept
+    calls = []
+    simulate = report.simulate
+    monkeypatch.setattr(
+        report, "simulate", lambda *a, **k: calls.append(1) or simulate(*a, **k)
+    )
+    again = run(out, quick=True)
+    assert calls == []  # every run came from the interrupted attempt
+    for column in whole.columns:
+        np.testing.assert_array_equal(again[column], whole[column])
+    assert not (out / f".{name}.partial").exists()

@@ -29,9 +29,12 @@ class RayExecutor(Executor):
 
     Examples
     --------
-    >>> with RayExecutor(num_cpus=2) as executor:  # doctest: +SKIP
-    ...     table = monte_carlo(controller, reference, e0, t_final=20.0,
-    ...                         dt=5e-3, executor=executor)
+    Run a study's chunks on a local Ray instance (tested in
+    ``tests/test_study.py``)::
+
+        with RayExecutor(num_cpus=2) as executor:
+            table = monte_carlo(controller, reference, e0, t_final=20.0,
+                                dt=5e-3, executor=executor)
     """
 
     def __init__(self, **init: Any) -> None:

@@ -8,11 +8,14 @@ and ``NAME.md`` (the Markdown summary that ``tsfmpc study NAME`` prints).
 
 from __future__ import annotations
 
+import hashlib
+import json
 import re
 import shutil
 import warnings
 from collections.abc import Callable
 from concurrent.futures import Executor
+from dataclasses import asdict, is_dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -22,7 +25,8 @@ from .._atomic import save_figure, write_text
 from .._outputs import write_manifest
 from ..montecarlo import StudyTable, monte_carlo
 from ..references import ReferenceTrajectory, circle, figure_eight, line
-from ..simulation import ActuatorLimits
+from ..simulation import ActuatorLimits, SimulationResult, simulate
+from ..simulation.result import describe
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -35,7 +39,9 @@ __all__ = [
     "REFERENCES",
     "H",
     "Rows",
+    "Runs",
     "feed_forward_peaks",
+    "partial_folder",
     "quiet",
     "references",
     "run_case",
@@ -159,6 +165,51 @@ def run_case(
             labels=labels,
             checkpoint=checkpoint,
         )
+
+
+class Runs:
+    """The simulations of one study, kept until its report: a rerun resumes them.
+
+    ``runs.simulate(...)`` is :func:`~tsfmpc.simulate`, its result saved under
+    ``out/.NAME.partial/runs/`` by a hash of every argument (content-addressed:
+    another configuration's runs have other names and are never mixed in), and
+    loaded instead of run again when an interrupted study is rerun.
+    :func:`write_report` removes them with the report.
+
+    Parameters
+    ----------
+    out : Path
+        The study's output folder.
+    name : str
+        The study's name.
+    """
+
+    def __init__(self, out: Path, name: str) -> None:
+        self.folder = out / f".{name}.partial" / "runs"
+
+    def simulate(self, *args: Any, **kwargs: Any) -> SimulationResult:
+        """Run (or load, when this very run was saved before) :func:`simulate`."""
+        text = json.dumps([args, sorted(kwargs.items())], default=_canonical)
+        path = self.folder / f"{hashlib.sha256(text.encode()).hexdigest()[:32]}.npz"
+        try:
+            return SimulationResult.load(path)
+        except (OSError, ValueError):
+            pass  # not run yet, or not whole
+        result = simulate(*args, **kwargs)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        result.save(path)
+        return result
+
+
+def _canonical(value: Any) -> Any:
+    """JSON for any argument of a run: arrays by content, objects by fields."""
+    if isinstance(value, np.ndarray):
+        return [value.shape, hashlib.sha256(value.tobytes()).hexdigest()]
+    if isinstance(value, np.generic):
+        return value.item()
+    if is_dataclass(value) and not isinstance(value, type):
+        return {"type": type(value).__name__, **asdict(value)}
+    return {"type": type(value).__name__, **describe(value)}
 
 
 def partial_folder(out: Path, study: str, labels: dict[str, Any]) -> Path:

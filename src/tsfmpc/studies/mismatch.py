@@ -17,8 +17,8 @@ from .._typing import BoolArray, FloatArray
 from ..controllers import TSFMPC, TaylorMPC
 from ..montecarlo import StudyTable
 from ..references import circle, line
-from ..simulation import PlantMismatch, simulate
-from ._report import H, Rows, quiet, references, write_report
+from ..simulation import PlantMismatch
+from ._report import H, Rows, Runs, quiet, references, write_report
 
 __all__ = ["RadiusTrackGrid", "mismatch", "radius_track_grids"]
 
@@ -68,6 +68,7 @@ def mismatch(
         drift or the offset in (b)), ``theory`` and ``converged``.
     """
     out.mkdir(parents=True, exist_ok=True)
+    runs = Runs(out, "mismatch")  # an interrupted study resumes its finished runs
     say = progress or quiet
     n = 5 if quick else n
     grid = np.linspace(0.7, 1.3, n)
@@ -92,7 +93,9 @@ def mismatch(
         r_all, l_all = (v.ravel() for v in np.meshgrid(grid, grid, indexing="ij"))
         q0 = np.repeat(ref(0.0).q[None, :], len(r_all), axis=0)
         for rmse, r, ell in zip(
-            _steady_rmse(ctrl, ref, q0, PlantMismatch(r_all, r_all / l_all), seed),
+            _steady_rmse(
+                runs, ctrl, ref, q0, PlantMismatch(r_all, r_all / l_all), seed
+            ),
             r_all,
             l_all,
             strict=True,
@@ -120,7 +123,7 @@ def mismatch(
         theta = -0.5 * b / plant.k_omega
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # the straight-line warning
-            res = simulate(
+            res = runs.simulate(
                 TaylorMPC(h=0.5),
                 line(speed=0.5),
                 line(speed=0.5)(0.0).q,
@@ -141,7 +144,7 @@ def mismatch(
             converged=True,
         )
         ref = circle(radius=1.0, speed=0.5)
-        res = simulate(
+        res = runs.simulate(
             TaylorMPC(h=0.5),
             ref,
             ref(0.0).q,
@@ -170,13 +173,13 @@ def mismatch(
 
 
 def _steady_rmse(
-    ctrl: Any, ref: Any, q0: FloatArray, plant: PlantMismatch, seed: int
+    runs: Runs, ctrl: Any, ref: Any, q0: FloatArray, plant: PlantMismatch, seed: int
 ) -> list[float]:
     """Position RMSE over the second half of 20 s at 100 Hz, one per robot.
 
     One batched run; a robot that diverged gets ``inf``.
     """
-    res = simulate(
+    res = runs.simulate(
         ctrl,
         ref,
         q0,

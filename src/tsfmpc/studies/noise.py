@@ -12,8 +12,7 @@ import numpy as np
 from ..controllers import TaylorMPC
 from ..montecarlo import StudyTable
 from ..references import circle
-from ..simulation import simulate
-from ._report import Rows, quiet, write_report
+from ._report import Rows, Runs, quiet, write_report
 
 __all__ = ["noise"]
 
@@ -64,6 +63,7 @@ def noise(
     period = 0.02
     ref = circle(radius=5.0, speed=1.0)
     q0 = np.repeat(ref(0.0).q[None, :], n, axis=0)
+    runs = Runs(out, "noise")  # an interrupted study resumes its finished runs
     rows = Rows(
         "h",
         "sigma",
@@ -76,7 +76,7 @@ def noise(
     for h in (0.1, 0.25, 0.5, 1.0):
         for k, sigma in enumerate((1e-3, 3e-3, 1e-2, 3e-2, 1e-1)):
             say(f"noise: h = {h}, sigma = {sigma}")
-            res = simulate(
+            res = runs.simulate(
                 TaylorMPC(h=h),
                 ref,
                 q0,

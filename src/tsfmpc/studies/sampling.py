@@ -13,8 +13,7 @@ import numpy as np
 from ..controllers import SampledTaylorMPC, TaylorMPC, max_stable_ratio
 from ..montecarlo import StudyTable
 from ..references import circle
-from ..simulation import simulate
-from ._report import Rows, quiet, write_report
+from ._report import Rows, Runs, quiet, write_report
 
 __all__ = ["sampling"]
 
@@ -62,6 +61,7 @@ def sampling(
         or ``simulation``) and ``bound`` (the largest stable ``Ts/h``).
     """
     out.mkdir(parents=True, exist_ok=True)
+    runs = Runs(out, "sampling")  # an interrupted study resumes its finished runs
     say = progress or quiet
     grid = np.linspace(0.0, 2.0, 9 if quick else 41)
     cases = (("plain", 1.0), ("midpoint", 1.0), ("plain", 0.8), ("plain", 1.25))
@@ -90,7 +90,7 @@ def sampling(
                 variant=variant,
                 k_omega=1.0,
                 source="simulation",
-                bound=_bisect_stable_ratio(build, omega_h, 8 if quick else 12),
+                bound=_bisect_stable_ratio(build, omega_h, 8 if quick else 12, runs),
             )
     table = rows.table({"study": "sampling", "quick": quick, "h_simulation": 0.5})
     from ..plotting.studies import plot_sampling  # matplotlib only to draw
@@ -100,7 +100,7 @@ def sampling(
 
 
 def _bisect_stable_ratio(
-    build: Callable[[float], Any], omega_h: float, iterations: int
+    build: Callable[[float], Any], omega_h: float, iterations: int, runs: Runs
 ) -> float:
     """Largest ``Ts/h`` at which a 1 cm lateral error dies out (h = 0.5 s)."""
     h = 0.5
@@ -117,7 +117,7 @@ def _bisect_stable_ratio(
         period = ratio * h
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # the bound warning
-            res = simulate(
+            res = runs.simulate(
                 build(period),
                 ref,
                 q0,
