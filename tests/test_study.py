@@ -314,3 +314,21 @@ def test_a_local_ray_instance_gives_the_same_table(rng):
     assert not ray.is_initialized()
     for name in here.columns:
         np.testing.assert_array_equal(here[name], there[name])
+
+
+def test_the_command_line_runs_a_study_on_a_dask_scheduler(tmp_path):
+    """`tsfmpc study NAME --scheduler ADDRESS`: the table of `--workers 1`."""
+    import distributed
+
+    from tsfmpc.cli import main
+
+    common = ["study", "saturation", "--quick", "--quiet", "--n", "12"]
+    assert main([*common, "--workers", "1", "--out", str(tmp_path / "serial")]) == 0
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        address = cluster.scheduler_address
+        out = str(tmp_path / "cluster")
+        assert main([*common, "--scheduler", address, "--out", out]) == 0
+    serial = (tmp_path / "serial" / "saturation.csv").read_bytes()
+    assert (tmp_path / "cluster" / "saturation.csv").read_bytes() == serial

@@ -83,7 +83,11 @@ def basin(
             ("TS-FMPC", TSFMPC(h=H)),
         ):
             for saturation, lim in (("none", None), ("2x feed-forward", limits)):
-                say(f"basin: {ref_name}, {ctrl_name}, saturation {saturation}")
+                case = len(tables) + 1  # 4 references x 2 controllers x 2
+                say(
+                    f"[{case}/16] basin: {ref_name}, {ctrl_name}, "
+                    f"saturation {saturation}"
+                )
                 labels = {
                     "reference": ref_name,
                     "controller": ctrl_name,

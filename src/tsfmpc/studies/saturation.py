@@ -75,7 +75,8 @@ def saturation(
         v_max, w_max = feed_forward_peaks(ref, t_final)
         for ratio in (1.1, 1.5, 2.0, 4.0, math.inf):
             for mode in ("scale", "clip") if math.isfinite(ratio) else ("none",):
-                say(f"saturation: {ref_name}, {ratio}x, {mode}")
+                # 2 references x (4 finite ratios x 2 modes + unlimited)
+                say(f"[{len(tables) + 1}/18] saturation: {ref_name}, {ratio}x, {mode}")
                 limits = (
                     ActuatorLimits(
                         v_max=ratio * v_max, omega_max=ratio * w_max, mode=mode
