@@ -69,7 +69,7 @@ def basin(
     n = 100 if quick else n
     t_final = 10.0 if quick else 20.0
     e0 = random_initial_errors(n, seed, (1.0, 1.0, math.pi))
-    tables = []
+    tables: list[StudyTable] = []
     for ref_name, ref in references(
         "circle, omega_r h = 0.1",
         "circle, omega_r h = 0.5",

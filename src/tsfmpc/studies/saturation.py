@@ -70,7 +70,7 @@ def saturation(
     n = 50 if quick else n
     t_final = 10.0 if quick else 20.0
     e0 = random_initial_errors(n, seed, (1.0, 1.0, math.pi))
-    tables = []
+    tables: list[StudyTable] = []
     for ref_name, ref in references("circle, omega_r h = 0.1", "figure-eight").items():
         v_max, w_max = feed_forward_peaks(ref, t_final)
         for ratio in (1.1, 1.5, 2.0, 4.0, math.inf):
