@@ -53,3 +53,32 @@ def test_cli_simulate_every_controller(controller, tmp_path, capsys):
     assert report["rmse_position_m"] < 0.5  # 2 m away at the start, closing in
     assert (tmp_path / "result.npz").exists()
     assert (tmp_path / "path.png").exists()
+
+
+def test_the_command_line_says_what_is_wrong(tmp_path, capsys):
+    from tsfmpc.cli import main
+
+    with pytest.raises(SystemExit) as shown:
+        main(["--version"])
+    assert shown.value.code == 0
+    assert capsys.readouterr().out.startswith("tsfmpc ")
+    with pytest.raises(SystemExit) as refused:
+        main(["study", "basin", "--n", "0"])
+    assert refused.value.code == 2
+    assert "--n: must be a positive integer, got 0" in capsys.readouterr().err
+    # a wiring fault diverges: a message and exit 1, not a traceback
+    assert main(["simulate", "--kv", "-1", "--t-final", "2", "--dt", "0.01"]) == 1
+    assert "diverged" in capsys.readouterr().err
+    blocked = tmp_path / "a-file"
+    blocked.write_text("not a folder")
+    out = ["--out", str(blocked / "sub")]
+    assert main(["simulate", "--t-final", "0.1", "--dt", "0.01", *out]) == 2
+    assert "tsfmpc: error:" in capsys.readouterr().err
+    assert main(["reproduce", "--quick", "--dt", "0.05"]) == 2
+    assert "`--dt` does not apply with `--quick`" in capsys.readouterr().err
+
+
+def test_plotting_is_there_on_first_use():
+    import tsfmpc
+
+    assert callable(tsfmpc.plotting.plot_path)

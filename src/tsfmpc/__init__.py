@@ -117,3 +117,12 @@ __all__ = [
     "wheel_speeds_from_unicycle",
     "wrap_angle",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """Import ``tsfmpc.plotting`` on first use (it brings in matplotlib.pyplot)."""
+    if name == "plotting":
+        import importlib
+
+        return importlib.import_module(".plotting", __name__)
+    raise AttributeError(f"module 'tsfmpc' has no attribute {name!r}")

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from ._progress import ProgressReporter
+from ._version import __version__
 
 __all__ = ["main"]
 
@@ -40,14 +41,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .studies import STUDIES
 
     parser = argparse.ArgumentParser(
+        formatter_class=_Help,
         prog="tsfmpc",
         description="Taylor-series fuzzy MPC for wheeled robots.",
         epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    parser.add_argument("--version", action="version", version=f"tsfmpc {__version__}")
     sub = parser.add_subparsers(dest="command")
-    rep = sub.add_parser("reproduce", help="regenerate the paper's figures and table")
-    rep.add_argument("--out", type=Path, default=Path("tsfmpc-results"))
+    rep = sub.add_parser(
+        "reproduce",
+        help="regenerate the paper's figures and table",
+        formatter_class=_Help,
+    )
+    rep.add_argument(
+        "--out", type=Path, default=Path("tsfmpc-results"), help="output folder"
+    )
     rep.add_argument("--quick", action="store_true", help="short runs (smoke test)")
     rep.add_argument("--quiet", action="store_true", help="no progress on stderr")
     rep.add_argument(
@@ -66,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="run a robustness study (saves its table and figure)",
         epilog="studies:\n"
         + "\n".join(f"  {name:11s} {s.description}" for name, s in STUDIES.items()),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=_Help,
     )
     study.add_argument(
         "--overwrite",
@@ -74,11 +82,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="replace a complete study made with other settings",
     )
     study.add_argument("name", choices=tuple(STUDIES), help="the study (listed below)")
-    study.add_argument("--out", type=Path, default=Path("tsfmpc-studies"))
     study.add_argument(
-        "--n", type=int, default=None, help="robots per case (the study's default)"
+        "--out", type=Path, default=Path("tsfmpc-studies"), help="output folder"
     )
-    study.add_argument("--seed", type=int, default=2022)
+    study.add_argument(
+        "--n",
+        type=_positive_int,
+        default=None,
+        help="robots per case (default: the study's own)",
+    )
+    study.add_argument(
+        "--seed", type=_nonnegative_int, default=2022, help="noise and initial errors"
+    )
     study.add_argument("--quick", action="store_true", help="short runs (smoke test)")
     study.add_argument(
         "--workers",
@@ -93,7 +108,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="run the chunks on this dask.distributed scheduler (the dask extra)",
     )
     study.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    sim = sub.add_parser("simulate", help="simulate one reference and print metrics")
+    sim = sub.add_parser(
+        "simulate",
+        help="simulate one reference and print metrics",
+        formatter_class=_Help,
+    )
     sim.add_argument(
         "--reference",
         choices=("figure_eight", "limacon", "circle", "line"),
@@ -109,11 +128,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--h", type=float, default=0.1, help="prediction time [s] (tsmpc, tsfmpc)"
     )
     sim.add_argument("--q0", type=float, nargs=3, default=(0.0, 2.0, math.pi / 4))
-    sim.add_argument("--t-final", type=float, default=20.0)
-    sim.add_argument("--dt", type=float, default=1e-3)
-    sim.add_argument("--control-period", type=float, default=None)
+    sim.add_argument("--t-final", type=float, default=20.0, help="duration [s]")
+    sim.add_argument("--dt", type=float, default=1e-3, help="RK4 step [s]")
+    sim.add_argument(
+        "--control-period", type=float, default=None, help="[s] (default: --dt)"
+    )
     sim.add_argument("--noise", type=float, default=0.0, help="pose noise std")
-    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--seed", type=_nonnegative_int, default=0, help="of the noise")
     sim.add_argument("--kv", type=float, default=1.0, help="plant speed gain")
     sim.add_argument("--komega", type=float, default=1.0, help="plant turn-rate gain")
     sim.add_argument("--t-start", type=float, default=None, help="metrics window start")
@@ -130,9 +151,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "study":
             return _study(args)
         return _simulate(args)
-    except (ValueError, TypeError, FileExistsError) as exc:
+    except (ValueError, TypeError, OSError) as exc:  # OSError: the output folder
         print(f"tsfmpc: error: {exc}", file=sys.stderr)
         return 2
+    except RuntimeError as exc:  # a diverged simulation
+        print(f"tsfmpc: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(
             "\ntsfmpc: interrupted; what was finished is kept: the same command "
@@ -140,6 +164,26 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 130
+
+
+class _Help(
+    argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter
+):
+    """Help with the examples as written and every option's default."""
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
+    return value
+
+
+def _nonnegative_int(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
 
 
 def _draw_into_files() -> None:
@@ -156,6 +200,8 @@ def _draw_into_files() -> None:
 def _reproduce(args: argparse.Namespace) -> int:
     from .paper import reproduce
 
+    if args.quick and args.dt != 1e-3:
+        raise ValueError("`--dt` does not apply with `--quick` (which runs at 0.01 s)")
     _draw_into_files()
     progress = ProgressReporter(enabled=not args.quiet)
     table = reproduce(
