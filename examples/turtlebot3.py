@@ -91,6 +91,7 @@ def main(out: Path | None = None) -> dict[tuple[str, str], float]:
                 f"{name}, TurtleBot3 Burger\n({burger.v_max} m/s, "
                 f"{burger.omega_max} rad/s, 20 Hz, TaylorMPC(h=1.0, period=0.05))"
             )
+            Path(out).mkdir(parents=True, exist_ok=True)
             fig.savefig(Path(out) / f"turtlebot3_{name.split()[0]}.png", dpi=110)
             plt.close(fig)
     return rmse
