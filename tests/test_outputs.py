@@ -301,7 +301,7 @@ def test_monte_carlo_resumes_from_its_checkpoint_bit_for_bit(tmp_path):
     first = monte_carlo(
         TaylorMPC(h=0.5), circle(), e0, chunk_size=7, checkpoint=folder, **kw
     )
-    for chunk in sorted(folder.glob("chunk-*.npz"))[2:]:
+    for chunk in sorted(folder.glob("*/chunk-*.npz"))[2:]:
         chunk.unlink()  # as if killed after two chunks
     seen = []
     again = monte_carlo(
@@ -312,10 +312,19 @@ def test_monte_carlo_resumes_from_its_checkpoint_bit_for_bit(tmp_path):
     for name in whole.columns:
         np.testing.assert_array_equal(first[name], whole[name])
         np.testing.assert_array_equal(again[name], whole[name])
-    with pytest.raises(ValueError, match="another configuration"):
+    # another configuration (a controller parameter, the noise) keeps its chunks
+    # apart: nothing is reused, nothing is mixed
+    for changed, other in (
+        ({}, TaylorMPC(h=0.4)),
+        ({"measurement_noise": 2e-3}, TaylorMPC(h=0.5)),
+    ):
+        seen.clear()
         monte_carlo(
-            TaylorMPC(h=0.4), circle(), e0, chunk_size=7, checkpoint=folder, **kw
-        )
+            other, circle(), e0, chunk_size=7, checkpoint=folder,
+            progress=seen.append, **{**kw, **changed},
+        )  # fmt: skip
+        assert len(seen) == 5
+    assert len(list(folder.iterdir())) == 3
 
 
 @pytest.mark.slow
@@ -325,6 +334,7 @@ def test_a_study_killed_midway_resumes_to_the_same_table(tmp_path):
             [sys.executable, "-m", "tsfmpc", "study", "basin", "--quick", "--quiet",
              "--out", str(out)],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            start_new_session=True,  # the study and its pool's workers: one group
         )  # fmt: skip
 
     whole = tmp_path / "whole"
@@ -333,14 +343,14 @@ def test_a_study_killed_midway_resumes_to_the_same_table(tmp_path):
     proc = study(out)
     partial = out / ".basin.partial"
     deadline = time.monotonic() + 120
-    while len(list(partial.glob("*/chunk-*.npz"))) < 3:
+    while len(list(partial.glob("*/*/chunk-*.npz"))) < 3:
         assert proc.poll() is None, "the study ended before it was killed"
         assert time.monotonic() < deadline
         time.sleep(0.01)
-    proc.send_signal(signal.SIGKILL)
+    os.killpg(proc.pid, signal.SIGKILL)  # the whole job, workers included
     proc.wait(timeout=30)
     assert read_manifest(out / "basin.manifest.json") is None  # not complete
-    kept = len(list(partial.glob("*/chunk-*.npz")))
+    kept = len(list(partial.glob("*/*/chunk-*.npz")))
     assert kept >= 3
     assert study(out).wait(timeout=300) == 0
     assert (out / "basin.csv").read_bytes() == (whole / "basin.csv").read_bytes()
@@ -420,3 +430,40 @@ def test_a_study_of_plain_runs_resumes_them(tmp_path, monkeypatch, name):
     for column in whole.columns:
         np.testing.assert_array_equal(again[column], whole[column])
     assert not (out / f".{name}.partial").exists()
+
+
+def test_a_swap_killed_between_its_renames_is_finished_or_undone(tmp_path):
+    out = tmp_path / "out"
+    first = StagedFolder(out, {"a": 1}, overwrite=False)
+    first.path("one.txt").write_text("1")
+    first.commit(["one.txt"])
+    # killed after `out` became `.out.old`, before the new run took its place
+    second = StagedFolder(out, {"a": 2}, overwrite=True)
+    second.path("one.txt").write_text("2")
+    second.commit(["one.txt"])
+    out.rename(tmp_path / ".out.partial")
+    (tmp_path / ".out.partial" / ".journal.json").write_text("{}")
+    first_again = tmp_path / ".out.old"
+    first_again.mkdir()
+    (first_again / "one.txt").write_text("1")
+    # the next run finds the complete new run and finishes the swap
+    StagedFolder(out, {"a": 2}, overwrite=False)
+    assert read_manifest(out / MANIFEST)["configuration"] == {"a": 2}
+    assert not first_again.exists()
+
+
+def test_overwrite_never_replaces_what_tsfmpc_did_not_write(tmp_path):
+    thesis = tmp_path / "thesis"
+    thesis.mkdir()
+    (thesis / "chapter1.tex").write_text("months of work")
+    with pytest.raises(FileExistsError, match="not empty"):
+        StagedFolder(thesis, {"a": 1}, overwrite=True)
+    out = tmp_path / "out"
+    staged = StagedFolder(out, {"a": 1}, overwrite=False)
+    staged.path("one.txt").write_text("1")
+    staged.commit(["one.txt"])
+    (out / "notes.md").write_text("a user's notes")
+    with pytest.raises(FileExistsError, match=r"notes\.md"):
+        StagedFolder(out, {"a": 1}, overwrite=True)
+    assert (out / "notes.md").exists()
+    assert (thesis / "chapter1.tex").read_text() == "months of work"

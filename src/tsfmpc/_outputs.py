@@ -12,8 +12,10 @@ then. So:
 * the same command again resumes from the journal (finished steps are not
   redone); another configuration starts the staging afresh;
 * a complete folder made with another configuration is replaced only when the
-  caller says so (``overwrite=True``), and a folder that is not such an output
-  is never replaced.
+  caller says so (``overwrite=True``); a folder that is not such an output, or
+  that holds files the run did not write, is never replaced;
+* a process killed between the two renames of the swap is finished (or undone)
+  by the next run.
 
 A folder of outputs (``tsfmpc study``) whose files are written one by one gets
 :func:`write_manifest` per unit instead.
@@ -72,16 +74,25 @@ class StagedFolder:
     configuration : dict
         What makes two runs the same (JSON-serializable).
     overwrite : bool
-        Replace a complete folder made with another configuration, or a
-        non-empty folder without a manifest.
+        Replace a complete folder made with another configuration.
     """
 
     def __init__(
         self, out: Path, configuration: dict[str, Any], *, overwrite: bool
     ) -> None:
         self.out = Path(out)
+        if self.out.is_symlink():
+            raise ValueError(f"`out` must not be a symbolic link, got {self.out}")
+        here = Path.cwd().resolve()
+        if self.out.resolve() in (here, *here.parents):
+            raise ValueError(
+                f"`out` must be a folder of its own, not {self.out} (the current "
+                "folder or one above it)"
+            )
         self.configuration = json.loads(json.dumps(configuration))
         self.staging = self.out.parent / f".{self.out.name}.partial"
+        self.old = self.out.parent / f".{self.out.name}.old"
+        self._recover()
         self._check_target(overwrite)
         self.steps: dict[str, Any] = {}
         journal = self.staging / _JOURNAL
@@ -103,30 +114,51 @@ class StagedFolder:
         self.staging.mkdir(parents=True, exist_ok=True)
         self._save_journal()
 
+    def _recover(self) -> None:
+        """Finish, or undo, a swap that a killed process left half done."""
+        if self.out.exists() or not self.old.exists():
+            return
+        if read_manifest(self.staging / MANIFEST) is not None:
+            self.staging.rename(self.out)  # the new run was complete: finish it
+            (self.out / _JOURNAL).unlink(missing_ok=True)
+            shutil.rmtree(self.old)
+        else:
+            self.old.rename(self.out)  # put the previous folder back
+
     def _check_target(self, overwrite: bool) -> None:
         if not self.out.exists():
             return
         if not self.out.is_dir():
             raise ValueError(f"`out` must be a folder, got the file {self.out}")
         manifest = read_manifest(self.out / MANIFEST)
-        if manifest is not None:
-            old = manifest["configuration"]
-            if old != self.configuration and not overwrite:
-                changed = ", ".join(
-                    f"{key}: {old.get(key)!r} -> {self.configuration.get(key)!r}"
-                    for key in sorted({*old, *self.configuration})
-                    if old.get(key) != self.configuration.get(key)
-                )
+        if manifest is None:
+            if any(self.out.iterdir()):  # never replaced, even with overwrite
                 raise FileExistsError(
-                    f"{self.out} holds a complete run with another configuration "
-                    f"({changed}); pass overwrite (--overwrite) to replace it, or "
-                    "choose another folder"
+                    f"{self.out} is not empty and holds no complete tsfmpc output: "
+                    "choose an empty or new folder"
                 )
             return
-        if any(self.out.iterdir()) and not overwrite:
+        extra = sorted(
+            p.name
+            for p in self.out.iterdir()
+            if p.name not in manifest["files"] and p.name != MANIFEST
+        )
+        if extra:
             raise FileExistsError(
-                f"{self.out} is not empty and holds no complete tsfmpc output: "
-                "choose an empty or new folder, or pass overwrite (--overwrite)"
+                f"{self.out} holds files the run did not write ({', '.join(extra)}): "
+                "move them out first, or choose another folder"
+            )
+        old = manifest["configuration"]
+        if old != self.configuration and not overwrite:
+            changed = ", ".join(
+                f"{key}: {old.get(key)!r} -> {self.configuration.get(key)!r}"
+                for key in sorted({*old, *self.configuration})
+                if old.get(key) != self.configuration.get(key)
+            )
+            raise FileExistsError(
+                f"{self.out} holds a complete run with another configuration "
+                f"({changed}); pass --overwrite to replace it, or choose another "
+                "folder"
             )
 
     def _intact(self, data: Any) -> bool:
@@ -160,13 +192,13 @@ class StagedFolder:
     def commit(self, files: list[str]) -> Path:
         """Write the manifest of `files` and move the staging folder into place."""
         write_manifest(self.staging / MANIFEST, files, self.configuration)
-        (self.staging / _JOURNAL).unlink()
-        old = self.out.parent / f".{self.out.name}.old"
-        if old.exists():
-            shutil.rmtree(old)
+        if self.old.exists():
+            shutil.rmtree(self.old)
+        # killed between the two renames, the next run finishes the swap
         if self.out.exists():
-            self.out.rename(old)
+            self.out.rename(self.old)
         self.staging.rename(self.out)
-        if old.exists():
-            shutil.rmtree(old)
+        (self.out / _JOURNAL).unlink()
+        if self.old.exists():
+            shutil.rmtree(self.old)
         return self.out

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import os
@@ -227,7 +228,9 @@ def _study(args: argparse.Namespace) -> int:
     from .studies import STUDIES
 
     progress = ProgressReporter(enabled=not args.quiet)
-    workers = (os.cpu_count() or 1) if args.workers is None else args.workers
+    # the cores this process may run on (affinity), not all the machine's
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 0
+    workers = (cores or os.cpu_count() or 1) if args.workers is None else args.workers
     if workers < 1:
         raise ValueError(f"`--workers` must be >= 1, got {args.workers}")
     run = STUDIES[args.name].run
@@ -261,16 +264,20 @@ def _study(args: argparse.Namespace) -> int:
 def _refuse_another_configuration(args: argparse.Namespace) -> None:
     """Refuse to replace a complete study made with other settings (--overwrite)."""
     from ._outputs import read_manifest
+    from .studies import STUDIES
 
     manifest = read_manifest(args.out / f"{args.name}.manifest.json")
     if manifest is None or args.overwrite:
         return
     old = manifest["configuration"]
-    asked = {"quick": args.quick, "seed": args.seed, "n": args.n}
+    asked: dict[str, Any] = {"quick": args.quick, "seed": args.seed}
+    if not args.quick:  # --quick sets its own robot count
+        default = inspect.signature(STUDIES[args.name].run).parameters["n"].default
+        asked["n"] = default if args.n is None else args.n
     changed = [
         f"{key}: {old[key]!r} -> {value!r}"
         for key, value in asked.items()
-        if key in old and value is not None and old[key] != value
+        if key in old and old[key] != value
     ]
     if changed:
         raise FileExistsError(

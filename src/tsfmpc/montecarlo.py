@@ -19,9 +19,10 @@ import hashlib
 import json
 import math
 import os
+import pickle
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, as_completed
-from dataclasses import asdict, dataclass, field, is_dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -31,9 +32,9 @@ import numpy.typing as npt
 from ._atomic import atomic_file, sha256_of, write_text
 from ._typing import FloatArray
 from ._validation import as_components, check_positive, check_positive_int
+from ._version import __version__
 from .protocols import Controller, Reference
 from .simulation import ActuatorLimits, PlantMismatch, simulate
-from .simulation.result import describe
 
 __all__ = [
     "StudyTable",
@@ -204,6 +205,7 @@ class StudyTable:
             JSON-serializable (checked before anything is written).
         """
         path = _csv_path(path)
+        _settle(path)  # a committed write that died before its rename: finish it
         names = list(self.columns)
         dtypes = {n: self.columns[n].dtype.str for n in names}
         try:
@@ -256,12 +258,7 @@ class StudyTable:
                 f"{meta_path} is not the metadata of a StudyTable: {exc}"
             ) from None
         recorded = meta.get("csv_sha256")  # absent in tables from before it
-        pending = _pending(path)
-        if pending.exists():  # a write that died: finish it if it committed
-            if recorded is not None and sha256_of(pending) == recorded:
-                os.replace(pending, path)
-            else:
-                pending.unlink()
+        _settle(path)
         if recorded is not None and recorded != sha256_of(path):
             raise ValueError(
                 f"{path} does not match its metadata {meta_path.name} (written by "
@@ -332,34 +329,16 @@ class StudyTable:
         return out
 
 
-def _plain(value: Any) -> Any:
-    """JSON for the settings of a run: arrays as lists, dataclasses as fields."""
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if is_dataclass(value) and not isinstance(value, type):
-        return {"type": type(value).__name__, **asdict(value)}
-    return describe(value)
-
-
 class _ChunkStore:
-    """Finished chunks of one `monte_carlo` call, one ``.npz`` each."""
+    """Finished chunks of one `monte_carlo` call, one ``.npz`` each.
 
-    def __init__(self, folder: Path, fingerprint: dict[str, Any]) -> None:
+    The folder is named by a hash of everything that makes the chunks: another
+    configuration's chunks live beside, never mixed in.
+    """
+
+    def __init__(self, folder: Path) -> None:
         self.folder = folder
-        digest = hashlib.sha256(json.dumps(fingerprint, sort_keys=True).encode())
-        self.key = digest.hexdigest()
-        marker = folder / "configuration.json"
-        if marker.exists():
-            known = json.loads(marker.read_text()).get("key")
-            if known != self.key:
-                raise ValueError(
-                    f"`checkpoint` folder {folder} holds the chunks of another "
-                    "configuration: refusing to mix them (remove it, or use "
-                    "another folder)"
-                )
-        else:
-            folder.mkdir(parents=True, exist_ok=True)
-            write_text(marker, json.dumps({"key": self.key, **fingerprint}) + "\n")
+        folder.mkdir(parents=True, exist_ok=True)
 
     def _path(self, k: int) -> Path:
         return self.folder / f"chunk-{k:06d}.npz"
@@ -375,6 +354,21 @@ class _ChunkStore:
         arrays: dict[str, Any] = dict(part)
         with atomic_file(self._path(k)) as f:
             np.savez(f, **arrays)
+
+
+def _settle(path: Path) -> None:
+    """Finish a write whose JSON committed before its CSV's rename; drop others."""
+    pending = _pending(path)
+    if not pending.exists():
+        return
+    try:
+        recorded = json.loads(path.with_suffix(".json").read_text())["csv_sha256"]
+    except (OSError, ValueError, KeyError, TypeError):
+        recorded = None
+    if recorded is not None and sha256_of(pending) == recorded:
+        os.replace(pending, path)
+    else:
+        pending.unlink()
 
 
 def _pending(path: Path) -> Path:
@@ -452,7 +446,7 @@ def monte_carlo(
         Columns ``robot, e0_x, e0_y, e0_theta, converged, converged_x_theta
         (e_x and e_theta only: what the paper's law achieves on straight lines),
         diverged, tail_max_error, tail_deviation, tail_rmse_position, final_e_x,
-        final_e_y, final_e_theta, saturated_fraction`` (of the whole chunk) and
+        final_e_y, final_e_theta, saturated_fraction`` (of the robot's commands) and
         the labels.
     """
     e0 = as_components(initial_errors, "initial_errors", 3, ("e_x", "e_y", "e_theta"))
@@ -464,6 +458,11 @@ def monte_carlo(
     tolerance = check_positive(tolerance, "tolerance")
     check_positive(t_final, "t_final")
     check_positive(dt, "dt")
+    if plant is not None and any(np.ndim(g) for g in asdict(plant).values()):
+        raise ValueError(
+            "`plant` must have one gain for every robot of a study (per-robot gains "
+            "are a batch of `simulate`, not of `monte_carlo`)"
+        )
     reserved = {"robot", "e0_x", "e0_y", "e0_theta", *_METRIC_COLUMNS}
     clash = sorted(reserved & set(labels or {}))
     if clash:
@@ -497,16 +496,17 @@ def monte_carlo(
     ]
     store = None
     if checkpoint is not None:
-        fingerprint = {
-            "controller": describe(controller),
-            "reference": describe(reference),
-            "initial_errors": hashlib.sha256(e0.tobytes()).hexdigest(),
-            "simulation": json.loads(json.dumps(sim, default=_plain)),
-            "seed": int(seed),
-            "chunk_size": size,
-            "tolerance": tolerance,
-        }
-        store = _ChunkStore(Path(checkpoint), fingerprint)
+        try:  # everything that makes the chunks what they are
+            recipe = pickle.dumps((controller, reference, sim, tolerance, size))
+        except (pickle.PicklingError, TypeError, AttributeError) as exc:
+            raise TypeError(
+                "`checkpoint` needs a controller and reference that pickle (the "
+                f"built-ins do): {exc}"
+            ) from None
+        digest = hashlib.sha256(recipe)
+        digest.update(e0.tobytes())
+        digest.update(f"{int(seed)} {__version__}".encode())
+        store = _ChunkStore(Path(checkpoint) / digest.hexdigest()[:24])
     parts: dict[int, dict[str, FloatArray]] = {}
     if store is not None:
         parts = {k: part for k in range(len(jobs)) if (part := store.load(k))}
@@ -602,5 +602,9 @@ def _chunk_job(job: tuple[Any, ...]) -> dict[str, FloatArray]:
         "final_e_x": res.e[-1, 1:, 0],
         "final_e_y": res.e[-1, 1:, 1],
         "final_e_theta": res.e[-1, 1:, 2],
-        "saturated_fraction": np.full(n, res.saturated_fraction),
+        "saturated_fraction": (
+            np.zeros(n)
+            if res.metadata["saturated_fraction_per_robot"] is None
+            else np.asarray(res.metadata["saturated_fraction_per_robot"][1:])
+        ),
     }

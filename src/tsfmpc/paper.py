@@ -195,8 +195,8 @@ def reproduce(
     progress : callable, optional
         Called with a short message before each stage.
     overwrite : bool, optional
-        Replace a complete folder made with another configuration, or a
-        non-empty folder that holds no complete output (refused otherwise).
+        Replace a complete folder made with another configuration (a folder
+        that holds anything else is never replaced).
 
     Returns
     -------
@@ -236,7 +236,8 @@ def reproduce(
         "Software": f"tsfmpc {__version__}",
         "Description": json.dumps(metadata),
     }
-    staged = StagedFolder(Path(out), metadata, overwrite=overwrite)
+    # what makes two runs the same: the metadata and the run lengths of --quick
+    staged = StagedFolder(Path(out), {**metadata, "quick": quick}, overwrite=overwrite)
 
     def save(fig: Any, name: str) -> str:
         save_figure(fig, staged.path(name), dpi=110, metadata=png_info)

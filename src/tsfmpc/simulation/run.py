@@ -223,6 +223,11 @@ def simulate(
         "measurement_delay": settings.delay,
         "limits": None if limits is None else asdict(limits),
         "saturated_fraction": saturated,
+        "saturated_fraction_per_robot": (
+            (loop.hits / np.maximum(loop.samples, 1)).tolist()
+            if settings.batch and limits is not None
+            else None
+        ),
         "seed": settings.seed,
         "record_every": every,
         "divergence_bound": settings.bound,
@@ -409,6 +414,8 @@ class _Loop:
         n = len(settings.q0) if settings.batch else 1
         self.alive = np.ones(n, dtype=bool)
         self.stopped_at = np.full(n, settings.n_steps)
+        self.hits = np.zeros(n)  # per robot: samples a limit changed, and all
+        self.samples = np.zeros(n)
         self.sign_flips = 0  # of sgn(omega_ref) outside the deadband, all steps
         self._last_sign = 0.0
 
@@ -536,6 +543,8 @@ class _Loop:
                     limited_before = u
                     counted = hit if single else hit[self.alive]
                     self.saturated += int(np.count_nonzero(counted))
+                    self.hits += np.where(self.alive, hit, False)
+                    self.samples += self.alive
                     self.commands += int(np.size(counted))
                 if not single:
                     v, w = u[:, 0], u[:, 1]

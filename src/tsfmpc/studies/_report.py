@@ -23,6 +23,7 @@ import numpy as np
 
 from .._atomic import save_figure, write_text
 from .._outputs import write_manifest
+from .._version import __version__
 from ..montecarlo import StudyTable, monte_carlo
 from ..references import ReferenceTrajectory, circle, figure_eight, line
 from ..simulation import ActuatorLimits, SimulationResult, simulate
@@ -189,7 +190,9 @@ class Runs:
 
     def simulate(self, *args: Any, **kwargs: Any) -> SimulationResult:
         """Run (or load, when this very run was saved before) :func:`simulate`."""
-        text = json.dumps([args, sorted(kwargs.items())], default=_canonical)
+        text = json.dumps(
+            [__version__, args, sorted(kwargs.items())], default=_canonical
+        )
         path = self.folder / f"{hashlib.sha256(text.encode()).hexdigest()[:32]}.npz"
         try:
             return SimulationResult.load(path)
@@ -204,7 +207,12 @@ class Runs:
 def _canonical(value: Any) -> Any:
     """JSON for any argument of a run: arrays by content, objects by fields."""
     if isinstance(value, np.ndarray):
-        return [value.shape, hashlib.sha256(value.tobytes()).hexdigest()]
+        digest = hashlib.sha256(value.tobytes()).hexdigest()
+        return [value.dtype.str, value.shape, digest]
+    if isinstance(value, np.random.Generator):
+        return {"type": "Generator", "state": value.bit_generator.state}
+    if isinstance(value, np.random.SeedSequence):
+        return {"entropy": value.entropy, "spawn_key": value.spawn_key}
     if isinstance(value, np.generic):
         return value.item()
     if is_dataclass(value) and not isinstance(value, type):
