@@ -83,7 +83,11 @@ def check_finite_float(value: Any, name: str) -> float:
     if type(value) is float and math.isfinite(value):  # fast path, hot loops
         return value
     if isinstance(value, bool) or not isinstance(value, (numbers.Real, np.floating)):
-        if isinstance(value, np.ndarray) and value.ndim == 0:
+        if (
+            isinstance(value, np.ndarray)
+            and value.ndim == 0
+            and value.dtype.kind in "iuf"
+        ):
             value = value.item()
         else:
             raise TypeError(f"`{name}` must be a real number, got {value!r}")

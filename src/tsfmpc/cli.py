@@ -159,9 +159,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"tsfmpc: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
+        resumes = args.command in ("reproduce", "study")
         print(
-            "\ntsfmpc: interrupted; what was finished is kept: the same command "
-            "again resumes",
+            "\ntsfmpc: interrupted"
+            + (
+                "; what was finished is kept: the same command resumes"
+                if resumes
+                else ""
+            ),
             file=sys.stderr,
         )
         return 130

@@ -568,7 +568,9 @@ def _chunk_job(job: tuple[Any, ...]) -> dict[str, FloatArray]:
     """Metrics of one chunk's robots ``q0[1:]``; ``q0[0]`` is the nominal robot."""
     controller, reference, q0, seeds, sim, tolerance = job
     n_steps = round(sim["t_final"] / sim["dt"])
-    every = math.gcd(n_steps, max(1, n_steps // 200))  # about 200 records per run
+    # about 200 records per run: the largest divisor of the steps up to n / 200
+    wanted = max(1, n_steps // 200)
+    every = next(d for d in range(wanted, 0, -1) if n_steps % d == 0)
     res = simulate(
         controller,
         reference,
