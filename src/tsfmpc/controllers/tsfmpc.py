@@ -19,6 +19,7 @@ is measured instead, and ``lateral_gain=0`` switches it off.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -104,6 +105,22 @@ def output_rule_base(
     return Mamdani([inputs], [outputs], rules, resolution=resolution, centroid=centroid)
 
 
+@functools.lru_cache(maxsize=16)
+def _rule_map(deadzone: float) -> tuple[Mamdani, float]:
+    """Return the rule base of a dead zone and its ``sup f(x) / x``, built once.
+
+    The engine is immutable, so compensators with the same dead zone (a
+    compensator and its copy capped for a period) share it.
+    """
+    system = output_rule_base(deadzone)
+    # sup f(x) / x on a grid of (0, 1] (f = 0 in the dead zone, constant past 1)
+    x = np.linspace(0.0, 1.0, 4001)[1:]
+    x = x[x > deadzone]
+    # + 1e-6 relative: the grid's sup is ~3e-7 below the true one
+    slope = float(np.max(system.evaluate(x[:, None]).value[:, 0] / x)) * 1.000001
+    return system, slope
+
+
 @dataclass(frozen=True)
 class FuzzyCompensator:
     """Fuzzy compensation: two output channels and a lateral channel.
@@ -166,13 +183,8 @@ class FuzzyCompensator:
         if lateral_gain < 0.0:
             raise ValueError(f"`lateral_gain` must be >= 0, got {lateral_gain}")
         object.__setattr__(self, "lateral_gain", lateral_gain)
-        system = output_rule_base(self.deadzone)
+        system, slope = _rule_map(check_positive(self.deadzone, "deadzone"))
         object.__setattr__(self, "system", system)
-        # sup f(x) / x on a grid of (0, 1] (f = 0 in the dead zone, constant past 1)
-        x = np.linspace(0.0, 1.0, 4001)[1:]
-        x = x[x > self.deadzone]
-        # + 1e-6 relative: the grid's sup is ~3e-7 below the true one
-        slope = float(np.max(system.evaluate(x[:, None]).value[:, 0] / x)) * 1.000001
         object.__setattr__(self, "f_slope", slope)
 
     @property
