@@ -66,15 +66,13 @@ def spectral_radius(
     a: float, omega_h: float, passes: int = 0, gains: tuple[float, float] = (1.0, 1.0)
 ) -> float:
     """Spectral radius of the linearized one-sample map (central differences)."""
-    step = 1e-6
-    jac = np.empty((3, 3))
-    for j in range(3):
-        d = np.zeros(3)
-        d[j] = step
-        jac[:, j] = (
-            _one_sample_map(d, a, omega_h, passes, *gains)
-            - _one_sample_map(-d, a, omega_h, passes, *gains)
-        ) / (2 * step)
+    return _radius(lambda e: _one_sample_map(e, a, omega_h, passes, *gains))
+
+
+def _radius(step: Callable[[FloatArray], FloatArray]) -> float:
+    """Return the spectral radius of an error map linearized at zero."""
+    d = 1e-6
+    jac = np.stack([(step(d * u) - step(-d * u)) / (2 * d) for u in np.eye(3)], -1)
     return float(np.abs(np.linalg.eigvals(jac)).max())
 
 
@@ -199,9 +197,7 @@ def sampled_spectral_radius(
         x1, y1, th1 = arc(x, y, th, v, w, period, SCALAR)
         return np.array(error_components(x1, y1, th1, x_r, y_r, th_r, SCALAR))
 
-    d = 1e-6
-    jac = np.stack([(step(d * u) - step(-d * u)) / (2 * d) for u in np.eye(3)], -1)
-    return float(np.abs(np.linalg.eigvals(jac)).max())
+    return _radius(step)
 
 
 @functools.lru_cache(maxsize=4096)
