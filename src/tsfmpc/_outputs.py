@@ -53,15 +53,19 @@ def read_manifest(path: Path) -> dict[str, Any] | None:
     """Return the manifest at `path` if it is a complete one whose files match."""
     try:
         manifest = json.loads(path.read_text())
-        files = manifest["files"]
-        if manifest.get("complete") is not True:
-            return None
-        for name, digest in files.items():
-            if sha256_of(path.parent / name) != digest:
-                return None
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+    except (OSError, ValueError):
         return None
-    return dict(manifest)
+    if not isinstance(manifest, dict) or manifest.get("complete") is not True:
+        return None
+    return manifest if _intact(path.parent, manifest.get("files")) else None
+
+
+def _intact(folder: Path, files: Any) -> bool:
+    """Return whether every ``name: sha256`` of `files` matches in `folder`."""
+    try:
+        return all(sha256_of(folder / name) == digest for name, digest in files.items())
+    except (OSError, TypeError, AttributeError):
+        return False
 
 
 class StagedFolder:
@@ -105,7 +109,8 @@ class StagedFolder:
                 self.steps = {
                     step: data
                     for step, data in state.get("steps", {}).items()
-                    if self._intact(data)
+                    if isinstance(data, dict)
+                    and _intact(self.staging, data.get("files"))
                 }
             else:  # another configuration's leftovers: start afresh
                 shutil.rmtree(self.staging)
@@ -160,15 +165,6 @@ class StagedFolder:
                 f"({changed}); pass --overwrite to replace it, or choose another "
                 "folder"
             )
-
-    def _intact(self, data: Any) -> bool:
-        try:
-            return all(
-                sha256_of(self.staging / name) == digest
-                for name, digest in data["files"].items()
-            )
-        except (OSError, KeyError, TypeError, AttributeError):
-            return False
 
     def _save_journal(self) -> None:
         state = {"configuration": self.configuration, "steps": self.steps}
