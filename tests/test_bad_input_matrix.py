@@ -432,7 +432,7 @@ ARGUMENT_CHECKS = [
     ),
     (
         "wheels-radius",
-        lambda: T.wheel_speeds_from_unicycle([1, 0], wheel_radius=0, track_width=1),
+        lambda: T.wheel_speeds_from_unicycle([1, 0], wheel_radius=0, track=1),
         ValueError,
         "`wheel_radius`",
     ),

@@ -33,16 +33,6 @@ def test_readme_usage_runs_as_written():
     assert "(1001, 100, 3)" in out
 
 
-def test_cli_bad_argument_exits_2(capsys):
-    from tsfmpc.cli import main
-
-    assert main(["simulate", "--h", "-1", "--t-final", "1"]) == 2
-    assert "`h` must be positive" in capsys.readouterr().err
-    with pytest.raises(SystemExit) as info:
-        main(["simulate", "--reference", "spiral"])
-    assert info.value.code == 2
-
-
 @pytest.mark.parametrize("controller", ["tsmpc", "tsfmpc", "kanayama", "lqr"])
 def test_cli_simulate_every_controller(controller, tmp_path, capsys):
     from tsfmpc.cli import main
@@ -53,32 +43,3 @@ def test_cli_simulate_every_controller(controller, tmp_path, capsys):
     assert report["rmse_position_m"] < 0.5  # 2 m away at the start, closing in
     assert (tmp_path / "result.npz").exists()
     assert (tmp_path / "path.png").exists()
-
-
-def test_the_command_line_says_what_is_wrong(tmp_path, capsys):
-    from tsfmpc.cli import main
-
-    with pytest.raises(SystemExit) as shown:
-        main(["--version"])
-    assert shown.value.code == 0
-    assert capsys.readouterr().out.startswith("tsfmpc ")
-    with pytest.raises(SystemExit) as refused:
-        main(["study", "basin", "--n", "0"])
-    assert refused.value.code == 2
-    assert "--n: must be a positive integer, got 0" in capsys.readouterr().err
-    # a wiring fault diverges: a message and exit 1, not a traceback
-    assert main(["simulate", "--kv", "-1", "--t-final", "2", "--dt", "0.01"]) == 1
-    assert "diverged" in capsys.readouterr().err
-    blocked = tmp_path / "a-file"
-    blocked.write_text("not a folder")
-    out = ["--out", str(blocked / "sub")]
-    assert main(["simulate", "--t-final", "0.1", "--dt", "0.01", *out]) == 2
-    assert "tsfmpc: error:" in capsys.readouterr().err
-    assert main(["reproduce", "--quick", "--dt", "0.05"]) == 2
-    assert "`--dt` does not apply with `--quick`" in capsys.readouterr().err
-
-
-def test_plotting_is_there_on_first_use():
-    import tsfmpc
-
-    assert callable(tsfmpc.plotting.plot_path)

@@ -113,7 +113,7 @@ TARGETS: dict[str, tuple[Callable[..., Any], dict[str, st.SearchStrategy[Any]]]]
         {"e": vectors(3), "u": vectors(2), "v_ref": scalars, "omega_ref": scalars},
     ),
     "wheel_speeds": (
-        lambda u, r, b: T.wheel_speeds_from_unicycle(u, wheel_radius=r, track_width=b),
+        lambda u, r, b: T.wheel_speeds_from_unicycle(u, wheel_radius=r, track=b),
         {"u": vectors(2), "r": scalars, "b": scalars},
     ),
     "tsmpc_input": (

@@ -85,18 +85,31 @@ def test_error_dynamics_matches_finite_difference_of_tracking_error(rng):
 
 def test_wheel_speed_round_trip(rng):
     u = rng.normal(size=(50, 2))
-    w = wheel_speeds_from_unicycle(u, wheel_radius=0.033, track_width=0.16)
-    back = unicycle_from_wheel_speeds(w, wheel_radius=0.033, track_width=0.16)
+    w = wheel_speeds_from_unicycle(u, wheel_radius=0.033, track=0.16)
+    back = unicycle_from_wheel_speeds(w, wheel_radius=0.033, track=0.16)
     # two roundings each way plus the cancellation v +- omega l / 2: a few ulp
     np.testing.assert_allclose(back, u, rtol=1e-13, atol=1e-14)
     # spin on the spot: wheels opposite
-    w0 = wheel_speeds_from_unicycle([0.0, 1.0], wheel_radius=0.5, track_width=2.0)
+    w0 = wheel_speeds_from_unicycle([0.0, 1.0], wheel_radius=0.5, track=2.0)
     np.testing.assert_allclose(w0, [-2.0, 2.0])
 
 
-@pytest.mark.parametrize("name", ["wheel_radius", "track_width"])
+@pytest.mark.parametrize("name", ["wheel_radius", "track"])
 @pytest.mark.parametrize("bad", [0.0, -1.0, np.nan])
 def test_wheel_parameters_validated(name, bad):
-    kwargs = {"wheel_radius": 0.1, "track_width": 0.3, name: bad}
+    kwargs = {"wheel_radius": 0.1, "track": 0.3, name: bad}
     with pytest.raises(ValueError, match=name):
         wheel_speeds_from_unicycle([1.0, 0.0], **kwargs)
+
+
+def test_track_has_one_name_and_the_old_one_warns():
+    """`track`, as ActuatorLimits spells it; `track_width` still works, warned."""
+    new = unicycle_from_wheel_speeds([1.0, 2.0], wheel_radius=0.1, track=0.3)
+    with pytest.warns(DeprecationWarning, match="pass `track`") as record:
+        old = unicycle_from_wheel_speeds([1.0, 2.0], wheel_radius=0.1, track_width=0.3)
+    assert record[0].filename == __file__  # points at the caller
+    np.testing.assert_array_equal(old, new)
+    with pytest.raises(TypeError, match="give `track` only"):
+        wheel_speeds_from_unicycle([1, 0], wheel_radius=0.1, track=0.3, track_width=0.3)
+    with pytest.raises(TypeError, match="missing the keyword argument `track`"):
+        wheel_speeds_from_unicycle([1, 0], wheel_radius=0.1)

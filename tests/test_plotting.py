@@ -57,3 +57,41 @@ def test_path_figure_on_given_axes(run):
     assert ax.get_xlabel() == "x [m]"
     with pytest.raises(ValueError, match="must hold 3 Axes"):
         plotting.plot_errors(res, axes=[ax])
+
+
+def test_animate_writes_a_gif_of_a_batch(tmp_path):
+    """300 robots: one collection each for triangles and trails, every frame."""
+    from PIL import Image
+
+    import tsfmpc
+    from tsfmpc.plotting import animate
+
+    ref = tsfmpc.figure_eight()
+    q0 = ref(0.0).q + np.random.default_rng(1).normal(scale=0.5, size=(300, 3))
+    res = tsfmpc.simulate(tsfmpc.TaylorMPC(h=0.1), ref, q0, t_final=2.0, dt=0.02)
+    path = animate(res, tmp_path / "batch.gif", frames=30, size=3.0, dpi=60)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["batch.gif"]  # no temp
+    with Image.open(path) as image:
+        assert image.n_frames == 30
+        assert image.size == (180, 180)
+        image.seek(0)
+        first = np.asarray(image.convert("RGB"))
+        image.seek(29)
+        last = np.asarray(image.convert("RGB"))
+    assert (first != last).any()  # the robots moved and the clock ran
+
+
+def test_animate_refuses_what_it_cannot_write(tmp_path):
+    import tsfmpc
+    from tsfmpc.plotting import animate
+
+    res = tsfmpc.simulate(
+        tsfmpc.TaylorMPC(h=0.1), tsfmpc.circle(), [5.5, 0, 1.6], t_final=0.2, dt=0.05
+    )
+    with pytest.raises(ValueError, match=r"must end in \.gif or \.mp4"):
+        animate(res, tmp_path / "a.png")
+    with pytest.raises(ValueError, match="`frames` must be a positive integer"):
+        animate(res, tmp_path / "a.gif", frames=0)
+    with pytest.raises(ValueError, match="`trail` must be >= 0"):
+        animate(res, tmp_path / "a.gif", trail=-1.0)
+    assert list(tmp_path.iterdir()) == []

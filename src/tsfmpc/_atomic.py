@@ -17,7 +17,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["atomic_file", "save_figure", "sha256_of", "write_text"]
+__all__ = ["atomic_file", "atomic_path", "save_figure", "sha256_of", "write_text"]
 
 
 @contextlib.contextmanager
@@ -41,6 +41,33 @@ def atomic_file(path: str | Path, mode: str = "wb") -> Iterator[IO[Any]]:
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path (same folder, same suffix) that replaces `path`.
+
+    For writers that need a file name rather than an open file (matplotlib's
+    animation writers choose their format from the suffix). On an exception
+    inside the block the temporary file is removed and `path` is left as it was.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(f"`path` must be a file, got the folder {path}")
+    fd, name = tempfile.mkstemp(
+        prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent
+    )
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        with tmp.open("rb+") as f:
+            os.fsync(f.fileno())
+        os.chmod(tmp, _file_mode(path))
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
         raise
 
 

@@ -1,4 +1,9 @@
-"""Command line: ``tsfmpc reproduce``, ``tsfmpc study`` and ``tsfmpc simulate``."""
+"""Command line: ``tsfmpc reproduce``, ``tsfmpc study`` and ``tsfmpc simulate``.
+
+Every error is one line on stderr that names the flag: exit 2 for a usage
+error (a bad flag or value, an output path that cannot be written, checked
+before any work), 1 for a run that failed. ``--debug`` shows the traceback.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +13,9 @@ import json
 import math
 import os
 import sys
-from collections.abc import Sequence
+import tempfile
+import warnings
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +28,7 @@ EPILOG = """examples:
   tsfmpc reproduce --out tsfmpc-results      # the paper's figures and table
   tsfmpc reproduce --quick --out /tmp/quick  # a short smoke run
   tsfmpc simulate --reference figure_eight --h 0.1 --q0 0 2 0.785 --out run1
+  tsfmpc simulate --t-final 10 --animate run1.gif  # robots, trails, a clock
   tsfmpc simulate --reference limacon --controller lqr --q0 -20 -5 1.047 \\
       --t-final 80 --kv 0.8 --komega 0.8
 """
@@ -37,33 +45,180 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        0 on success, 2 for bad arguments.
+        0 on success (and for ``--help``, ``--version``), 1 for a run that
+        failed, 2 for a usage error, 130 when interrupted.
     """
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as stop:  # --help, --version, or a usage error
+        return 0 if stop.code is None else int(stop.code)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return 2
+    run = {"reproduce": _reproduce, "study": _study, "simulate": _simulate}
+    with warnings.catch_warnings():
+        warnings.showwarning = _one_line_warning  # restored on leaving the block
+        return _run(run[args.command], args)
+
+
+def _run(command: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
+    """Run a command; turn its exceptions into one-line messages and exit codes."""
+    try:
+        return command(args)
+    except _UsageError as exc:
+        print(f"tsfmpc {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        resumes = args.command in ("reproduce", "study")
+        print(
+            "\ntsfmpc: interrupted"
+            + (
+                "; what was finished is kept: the same command resumes"
+                if resumes
+                else ""
+            ),
+            file=sys.stderr,
+        )
+        return 130
+    except Exception as exc:
+        if args.debug:
+            raise
+        if isinstance(exc, OSError) and exc.filename is not None:
+            message = f"cannot write {exc.filename}: {exc.strerror}"
+        else:
+            message = _with_flags(str(exc))
+        print(f"tsfmpc {args.command}: error: {message}", file=sys.stderr)
+        if not isinstance(exc, (ValueError, TypeError, OSError, RuntimeError)):
+            print("  (an unexpected error: --debug shows where)", file=sys.stderr)
+        # a value the library refused is a usage error; anything else a failed run
+        return 2 if isinstance(exc, (ValueError, TypeError)) else 1
+
+
+class _UsageError(Exception):
+    """A flag combination or output path refused before any work (exit 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors (exit 2) and the help's defaults."""
+
+    def error(self, message: str) -> Any:  # argparse's hook for usage errors
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+class _Help(
+    argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter
+):
+    """Help with the examples as written and every option's default."""
+
+
+#: The library's parameter names as the command line spells them, so that a
+#: message from the library names the flag to change.
+_FLAGS = {
+    "`t_final`": "`--t-final`",
+    "`dt`": "`--dt`",
+    "`control_period`": "`--control-period`",
+    "`h`": "`--h`",
+    "`measurement_noise`": "`--noise`",
+    "`q0`": "`--q0`",
+    "`k_v`": "`--kv`",
+    "`k_omega`": "`--komega`",
+    "`t_start`": "`--t-start`",
+    "`seed`": "`--seed`",
+    "`n`": "`--n`",
+}
+
+
+def _with_flags(message: str) -> str:
+    for name, flag in _FLAGS.items():
+        message = message.replace(name, flag)
+    return message
+
+
+def _one_line_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: Any = None,
+    line: str | None = None,
+) -> None:
+    print(f"tsfmpc: warning: {message}", file=sys.stderr)
+
+
+def _number(kind: Callable[[str], Any], test: Callable[[Any], bool], what: str) -> Any:
+    """Return an argparse type: `kind` of the text, refused unless `test`."""
+
+    def convert(text: str) -> Any:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if not test(value):
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text}")
+        return value
+
+    return convert
+
+
+_positive_int = _number(int, lambda v: v >= 1, "a positive integer")
+_nonnegative_int = _number(int, lambda v: v >= 0, "an integer >= 0")
+_positive = _number(
+    float, lambda v: math.isfinite(v) and v > 0, "a number > 0 (finite)"
+)
+_nonnegative = _number(
+    float, lambda v: math.isfinite(v) and v >= 0, "a number >= 0 and finite"
+)
+_finite = _number(float, math.isfinite, "a finite number")
+_nonzero = _number(
+    float,
+    lambda v: math.isfinite(v) and v != 0,
+    "a finite nonzero number (negative: a wiring fault)",
+)
+
+
+def _parser() -> argparse.ArgumentParser:
     from .studies import STUDIES
 
-    parser = argparse.ArgumentParser(
+    common = _Parser(add_help=False)
+    common.add_argument(
+        "--debug",
+        action="store_true",
+        default=argparse.SUPPRESS,
+        help="show the traceback of an error",
+    )
+    parser = _Parser(
         formatter_class=_Help,
         prog="tsfmpc",
         description="Taylor-series fuzzy MPC for wheeled robots.",
         epilog=EPILOG,
     )
     parser.add_argument("--version", action="version", version=f"tsfmpc {__version__}")
-    sub = parser.add_subparsers(dest="command")
+    parser.add_argument(
+        "--debug", action="store_true", help="show the traceback of an error"
+    )
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
     rep = sub.add_parser(
         "reproduce",
         help="regenerate the paper's figures and table",
         formatter_class=_Help,
+        parents=[common],
     )
     rep.add_argument(
         "--out", type=Path, default=Path("tsfmpc-results"), help="output folder"
     )
-    rep.add_argument("--quick", action="store_true", help="short runs (smoke test)")
+    rep.add_argument(
+        "--quick", action="store_true", help="short runs at dt = 0.01 s (smoke test)"
+    )
     rep.add_argument("--quiet", action="store_true", help="no progress on stderr")
     rep.add_argument(
-        "--h", type=float, default=0.1, help="prediction time [s] (custom run)"
+        "--h", type=_positive, default=0.1, help="prediction time [s] (custom run)"
     )
     rep.add_argument(
-        "--dt", type=float, default=1e-3, help="control and integration step [s]"
+        "--dt",
+        type=_positive,
+        default=None,
+        help="control and integration step [s] (default 0.001; custom run)",
     )
     rep.add_argument(
         "--overwrite",
@@ -76,6 +231,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         epilog="studies:\n"
         + "\n".join(f"  {name:11s} {s.description}" for name, s in STUDIES.items()),
         formatter_class=_Help,
+        parents=[common],
     )
     study.add_argument(
         "--overwrite",
@@ -90,15 +246,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--n",
         type=_positive_int,
         default=None,
-        help="robots per case (default: the study's own)",
+        help="robots (or grid points) per case (default: the study's own; "
+        "not with --quick, which sets its own; sampling takes none)",
     )
     study.add_argument(
-        "--seed", type=_nonnegative_int, default=2022, help="noise and initial errors"
+        "--seed",
+        type=_nonnegative_int,
+        default=None,
+        help="of the noise and initial errors (default 2022; sampling takes none)",
     )
     study.add_argument("--quick", action="store_true", help="short runs (smoke test)")
     study.add_argument(
         "--workers",
-        type=int,
+        type=_positive_int,
         default=None,
         help="worker processes (default: one per core; 1: in this process)",
     )
@@ -113,11 +273,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         "simulate",
         help="simulate one reference and print metrics",
         formatter_class=_Help,
+        parents=[common],
     )
     sim.add_argument(
         "--reference",
         choices=("figure_eight", "limacon", "circle", "line"),
         default="figure_eight",
+        help="the reference trajectory",
     )
     sim.add_argument(
         "--controller",
@@ -126,70 +288,98 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="the paper's law, with fuzzy compensation, or a baseline",
     )
     sim.add_argument(
-        "--h", type=float, default=0.1, help="prediction time [s] (tsmpc, tsfmpc)"
+        "--h",
+        type=_positive,
+        default=None,
+        help="prediction time [s] (tsmpc, tsfmpc; default 0.1)",
     )
-    sim.add_argument("--q0", type=float, nargs=3, default=(0.0, 2.0, math.pi / 4))
-    sim.add_argument("--t-final", type=float, default=20.0, help="duration [s]")
-    sim.add_argument("--dt", type=float, default=1e-3, help="RK4 step [s]")
     sim.add_argument(
-        "--control-period", type=float, default=None, help="[s] (default: --dt)"
+        "--q0",
+        type=_finite,
+        nargs=3,
+        default=(0.0, 2.0, round(math.pi / 4, 4)),
+        metavar=("X", "Y", "THETA"),
+        help="initial pose [m m rad]",
     )
-    sim.add_argument("--noise", type=float, default=0.0, help="pose noise std")
+    sim.add_argument("--t-final", type=_positive, default=20.0, help="duration [s]")
+    sim.add_argument("--dt", type=_positive, default=1e-3, help="RK4 step [s]")
+    sim.add_argument(
+        "--control-period",
+        type=_positive,
+        default=None,
+        help="input held over this period [s], a multiple of --dt (default: --dt)",
+    )
+    sim.add_argument(
+        "--noise",
+        type=_nonnegative,
+        default=0.0,
+        help="pose noise std [m, m and rad]",
+    )
     sim.add_argument("--seed", type=_nonnegative_int, default=0, help="of the noise")
-    sim.add_argument("--kv", type=float, default=1.0, help="plant speed gain")
-    sim.add_argument("--komega", type=float, default=1.0, help="plant turn-rate gain")
-    sim.add_argument("--t-start", type=float, default=None, help="metrics window start")
     sim.add_argument(
-        "--out", type=Path, default=None, help="folder for figures and result"
+        "--kv", type=_nonzero, default=1.0, help="plant speed gain [-] (1: exact)"
     )
-    args = parser.parse_args(argv)
-    if args.command is None:
-        parser.print_help()
-        return 2
-    try:
-        if args.command == "reproduce":
-            return _reproduce(args)
-        if args.command == "study":
-            return _study(args)
-        return _simulate(args)
-    except (ValueError, TypeError, OSError) as exc:  # OSError: the output folder
-        print(f"tsfmpc: error: {exc}", file=sys.stderr)
-        return 2
-    except RuntimeError as exc:  # a diverged simulation
-        print(f"tsfmpc: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        resumes = args.command in ("reproduce", "study")
-        print(
-            "\ntsfmpc: interrupted"
-            + (
-                "; what was finished is kept: the same command resumes"
-                if resumes
-                else ""
-            ),
-            file=sys.stderr,
+    sim.add_argument(
+        "--komega",
+        type=_nonzero,
+        default=1.0,
+        help="plant turn-rate gain [-] (1: exact)",
+    )
+    sim.add_argument(
+        "--t-start",
+        type=_nonnegative,
+        default=None,
+        help="metrics window start [s] (default: half of --t-final)",
+    )
+    sim.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="folder for result.npz, metrics.json and the figures",
+    )
+    sim.add_argument(
+        "--animate",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="write an animation (.gif; .mp4 where ffmpeg is installed)",
+    )
+    return parser
+
+
+def _check_folder(path: Path, flag: str) -> None:
+    """Refuse up front an output folder that cannot be created or written."""
+    if path.exists() and not path.is_dir():
+        raise _UsageError(f"`{flag}` {path} exists and is not a folder")
+    _check_writable(path, flag)
+
+
+def _check_file(path: Path, flag: str, suffixes: tuple[str, ...]) -> None:
+    """Refuse up front an output file of the wrong kind or in an unwritable place."""
+    if path.suffix.lower() not in suffixes:
+        raise _UsageError(
+            f"`{flag}` must end in {' or '.join(suffixes)}, got {path.name!r}"
         )
-        return 130
+    if path.is_dir():
+        raise _UsageError(f"`{flag}` {path} is a folder, not a file")
+    _check_writable(path.parent, flag)
 
 
-class _Help(
-    argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter
-):
-    """Help with the examples as written and every option's default."""
-
-
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
-    return value
-
-
-def _nonnegative_int(text: str) -> int:
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
+def _check_writable(folder: Path, flag: str) -> None:
+    """Create and remove a file in the nearest existing folder of `folder`."""
+    existing = folder.absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise _UsageError(f"`{flag}` {folder}: {existing} is not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".tsfmpc-probe.", dir=existing)
+    except OSError as exc:
+        raise _UsageError(
+            f"`{flag}` {folder}: cannot write in {existing} ({exc.strerror})"
+        ) from None
+    os.close(fd)
+    os.unlink(probe)
 
 
 def _draw_into_files() -> None:
@@ -204,17 +394,18 @@ def _draw_into_files() -> None:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from .paper import reproduce
+    from .paper import DEFAULT_DT, reproduce
 
-    if args.quick and args.dt != 1e-3:
-        raise ValueError("`--dt` does not apply with `--quick` (which runs at 0.01 s)")
+    if args.quick and args.dt is not None:
+        raise _UsageError("`--dt` does not apply with `--quick` (which runs at 0.01 s)")
+    _check_folder(args.out, "--out")
     _draw_into_files()
     progress = ProgressReporter(enabled=not args.quiet)
     table = reproduce(
         args.out,
         quick=args.quick,
         h=args.h,
-        dt=args.dt,
+        dt=DEFAULT_DT if args.dt is None else args.dt,
         progress=progress,
         overwrite=args.overwrite,
     )
@@ -232,16 +423,33 @@ def _study(args: argparse.Namespace) -> int:
 
     from .studies import STUDIES
 
+    study = STUDIES[args.name]
+    given = {
+        "n": ("--n", args.n is not None),
+        "seed": ("--seed", args.seed is not None),
+        "executor": (
+            "--workers" if args.workers is not None else "--scheduler",
+            args.workers is not None or args.scheduler is not None,
+        ),
+    }
+    for use, (flag, passed) in given.items():
+        if passed and use not in study.uses:
+            raise _UsageError(f"`{flag}` does not apply to the {args.name} study")
+    if args.quick and args.n is not None:
+        raise _UsageError("`--n` does not apply with `--quick` (which sets its own)")
+    if args.workers is not None and args.scheduler is not None:
+        raise _UsageError("`--workers` and `--scheduler` exclude each other")
+    _check_folder(args.out, "--out")
+    seed = 2022 if args.seed is None else args.seed
     progress = ProgressReporter(enabled=not args.quiet)
     # the cores this process may run on (affinity), not all the machine's
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 0
     workers = (cores or os.cpu_count() or 1) if args.workers is None else args.workers
-    if workers < 1:
-        raise ValueError(f"`--workers` must be >= 1, got {args.workers}")
-    run = STUDIES[args.name].run
-    _refuse_another_configuration(args)
+    if "executor" not in study.uses:
+        workers = 1
+    _refuse_another_configuration(args, seed)
     _draw_into_files()  # every study saves its figure
-    kwargs: dict[str, Any] = {"seed": args.seed, "quick": args.quick}
+    kwargs: dict[str, Any] = {"seed": seed, "quick": args.quick}
     kwargs["progress"] = progress
     if args.n is not None:
         kwargs["n"] = args.n
@@ -251,22 +459,22 @@ def _study(args: argparse.Namespace) -> int:
         try:
             from distributed import Client
         except ImportError:
-            raise ValueError(
+            raise _UsageError(
                 "`--scheduler` needs dask.distributed: pip install 'tsfmpc[dask]'"
             ) from None
         with Client(args.scheduler) as client:  # type: ignore[no-untyped-call]
-            run(args.out, executor=client.get_executor(), **kwargs)
+            study.run(args.out, executor=client.get_executor(), **kwargs)
     elif workers > 1:
         with ProcessPoolExecutor(workers) as pool:
-            run(args.out, executor=pool, **kwargs)
+            study.run(args.out, executor=pool, **kwargs)
     else:
-        run(args.out, **kwargs)
+        study.run(args.out, **kwargs)
     print((args.out / f"{args.name}.md").read_text(), end="")
     print(f"wrote {args.out / args.name}.csv, .json, .md and .png")
     return 0
 
 
-def _refuse_another_configuration(args: argparse.Namespace) -> None:
+def _refuse_another_configuration(args: argparse.Namespace, seed: int) -> None:
     """Refuse to replace a complete study made with other settings (--overwrite)."""
     from ._outputs import read_manifest
     from .studies import STUDIES
@@ -275,7 +483,7 @@ def _refuse_another_configuration(args: argparse.Namespace) -> None:
     if manifest is None or args.overwrite:
         return
     old = manifest["configuration"]
-    asked: dict[str, Any] = {"quick": args.quick, "seed": args.seed}
+    asked: dict[str, Any] = {"quick": args.quick, "seed": seed}
     if not args.quick:  # --quick sets its own robot count
         default = inspect.signature(STUDIES[args.name].run).parameters["n"].default
         asked["n"] = default if args.n is None else args.n
@@ -285,7 +493,7 @@ def _refuse_another_configuration(args: argparse.Namespace) -> None:
         if key in old and old[key] != value
     ]
     if changed:
-        raise FileExistsError(
+        raise _UsageError(
             f"{args.out} holds a complete {args.name} study made with other settings "
             f"({', '.join(changed)}); pass --overwrite to replace it, or choose "
             "another folder"
@@ -299,10 +507,28 @@ def _simulate(args: argparse.Namespace) -> int:
     from .metrics import summarize
     from .simulation import PlantMismatch, simulate
 
+    predictive = args.controller in ("tsmpc", "tsfmpc")
+    if args.h is not None and not predictive:
+        raise _UsageError(f"`--h` does not apply to the {args.controller} controller")
+    if args.t_start is not None and args.t_start >= args.t_final:
+        raise _UsageError(
+            f"`--t-start` must be below `--t-final` = {args.t_final:g} s, "
+            f"got {args.t_start:g}"
+        )
+    if args.out is not None:
+        _check_folder(args.out, "--out")
+    if args.animate is not None:
+        _check_file(args.animate, "--animate", (".gif", ".mp4"))
+        if args.animate.suffix.lower() == ".mp4":
+            from matplotlib.animation import FFMpegWriter
+
+            if not FFMpegWriter.isAvailable():
+                raise _UsageError("`--animate` .mp4 needs ffmpeg; give a .gif name")
+    h = 0.1 if args.h is None else args.h
     ref = getattr(references, args.reference)()
     builders: dict[str, Any] = {
-        "tsmpc": lambda: TaylorMPC(h=args.h),
-        "tsfmpc": lambda: TSFMPC(h=args.h),
+        "tsmpc": lambda: TaylorMPC(h=h),
+        "tsfmpc": lambda: TSFMPC(h=h),
         "kanayama": Kanayama,
         "lqr": LQRTracker,
     }
@@ -321,24 +547,35 @@ def _simulate(args: argparse.Namespace) -> int:
     t_start = args.t_final / 2 if args.t_start is None else args.t_start
     m = summarize(res, t_start=t_start)
     report = {
-        "rmse_position_m": float(m.rmse_position),
-        "max_position_error_m": float(m.max_position_error),
-        "rmse_e": m.rmse_e.tolist(),
-        "t_start": t_start,
-        "control_energy": float(m.control_energy),
+        "t_start_s": t_start,
+        "rmse_position_m": m.rmse_position,
+        "max_position_error_m": m.max_position_error,
+        "rmse_e_x_m": float(m.rmse_e[0]),
+        "rmse_e_y_m": float(m.rmse_e[1]),
+        "rmse_e_theta_rad": float(m.rmse_e[2]),
+        "control_energy": m.control_energy,
+        "control_energy_unit": "m^2/s + rad^2/s (int v^2 + omega^2 dt)",
     }
     print(json.dumps(report, indent=2))
-    if args.out is not None:
+    if args.out is not None or args.animate is not None:
         _draw_into_files()
         from . import plotting
-
+    name = f"{args.controller} on {args.reference}"
+    if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         res.save(args.out / "result.npz")
-        for name, ax in (
-            ("path", plotting.plot_path(res)),
-            ("errors", plotting.plot_errors(res)[0]),
-        ):
+        path = plotting.plot_path(res)
+        path.set_title(f"{name}: path")
+        errors = plotting.plot_errors(res)
+        errors[0].set_title(f"{name}: tracking errors")
+        inputs = plotting.plot_inputs(res)
+        inputs[0].set_title(f"{name}: inputs")
+        for file, ax in (("path", path), ("errors", errors[0]), ("inputs", inputs[0])):
             figure: Any = ax.figure
-            save_figure(figure, args.out / f"{name}.png", dpi=110)
-        write_text(args.out / "metrics.json", json.dumps(report, indent=2))
+            save_figure(figure, args.out / f"{file}.png", dpi=110)
+        write_text(args.out / "metrics.json", json.dumps(report, indent=2) + "\n")
+    if args.animate is not None:
+        args.animate.parent.mkdir(parents=True, exist_ok=True)
+        plotting.animate(res, args.animate, title=name)
+        print(f"wrote {args.animate}")
     return 0

@@ -142,30 +142,31 @@ def time_to_tube(result: SimulationResult, *, radius: float) -> FloatArray:
 
 @dataclass(frozen=True)
 class Metrics:
-    """Summary of a run over ``t >= t_start`` (per robot for a batch).
+    """Summary of a run over ``t >= t_start``: floats for one robot, arrays per robot.
 
     Attributes
     ----------
     t_start : float
         Start of the window in s.
-    rmse_position : ndarray, shape (...)
+    rmse_position : float or ndarray, shape (N,)
         RMSE of the position error ``sqrt(e_x^2 + e_y^2)`` in m.
-    rmse_e : ndarray, shape (..., 3)
+    rmse_e : ndarray, shape (3,) or (N, 3)
         RMSE of ``e_x``, ``e_y`` (m) and ``e_theta`` (rad).
-    max_position_error : ndarray, shape (...)
+    max_position_error : float or ndarray, shape (N,)
         Largest position error in the window, m.
-    iae_position : ndarray, shape (...)
+    iae_position : float or ndarray, shape (N,)
         Integral of the position error in m s.
-    control_energy : ndarray, shape (...)
-        ``int (v^2 + omega^2) dt`` over the whole run.
+    control_energy : float or ndarray, shape (N,)
+        ``int (v^2 + omega^2) dt`` over the whole run (m^2/s + rad^2/s: the
+        sum the paper's cost weighs equally).
     """
 
     t_start: float
-    rmse_position: FloatArray
+    rmse_position: float | FloatArray
     rmse_e: FloatArray
-    max_position_error: FloatArray
-    iae_position: FloatArray
-    control_energy: FloatArray
+    max_position_error: float | FloatArray
+    iae_position: float | FloatArray
+    control_energy: float | FloatArray
 
 
 def summarize(result: SimulationResult, *, t_start: float = 0.0) -> Metrics:
@@ -206,14 +207,21 @@ def summarize(result: SimulationResult, *, t_start: float = 0.0) -> Metrics:
     dist = np.hypot(e[..., 0], e[..., 1])
     return Metrics(
         t_start=t0,
-        rmse_position=rmse(dist),
+        rmse_position=_plain(rmse(dist)),
         rmse_e=rmse(e),
-        max_position_error=np.asarray(dist.max(axis=0)),
-        iae_position=iae(result.t[window], dist)
-        if window.sum() > 1
-        else np.zeros(dist.shape[1:]),
-        control_energy=control_energy(result),
+        max_position_error=_plain(np.asarray(dist.max(axis=0))),
+        iae_position=_plain(
+            iae(result.t[window], dist)
+            if window.sum() > 1
+            else np.zeros(dist.shape[1:])
+        ),
+        control_energy=_plain(control_energy(result)),
     )
+
+
+def _plain(value: FloatArray) -> float | FloatArray:
+    """Return a plain float for one robot (0-d), the array for a batch."""
+    return float(value) if np.ndim(value) == 0 else value
 
 
 def _time_series(t: npt.ArrayLike, e: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:

@@ -13,6 +13,8 @@ References
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import numpy.typing as npt
 
@@ -149,7 +151,11 @@ def error_dynamics(
 
 @finite_output
 def wheel_speeds_from_unicycle(
-    u: npt.ArrayLike, *, wheel_radius: float, track_width: float
+    u: npt.ArrayLike,
+    *,
+    wheel_radius: float,
+    track: float | None = None,
+    track_width: float | None = None,
 ) -> FloatArray:
     """Return the wheel speeds of a differential-drive robot for an input ``u``.
 
@@ -162,8 +168,11 @@ def wheel_speeds_from_unicycle(
         Input ``(v, omega)`` in m/s, rad/s.
     wheel_radius : float
         Wheel radius ``r`` in m, positive.
-    track_width : float
-        Distance ``l`` between the wheels in m, positive.
+    track : float
+        Distance ``l`` between the wheels in m, positive (the name
+        :class:`~tsfmpc.ActuatorLimits` uses).
+    track_width : float, optional
+        Deprecated name of `track`.
 
     Returns
     -------
@@ -172,14 +181,18 @@ def wheel_speeds_from_unicycle(
     """
     u = as_components(u, "u", 2, INPUT)
     r = check_positive(wheel_radius, "wheel_radius")
-    half = 0.5 * check_positive(track_width, "track_width")
+    half = 0.5 * _track(track, track_width)
     v, omega = u[..., 0], u[..., 1]
     return np.stack(((v - omega * half) / r, (v + omega * half) / r), -1)
 
 
 @finite_output
 def unicycle_from_wheel_speeds(
-    w: npt.ArrayLike, *, wheel_radius: float, track_width: float
+    w: npt.ArrayLike,
+    *,
+    wheel_radius: float,
+    track: float | None = None,
+    track_width: float | None = None,
 ) -> FloatArray:
     """Return the unicycle input of a differential-drive robot.
 
@@ -191,8 +204,11 @@ def unicycle_from_wheel_speeds(
         Wheel speeds ``(w_left, w_right)`` in rad/s.
     wheel_radius : float
         Wheel radius ``r`` in m, positive.
-    track_width : float
-        Distance ``l`` between the wheels in m, positive.
+    track : float
+        Distance ``l`` between the wheels in m, positive (the name
+        :class:`~tsfmpc.ActuatorLimits` uses).
+    track_width : float, optional
+        Deprecated name of `track`.
 
     Returns
     -------
@@ -201,6 +217,22 @@ def unicycle_from_wheel_speeds(
     """
     w = as_components(w, "w", 2, WHEELS)
     r = check_positive(wheel_radius, "wheel_radius")
-    l_ = check_positive(track_width, "track_width")
+    l_ = _track(track, track_width)
     w_left, w_right = w[..., 0], w[..., 1]
     return np.stack((0.5 * r * (w_right + w_left), r * (w_right - w_left) / l_), -1)
+
+
+def _track(track: float | None, track_width: float | None) -> float:
+    """Return the validated track, accepting its deprecated name once more."""
+    if track_width is not None:
+        if track is not None:
+            raise TypeError("give `track` only (`track_width` is its deprecated name)")
+        warnings.warn(
+            "`track_width` is deprecated: pass `track` (as ActuatorLimits does)",
+            DeprecationWarning,
+            stacklevel=4,  # the caller of the public function (under finite_output)
+        )
+        track = track_width
+    if track is None:
+        raise TypeError("missing the keyword argument `track` (wheel distance, m)")
+    return check_positive(track, "track")

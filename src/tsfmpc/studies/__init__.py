@@ -62,17 +62,34 @@ class Study:
         The study.
     description : str
         What it measures, for the command line's help.
+    uses : frozenset of str, optional
+        Which of ``n``, ``seed`` and ``executor`` the study uses (the others
+        are accepted by its signature and ignored; the command line refuses
+        their flags).
     """
 
     run: StudyFunction
     description: str
+    uses: frozenset[str] = frozenset({"n", "seed", "executor"})
 
 
 #: The studies by the name the command line takes.
 STUDIES: dict[str, Study] = {
-    "basin": Study(basin, "R1: convergence from random initial errors"),
-    "sampling": Study(sampling, "R4: largest stable sample period, theory and loop"),
-    "noise": Study(noise, "R2: tracking error against pose noise"),
-    "saturation": Study(saturation, "R9: convergence under actuator limits"),
-    "mismatch": Study(mismatch, "R5: wheel-radius, track and wheel-asymmetry errors"),
+    "basin": Study(basin, "convergence from random initial errors"),
+    "sampling": Study(
+        sampling,
+        "largest stable sample period, theory and loop",
+        uses=frozenset(),  # deterministic, sequential bisections
+    ),
+    "noise": Study(
+        noise,
+        "tracking error against pose noise",
+        uses=frozenset({"n", "seed"}),  # one batched run per cell
+    ),
+    "saturation": Study(saturation, "convergence under actuator limits"),
+    "mismatch": Study(
+        mismatch,
+        "wheel-radius, track and wheel-asymmetry errors",
+        uses=frozenset({"n", "seed"}),  # one batched run per case
+    ),
 }
