@@ -322,7 +322,7 @@ def test_the_command_line_runs_a_study_on_a_dask_scheduler(tmp_path):
 
     from tsfmpc.cli import main
 
-    common = ["study", "saturation", "--quick", "--quiet", "--n", "12"]
+    common = ["study", "saturation", "--quick", "--quiet"]  # --quick: 50 robots
     assert main([*common, "--workers", "1", "--out", str(tmp_path / "serial")]) == 0
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None

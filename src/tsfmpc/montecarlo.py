@@ -86,7 +86,7 @@ def random_initial_errors(
     rng: np.random.Generator | int,
     bounds: tuple[float, float, float] = (1.0, 1.0, math.pi),
 ) -> FloatArray:
-    """Return `n` uniform initial errors (the R1 protocol of docs/robustness.md).
+    """Return `n` uniform initial errors (the basin study's, docs/robustness.md).
 
     ``|e_x| <= b_x``, ``|e_y| <= b_y`` and ``|e_theta| <= b_theta``.
 

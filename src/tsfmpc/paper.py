@@ -150,6 +150,7 @@ def expected_files() -> list[str]:
             f"fig{f_path}_{m.name}_path.png",
             f"fig{f_err}_{m.name}_errors.png",
             f"extra_{m.name}_compensator_activity.png",
+            f"extra_{m.name}_inputs.png",
         ]
     names += [
         "fig7_maneuver1_h_sweep.png",
@@ -275,11 +276,13 @@ def reproduce(
         say(f"{m.name}: figures")
         main = results["TS-FMPC"]
         f_pos, f_path, f_err = m.figures
-        positions, path, errors = figures.plot_maneuver(m, main, h)
+        positions, path, errors = figures.plot_maneuver(m, main, h, t_steady=t_steady)
+        inputs = figures.plot_maneuver_inputs(m, main, h, t_steady=t_steady)
         files += [
             save(positions, f"fig{f_pos}_{m.name}_positions.png"),
             save(path, f"fig{f_path}_{m.name}_path.png"),
             save(errors, f"fig{f_err}_{m.name}_errors.png"),
+            save(inputs, f"extra_{m.name}_inputs.png"),
         ]
         files.append(save(figures.plot_activity(m, main, TSFMPC(h=h)), _activity(m)))
         say(f"{m.name}: h sweep")
@@ -336,7 +339,10 @@ def reproduce(
         "",
         "## Fig. 11: from several initial poses (maneuver 2, no noise)",
         "",
-        "Largest distance from the reference during the run, per controller:",
+        f"Run at dt = {FIG11_DT['quick' if quick else 'full']} s. Largest distance "
+        "from the reference during the run, per controller; the last column is "
+        "the largest final distance over every controller (the figure's titles "
+        "give TS-FMPC's):",
         "",
         *fig11_md,
         "",
@@ -435,16 +441,15 @@ def _activity(m: Maneuver) -> str:
 def _h_sweep(
     m: Maneuver, ref: ReferenceTrajectory, dt: float, t_final: float
 ) -> dict[float, SimulationResult]:
-    """Fig. 7's runs (or its maneuver-2 twin): TaylorMPC for several h, 5 s at most."""
-    t_show = min(t_final, 5.0)
+    """Fig. 7's runs (or its maneuver-2 twin): TaylorMPC for several h, whole run."""
     return {
-        h: simulate(TaylorMPC(h=h), ref, m.q0, t_final=t_show, dt=dt)
+        h: simulate(TaylorMPC(h=h), ref, m.q0, t_final=t_final, dt=dt)
         for h in (0.05, 0.1, 0.2, 0.5)
     }
 
 
 #: Fig. 11's initial poses relative to the reference start (x, y offsets in m,
-#: heading offset in rad): (a) within 1 m, (b) 8-30 m away.
+#: heading offset in rad): (a) within 1 m, (b) 14-30 m away.
 NEAR_POSES = (
     (0.5, 0.5, 0.3),
     (-0.5, 0.5, -0.5),
@@ -463,6 +468,10 @@ FAR_POSES = (
 )
 
 
+#: Fig. 11's step [s]: no noise, so a coarser step than Table 1's suffices.
+FIG11_DT = {"quick": 1e-2, "full": 2e-3}
+
+
 def _initial_poses_figure(
     m: Maneuver, h: float, quick: bool
 ) -> tuple[Any, list[dict[str, Any]]]:
@@ -478,16 +487,19 @@ def _initial_poses_figure(
     ref = m.reference()
     start = ref(0.0).q
     t_final = m.t_final / (2 if quick else 1)
-    dt = 1e-2 if quick else 2e-3
-    panels: list[tuple[str, SimulationResult]] = []
+    dt = FIG11_DT["quick" if quick else "full"]
+    panels: list[tuple[str, SimulationResult, Any]] = []
     rows: list[dict[str, Any]] = []
-    for group, poses, title in (
-        ("near", NEAR_POSES, "(a) initial poses within 1 m"),
-        ("far", FAR_POSES, "(b) initial poses 8-30 m away"),
-    ):
+    for group, poses in (("near", NEAR_POSES), ("far", FAR_POSES)):
+        away = np.hypot(*np.array(poses)[:, :2].T)
+        title = (
+            f"({'a' if group == 'near' else 'b'}) initial poses "
+            f"{away.min():.2g}-{away.max():.2g} m from the reference's start"
+        )
         q0 = start + np.array(poses)
         for label, build in CONTROLLERS.items():
-            res = simulate(build(h), ref, q0, t_final=t_final, dt=dt, record_every=5)
+            # every step recorded: far poses move up to ~3 m per 5 steps
+            res = simulate(build(h), ref, q0, t_final=t_final, dt=dt)
             distance = np.hypot(res.e[..., 0], res.e[..., 1])  # (time, robot)
             rows += [
                 {
@@ -500,7 +512,7 @@ def _initial_poses_figure(
                 for k, pose in enumerate(poses)
             ]
             if label == "TS-FMPC":
-                panels.append((title, res))
+                panels.append((title, res, poses))
     figure = plot_initial_poses(m, panels, h=h, t_final=t_final, dt=dt)
     return figure, rows
 

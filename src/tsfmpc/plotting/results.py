@@ -7,6 +7,7 @@ drawn as separate lines.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import matplotlib.pyplot as plt
@@ -17,6 +18,7 @@ from ..simulation import SimulationResult
 
 if TYPE_CHECKING:
     from ..controllers import TSFMPC
+    from ..simulation import ActuatorLimits
 
 __all__ = [
     "plot_compensator_activity",
@@ -24,6 +26,7 @@ __all__ = [
     "plot_inputs",
     "plot_path",
     "plot_positions",
+    "zoom_to",
 ]
 
 REFERENCE_STYLE: dict[str, Any] = {
@@ -37,9 +40,17 @@ ROBOT_STYLE: dict[str, Any] = {"lw": 1.6}
 
 
 def plot_path(
-    result: SimulationResult, *, ax: Axes | None = None, label: str = "robot"
+    result: SimulationResult,
+    *,
+    ax: Axes | None = None,
+    label: str | Sequence[str] = "robot",
+    arrows: bool | None = None,
 ) -> Axes:
     """Plot the robot path and the reference path in the plane.
+
+    Starts are circles (the robot's) and a square (the reference's), ends are
+    crosses; arrows along the paths give the direction of travel (a robot
+    that backs up and returns on the same line shows both).
 
     Parameters
     ----------
@@ -47,8 +58,11 @@ def plot_path(
         A simulation record.
     ax : matplotlib.axes.Axes, optional
         Axes to draw on; a new figure is made if missing.
-    label : str, optional
-        Legend label of the robot path.
+    label : str or sequence of str, optional
+        Legend label of the robot path (of the first robot's for a batch), or
+        one label per robot.
+    arrows : bool, optional
+        Draw direction arrows (default: for up to 10 robots).
 
     Returns
     -------
@@ -57,19 +71,75 @@ def plot_path(
     """
     if ax is None:
         _, ax = plt.subplots(figsize=(5.5, 5), layout="constrained")
-    ax.plot(result.q_ref[:, 0], result.q_ref[:, 1], **REFERENCE_STYLE)
+    ref = result.q_ref
+    ax.plot(ref[:, 0], ref[:, 1], **REFERENCE_STYLE)
     q = result.q.reshape(len(result.t), -1, 3)
-    for i in range(q.shape[1]):
-        line = ax.plot(
-            q[:, i, 0], q[:, i, 1], label=label if i == 0 else None, **ROBOT_STYLE
+    arrows = q.shape[1] <= 10 if arrows is None else arrows
+    ax.plot(ref[0, 0], ref[0, 1], "ks", ms=6, mfc="none", label="reference start")
+    if arrows:
+        _direction_arrows(ax, ref[:, :2], "k", 4)
+    labels = [label] + [None] * (q.shape[1] - 1) if isinstance(label, str) else label
+    if len(labels) != q.shape[1]:
+        raise ValueError(
+            f"`label` must be one string or one per robot ({q.shape[1]}), "
+            f"got {len(labels)}"
         )
-        ax.plot(q[0, i, 0], q[0, i, 1], "o", color=line[0].get_color(), ms=5)
+    for i in range(q.shape[1]):
+        line = ax.plot(q[:, i, 0], q[:, i, 1], label=labels[i], **ROBOT_STYLE)
+        color = line[0].get_color()
+        ax.plot(q[0, i, 0], q[0, i, 1], "o", color=color, ms=5, zorder=4)
+        ax.plot(q[-1, i, 0], q[-1, i, 1], "x", color=color, ms=7, mew=2, zorder=4)
+        if arrows:
+            speed = result.u.reshape(len(result.t) - 1, -1, 2)[:, i, 0]
+            _direction_arrows(ax, q[:, i, :2], color, 6, speed)
+    # one legend entry per marker kind, in the robots' neutral colour
+    ax.plot([], [], "o", color="0.4", ms=5, label="start")
+    ax.plot([], [], "x", color="0.4", ms=7, mew=2, label="end")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best")
+    # below the axes: a path fills its own plane
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncols=3, fontsize=8)
     return ax
+
+
+def _direction_arrows(ax: Axes, xy: Any, color: Any, n: int, speed: Any = None) -> None:
+    """Draw arrowheads along the path `xy`.
+
+    `n` evenly spaced in arc length, and one in the middle of every stretch
+    driven forwards or backwards (`speed`), so that a robot that backs up and
+    returns on the same line shows both ways.
+    """
+    step = np.hypot(*np.diff(xy, axis=0).T)
+    arc = np.concatenate([[0.0], np.cumsum(step)])
+    total = float(arc[-1])
+    if not np.isfinite(total) or total <= 0:
+        return
+    where = list(total * (np.arange(n) + 0.5) / n)
+    if speed is not None:
+        sign = np.sign(speed)
+        cuts = np.flatnonzero(np.diff(sign) != 0) + 1
+        for lo, hi in zip(np.r_[0, cuts], np.r_[cuts, len(sign)], strict=True):
+            if arc[hi] - arc[lo] > 0.01 * total:
+                where.append(0.5 * (arc[lo] + arc[hi]))
+    for s in where:
+        k = min(int(np.searchsorted(arc, s)), len(xy) - 2)
+        j = k + 1
+        while j < len(xy) - 1 and arc[j] - arc[k] < 1e-3 * total:
+            j += 1  # a visible span, so that the arrow has a direction
+        ax.annotate(
+            "",
+            xy=tuple(xy[j]),
+            xytext=tuple(xy[k]),
+            arrowprops={
+                "arrowstyle": "-|>",
+                "color": color,
+                "lw": 0,
+                "mutation_scale": 14,
+            },
+            zorder=5,
+        )
 
 
 def plot_positions(result: SimulationResult, *, axes: Any = None) -> Any:
@@ -127,8 +197,13 @@ def plot_errors(result: SimulationResult, *, axes: Any = None) -> Any:
     return axes
 
 
-def plot_inputs(result: SimulationResult, *, axes: Any = None) -> Any:
-    """Plot the held inputs ``v`` and ``omega`` with the feed-forward.
+def plot_inputs(
+    result: SimulationResult, *, axes: Any = None, limits: ActuatorLimits | None = None
+) -> Any:
+    """Plot the commanded ``v`` and ``omega`` against the feed-forward (and limits).
+
+    ``result.u[k]`` is the command held over ``[t[k], t[k+1])`` (zero-order
+    hold), so ``u`` has one sample fewer than ``t``; it is drawn as steps.
 
     Parameters
     ----------
@@ -136,6 +211,8 @@ def plot_inputs(result: SimulationResult, *, axes: Any = None) -> Any:
         A simulation record.
     axes : sequence of 2 Axes, optional
         Axes for v and omega; a new figure is made if missing.
+    limits : ActuatorLimits, optional
+        Bounds ``v_max``, ``omega_max`` to draw (those that are set).
 
     Returns
     -------
@@ -145,26 +222,60 @@ def plot_inputs(result: SimulationResult, *, axes: Any = None) -> Any:
     axes = _axes(axes, 2)
     u = result.u.reshape(len(result.t) - 1, -1, 2)
     t = result.t[:-1]
-    for k, (ax, name, ff) in enumerate(
+    bounds = (None, None) if limits is None else (limits.v_max, limits.omega_max)
+    for k, (ax, name, ff, bound) in enumerate(
         zip(
             axes,
             ("v [m/s]", r"$\omega$ [rad/s]"),
             (result.v_ref, result.omega_ref),
+            bounds,
             strict=True,
         )
     ):
-        ax.plot(result.t, ff, **REFERENCE_STYLE)
-        ax.step(t, u[:, :, k], where="post", **ROBOT_STYLE)
+        lines = ax.step(t, u[:, :, k], where="post", **ROBOT_STYLE)
+        lines[0].set_label("command" if u.shape[1] == 1 else "commands")
+        ax.plot(result.t, ff, **{**REFERENCE_STYLE, "label": "feed-forward"})
+        if bound is not None:
+            for sign in (1, -1):
+                ax.axhline(
+                    sign * bound,
+                    color="tab:red",
+                    ls=":",
+                    lw=1.2,
+                    label="limit" if sign == 1 else None,
+                )
         ax.set_ylabel(name)
         ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("t [s]")
     return axes
+
+
+def zoom_to(axes: Any, t_start: float, series: Any) -> None:
+    """Show ``t >= t_start`` on `axes`, the y-range fitted to `series` there.
+
+    Parameters
+    ----------
+    axes : sequence of Axes
+        Axes sharing the time axis, one per series.
+    t_start : float
+        Start of the window [s].
+    series : sequence of (t, values)
+        Per axes, the times and the values drawn (any trailing shape).
+    """
+    for ax, (t, values) in zip(axes, series, strict=True):
+        shown = np.asarray(values)[np.asarray(t) >= t_start]
+        shown = shown[np.isfinite(shown)]
+        lo, hi = (float(shown.min()), float(shown.max())) if shown.size else (-1, 1)
+        pad = 0.08 * (hi - lo) + 1e-12
+        ax.set_xlim(t_start, float(np.asarray(t)[-1]))
+        ax.set_ylim(lo - pad, hi + pad)
 
 
 def plot_compensator_activity(
     result: SimulationResult, controller: TSFMPC, *, axes: Any = None
 ) -> Any:
-    """Plot what the fuzzy compensator did: error, compensation, rule activity.
+    """Plot what the fuzzy compensator did: error, compensation, set memberships.
 
     The compensation is recomputed from the poses the controller saw
     (``result.q_measured``); the compensator is static, so this replays it.
@@ -176,7 +287,8 @@ def plot_compensator_activity(
     controller : TSFMPC
         The controller of that run.
     axes : sequence of 3 Axes, optional
-        Axes for the position error, the compensation and the activations.
+        Axes for the position error, the compensation and the memberships of
+        the compensator's inputs in their fuzzy sets (NB ... PB).
 
     Returns
     -------
@@ -192,6 +304,15 @@ def plot_compensator_activity(
         raise ValueError(
             f"`result` must be a one-robot run, got poses of shape {result.q.shape}"
         )
+    if axes is None:  # the heat map needs room for its 15 rows
+        _, axes = plt.subplots(
+            3,
+            1,
+            figsize=(8, 8.5),
+            sharex=True,
+            height_ratios=(1, 1, 2.2),
+            layout="constrained",
+        )
     axes = _axes(axes, 3)
     t = result.t[:-1]
     sample = result.reference[:-1]  # the reference at the control samples
@@ -203,7 +324,7 @@ def plot_compensator_activity(
     axes[0].set_ylabel("position error [m]")
     axes[1].step(t, phi[:, 0], where="post", label=r"$\phi_1$ [m/s]", **ROBOT_STYLE)
     axes[1].step(t, phi[:, 1], where="post", label=r"$\phi_2$ [rad/s]", **ROBOT_STYLE)
-    axes[1].set_ylabel("compensation")
+    axes[1].set_ylabel("compensation\n" r"$\phi_1$ [m/s], $\phi_2$ [rad/s]")
     axes[1].legend(loc="upper right")
     for ax in axes[:2]:
         ax.grid(True, alpha=0.3)
@@ -219,11 +340,11 @@ def plot_compensator_activity(
         vmin=0.0,
         vmax=1.0,
     )
-    axes[2].set_yticks(range(len(labels)), labels, fontsize=7)
-    axes[2].set_ylabel("rule")
+    axes[2].set_yticks(range(len(labels)), labels, fontsize=8.5)
+    axes[2].set_ylabel("membership of the input sets")
     # an inset colorbar keeps the three panels' time axes aligned
     bar = axes[2].inset_axes((1.01, 0.0, 0.015, 1.0))
-    axes[2].figure.colorbar(image, cax=bar, label="activation")
+    axes[2].figure.colorbar(image, cax=bar, label="membership degree [-]")
     axes[-1].set_xlabel("t [s]")
     return axes
 

@@ -30,7 +30,7 @@ __all__ = [
 
 
 def plot_basin(table: StudyTable) -> Figure:
-    """Plot R1: the fraction converged per reference, controller and saturation.
+    """Plot the basin study: the fraction converged per reference and variant.
 
     Parameters
     ----------
@@ -69,22 +69,29 @@ def plot_basin(table: StudyTable) -> Figure:
             0.0,
             None,
         )
-        ax.bar(x, frac, width, yerr=err, capsize=3, label=f"{ctrl}, saturation: {sat}")
+        bars = ax.bar(
+            x, frac, width, yerr=err, capsize=3, label=f"{ctrl}, saturation: {sat}"
+        )
+        # the value over every bar: a bar at 0 % is otherwise invisible
+        ax.bar_label(
+            bars, labels=[f"{f:.1%}" for f in frac], padding=3, fontsize=7, rotation=90
+        )
     ax.set_xticks(np.arange(len(refs)), refs)
     ax.set_ylabel("fraction converged (Wilson 95 %)")
-    ax.set_ylim(0, 1.05)
+    ax.set_ylim(0, 1.2)
+    ax.set_yticks(np.linspace(0, 1, 6))
     ax.set_title(
-        f"R1: convergence from {rows[0]['n']} random initial errors "
+        f"Convergence from {rows[0]['n']} random initial errors "
         r"($|e_x|, |e_y| \leq 1$ m, $|e_\theta| \leq \pi$), seed "
         f"{table.metadata['seed']}"
     )
     ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=8, loc="lower left")
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncols=2)
     return fig
 
 
 def plot_sampling(table: StudyTable) -> Figure:
-    """Plot R4: the largest stable ``Ts/h`` against ``|omega_r| h``.
+    """Plot the sampling study: the largest stable ``Ts/h`` against ``|omega_r| h``.
 
     Parameters
     ----------
@@ -117,23 +124,24 @@ def plot_sampling(table: StudyTable) -> Figure:
                 color=line.get_color(),
                 label=f"{name}, nonlinear bisection",
             )
-    for value, text in (
-        (2.0, "heading loop alone"),
-        (1.0, "deadbeat / d = 1"),
-        (0.618, "heading loop, d = 2"),
+    # each label where no curve passes: the right end at 2, the left end below
+    for value, text, x, align in (
+        (2.0, "heading loop alone", 2.0, "right"),
+        (1.0, "deadbeat / d = 1", 0.0, "left"),
+        (0.618, "heading loop, d = 2", 0.0, "left"),
     ):
         ax.axhline(value, color="k", lw=0.6, ls=":")
-        ax.text(2.0, value, text, ha="right", va="bottom", fontsize=7)
+        ax.text(x, value, text, ha=align, va="bottom", fontsize=7)
     ax.set_xlabel(r"$|\omega_r| h$")
     ax.set_ylabel("largest stable $T_s / h$")
-    ax.set_title("R4: sampling-stability map (input held over each sample)")
+    ax.set_title("Sampling-stability map (input held over each sample)")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
 
 
 def plot_noise(table: StudyTable) -> Figure:
-    """Plot R2: the heading error's std and the position RMSE against pose noise.
+    """Plot the noise study: heading error std and position RMSE against noise.
 
     Parameters
     ----------
@@ -177,7 +185,7 @@ def plot_noise(table: StudyTable) -> Figure:
 
 
 def plot_saturation(table: StudyTable) -> Figure:
-    """Plot R9: convergence and saturated commands against the limit.
+    """Plot the saturation study: convergence and saturation against the limit.
 
     Parameters
     ----------
@@ -214,13 +222,17 @@ def plot_saturation(table: StudyTable) -> Figure:
                 for r in mine
             ]
             ax_s.plot(ratios[:-1], fractions, marker, label=f"{ref}, {mode}")
-    ax_c.set_xscale("log", base=2)
-    ax_s.set_xscale("log", base=2)
-    ax_c.set_xlabel("limit / largest feed-forward (8 = no limit)")
+    limited = sorted({float(r["ratio"]) for r in rows if r["mode"] != "none"})
+    for ax, ticks in ((ax_c, [*limited, 8.0]), (ax_s, limited)):
+        ax.set_xscale("log", base=2)
+        ax.set_xticks(ticks, [f"{t:.3g}" for t in ticks])
+        ax.minorticks_off()
+    ax_c.set_xticks([*limited, 8.0], [*(f"{t:.3g}" for t in limited), "no\nlimit"])
+    ax_c.set_xlabel("limit / largest feed-forward")
     ax_c.set_ylabel("fraction converged")
     ax_s.set_xlabel("limit / largest feed-forward")
     ax_s.set_ylabel("fraction of saturated commands")
-    ax_c.set_title(f"R9: convergence under actuator limits ({rows[0]['n']} robots)")
+    ax_c.set_title(f"Convergence under actuator limits ({rows[0]['n']} robots)")
     for ax in (ax_c, ax_s):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
@@ -228,7 +240,7 @@ def plot_saturation(table: StudyTable) -> Figure:
 
 
 def plot_mismatch(table: StudyTable) -> Figure:
-    """Plot R5: RMSE maps over the wheel-radius and track ratios, and asymmetry.
+    """Plot the mismatch study: RMSE over wheel radius and track, and asymmetry.
 
     Parameters
     ----------
@@ -239,12 +251,11 @@ def plot_mismatch(table: StudyTable) -> Figure:
     -------
     matplotlib.figure.Figure
         One map per reference and controller (white: twice the nominal RMSE,
-        red: the largest box inside it, hatched: diverged) and the
-        unequal-wheel panel.
+        red: the largest square inside it, hatched: diverged) and the two
+        unequal-wheel panels (straight-line drift, circle offset).
     """
     fig, grid_axes = plt.subplots(2, 3, figsize=(15, 8.4), layout="constrained")
     axes = grid_axes.ravel()
-    axes[5].axis("off")
     panel = table["panel"] == "radius-track"
     values = table["value"][panel]
     low = float(np.log10(values[np.isfinite(values)].min()))
@@ -277,38 +288,46 @@ def plot_mismatch(table: StudyTable) -> Figure:
             ratios, ratios, grid.within(limit).T.astype(float), levels=[0.5], colors="w"
         )
         d = grid.box(limit)
-        ax.add_patch(Rectangle((1 - d, 1 - d), 2 * d, 2 * d, fill=False, ec="r"))
+        if d > 0:  # a box of zero width has nothing to draw: the title says so
+            ax.add_patch(
+                Rectangle((1 - d, 1 - d), 2 * d, 2 * d, fill=False, ec="r", lw=1.5)
+            )
+            box = f"red box: the largest square inside it, {grid.describe_box(d)}"
+        else:
+            box = f"no square inside it: {grid.describe_box(d)}"
         fig.colorbar(image, ax=ax, label="log10 RMSE [m]")
         ax.set_xlabel("r / r_hat (wheel radius)")
         ax.set_ylabel("l / l_hat (track)")
-        ax.set_title(
-            f"{grid.case}\nwhite: RMSE = 2x nominal; red box: {grid.describe_box(d)}",
-            fontsize=9,
-        )
-    ax = axes[4]
+        ax.set_title(f"{grid.case}\nwhite: RMSE = 2x nominal; {box}", fontsize=9)
+    drift, offset = axes[4], axes[5]
     asym = table["panel"] == "asymmetry"
     line_m = asym & (table["reference"] == "straight line")
     circle_m = asym & (table["reference"] != "straight line")
-    ax.plot(
+    drift.plot(
         100 * table["asymmetry"][line_m],
         1e3 * table["value"][line_m],
         "o",
-        label="straight line: e_y drift [mm/s]",
+        label="simulated",
     )
-    ax.plot(
+    drift.plot(
         100 * table["asymmetry"][line_m],
         1e3 * table["theory"][line_m],
         "-",
         label=r"theory $v_r \sin(h b / k_\omega)$",
     )
-    ax.plot(
+    drift.set_ylabel(r"$e_y$ drift [mm/s]")
+    drift.set_title("unequal wheels, straight line (h = 0.5 s, 0.5 m/s)", fontsize=9)
+    offset.plot(
         100 * table["asymmetry"][circle_m],
         1e3 * table["value"][circle_m],
         "s--",
-        label="circle: e_y offset [mm]",
+        color="tab:green",
+        label="simulated",
     )
-    ax.set_xlabel("(r_R - r_L) / r_hat [%]")
-    ax.set_title("unequal wheels (h = 0.5 s, 0.5 m/s)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    offset.set_ylabel(r"steady $e_y$ offset [mm]")
+    offset.set_title("unequal wheels, circle (h = 0.5 s, 0.5 m/s)", fontsize=9)
+    for ax in (drift, offset):
+        ax.set_xlabel("(r_R - r_L) / r_hat [%]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
     return fig

@@ -1,4 +1,4 @@
-"""R1, ``tsfmpc study basin``: convergence from random initial errors."""
+"""``tsfmpc study basin``: convergence from random initial errors."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ def basin(
     executor: Executor | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> StudyTable:
-    """R1: the fraction of robots that converge from random initial errors.
+    """Measure the fraction of robots that converge from random initial errors.
 
     ``n`` initial errors uniform in ``|e_x|, |e_y| <= 1 m``, ``|e_theta| <= pi``,
     the same for every case; TaylorMPC and TS-FMPC (h = 0.1 s), each without
@@ -127,7 +127,7 @@ def basin(
 def _markdown(table: StudyTable) -> list[str]:
     rows = table.summary("tail_max_error", by=("reference", "controller", "saturation"))
     lines = [
-        f"R1 convergence basin: {rows[0]['n']} robots per case, seed "
+        f"Convergence basin: {rows[0]['n']} robots per case, seed "
         f"{table.metadata['seed']}, h = {table.metadata['h']} s, "
         f"{1 / table.metadata['dt']:.0f} Hz, {table.metadata['t_final']:g} s.",
         "",

@@ -1,4 +1,4 @@
-"""R5, ``tsfmpc study mismatch``: wheel-radius and track errors, wheel asymmetry."""
+"""``tsfmpc study mismatch``: wheel-radius and track errors, wheel asymmetry."""
 
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ def mismatch(
     executor: Executor | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> StudyTable:
-    """R5: steady-state RMSE over wheel-radius and track errors, and wheel asymmetry.
+    """Steady-state RMSE over wheel-radius and track errors, and wheel asymmetry.
 
     (a) A robot whose wheels have radius ``r`` and track ``l`` while the
     controller assumes ``r_hat`` and ``l_hat``: ``r / r_hat`` and ``l / l_hat`` on an
@@ -324,7 +324,7 @@ def _tolerated_box(ratios: FloatArray, ok: BoolArray) -> float:
 
 def _markdown(table: StudyTable) -> list[str]:
     lines = [
-        "R5: TaylorMPC (h = 0.1 s, 100 Hz, pose noise 1e-3) with true wheel radius r "
+        "TaylorMPC (h = 0.1 s, 100 Hz, pose noise 1e-3) with true wheel radius r "
         "and track l against the nominal ones; steady-state position RMSE (second "
         "half of 20 s).",
         "",

@@ -1,4 +1,4 @@
-"""R2, ``tsfmpc study noise``: tracking error against pose noise."""
+"""``tsfmpc study noise``: tracking error against pose noise."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ def noise(
     executor: Executor | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> StudyTable:
-    """R2: tracking error against pose noise, with the heading theory overlaid.
+    """Tracking error against pose noise, with the heading theory overlaid.
 
     `n` robots (each its own noise) start on a circle (radius 5 m, 1 m/s) and
     run 40 s at 50 Hz (``quick``: 8 robots, 20 s) for each noise std ``sigma``
@@ -117,7 +117,7 @@ def noise(
 def _markdown(table: StudyTable) -> list[str]:
     meta = table.metadata
     lines = [
-        f"R2: {meta['n']} robots per cell on a circle (r = 5 m, 1 m/s), 50 Hz, "
+        f"{meta['n']} robots per cell on a circle (r = 5 m, 1 m/s), 50 Hz, "
         f"{meta['t_final']:g} s, seed {meta['seed']}; statistics after 10 h.",
         "",
         "| h [s] | sigma | std e_theta | theory | ratio | position RMSE [m] |",

@@ -1,4 +1,4 @@
-"""R4, ``tsfmpc study sampling``: the sampling-stability map, theory and simulation."""
+"""``tsfmpc study sampling``: the sampling-stability map, theory and simulation."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def sampling(
     executor: Executor | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> StudyTable:
-    """R4: the largest stable ``Ts/h`` against ``|omega_r| h``, theory and simulation.
+    """Map the largest stable ``Ts/h`` against ``|omega_r| h``, theory and loop.
 
     Theory: :func:`~tsfmpc.max_stable_ratio` for the paper's law, the
     mid-sample variant and the paper's law with ``k_omega`` in {0.8, 1.25}.
@@ -140,7 +140,7 @@ def _bisect_stable_ratio(
 def _markdown(table: StudyTable) -> list[str]:
     sim = table["source"] == "simulation"
     lines = [
-        "R4: largest stable Ts/h, linearized theory against a bisection on the "
+        "Largest stable Ts/h, linearized theory against a bisection on the "
         "nonlinear loop (h = 0.5 s, 1 cm lateral start on a circle, stable: "
         "below 1 mm after 1000 samples).",
         "",

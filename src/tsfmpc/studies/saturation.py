@@ -1,4 +1,4 @@
-"""R9, ``tsfmpc study saturation``: convergence and tracking under actuator limits."""
+"""``tsfmpc study saturation``: convergence and tracking under actuator limits."""
 
 from __future__ import annotations
 
@@ -36,13 +36,13 @@ def saturation(
     executor: Executor | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> StudyTable:
-    """R9: convergence and tracking under actuator limits.
+    """Convergence and tracking under actuator limits.
 
     Limits at ``ratio`` times the reference's largest ``|v_r|`` and ``|omega_r|``
     (the latter at least 0.5 rad/s; ratio in {1.1, 1.5, 2, 4, inf}), scaled or
-    clipped, for TaylorMPC (h = 0.1 s)
-    from `n` R1 initial errors on a circle (|omega_r| h = 0.1) and on the
-    figure-eight, 200 Hz, 20 s (``quick``: 50 robots, 10 s).
+    clipped, for TaylorMPC (h = 0.1 s) from `n` initial errors drawn as in
+    :func:`basin` on a circle (|omega_r| h = 0.1) and on the figure-eight,
+    200 Hz, 20 s (``quick``: 50 robots, 10 s).
 
     Parameters
     ----------
@@ -123,7 +123,7 @@ def saturation(
 def _markdown(table: StudyTable) -> list[str]:
     meta = table.metadata
     lines = [
-        f"R9: {meta['n']} robots per case (R1 initial errors), TaylorMPC "
+        f"{meta['n']} robots per case (the basin study's initial errors), TaylorMPC "
         f"h = {meta['h']} s, 200 Hz, {meta['t_final']:g} s, seed {meta['seed']}.",
         "",
         "| reference | limit / feed-forward | mode | converged | Wilson 95 % "
