@@ -1,4 +1,4 @@
-"""The bad-input outcome matrix (R6 in docs/robustness.md): nothing fails silently.
+"""The bad-input outcome matrix (docs/robustness.md, Bad inputs): nothing fails silently.
 
 Every case is classified as
 * ``raised``: a documented exception whose message names the argument;

@@ -70,7 +70,9 @@ class SimulationResult:
     e : ndarray, shape (n+1, ..., 3)
         True tracking error, Eq. (3), ``e_theta`` wrapped.
     u : ndarray, shape (n, ..., 2)
-        Commanded input held over ``[t[k], t[k] + dt)`` (recorded at ``t[k]``).
+        Commanded input held over ``[t[k], t[k] + dt)`` (recorded at ``t[k]``):
+        one sample fewer than `t`, as nothing is commanded at the last time
+        (pair ``u`` with ``t[:-1]``, or draw it as steps).
     q_measured : ndarray, shape (n, ..., 3)
         The pose the controller last saw at ``t[k]`` (true pose plus noise).
     success : bool or ndarray of bool, shape (N,)
