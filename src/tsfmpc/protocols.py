@@ -28,8 +28,9 @@ the defaults of :class:`Capabilities` and no stability check.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
+import numpy as np
 import numpy.typing as npt
 
 from ._typing import FloatArray
@@ -45,7 +46,9 @@ __all__ = [
     "Controller",
     "DeclaresCapabilities",
     "DeclaresStabilityBound",
+    "EvaluatesOne",
     "Reference",
+    "ReferencePoint",
     "ReferenceSample",
     "capabilities_of",
     "stable_period_of",
@@ -113,11 +116,52 @@ class ReferenceSample:
         )
 
 
+class ReferencePoint(NamedTuple):
+    """The reference at one time, as plain floats (a robot loop's hot path).
+
+    Attributes
+    ----------
+    x, y : float
+        Position in m.
+    theta : float
+        Heading in rad.
+    v : float
+        Speed in m/s.
+    omega : float
+        Turn rate in rad/s.
+    """
+
+    x: float
+    y: float
+    theta: float
+    v: float
+    omega: float
+
+    def sample(self, t: float) -> ReferenceSample:
+        """Return this point as a :class:`ReferenceSample` at time `t` (s)."""
+        return ReferenceSample.trusted(
+            t, np.array(self[:3]), np.float64(self.v), np.float64(self.omega)
+        )
+
+
 class Reference(Protocol):
     """A reference trajectory: a callable of time returning a sample."""
 
     def __call__(self, t: npt.ArrayLike, /) -> ReferenceSample:
         """Evaluate the reference at time(s) `t`."""
+        ...
+
+
+@runtime_checkable
+class EvaluatesOne(Protocol):
+    """A reference with a fast path for one time: floats in, floats out.
+
+    Every built-in reference has one (a few microseconds instead of the tens
+    that numpy spends on a 0-d array); a control loop uses it when it exists.
+    """
+
+    def evaluate_one(self, t: float, /) -> ReferencePoint:
+        """Return the reference at time `t` (s) as floats."""
         ...
 
 

@@ -14,6 +14,7 @@ raises ``ValueError`` instead of returning NaN.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -23,6 +24,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.interpolate import CubicSpline
 
+from ._ops import ARRAY, SCALAR, Ops
 from ._typing import FloatArray
 from ._validation import (
     as_components,
@@ -30,15 +32,17 @@ from ._validation import (
     check_finite_float,
     check_positive,
 )
-from .protocols import ReferenceSample
+from .protocols import ReferencePoint, ReferenceSample
 
 __all__ = [
+    "ReferencePoint",
     "ReferenceSample",
     "ReferenceTrajectory",
     "SpinReference",
     "circle",
     "figure_eight",
     "from_curve",
+    "from_timed_points",
     "from_waypoints",
     "limacon",
     "line",
@@ -46,6 +50,9 @@ __all__ = [
 ]
 
 CurveFunction = Callable[[FloatArray], FloatArray]
+#: ``kernel(t, ops) -> (x, y, x', y', x'', y'')``: a curve and its derivatives
+#: written once on components, for a float (``SCALAR``) or an array (``ARRAY``).
+CurveKernel = Callable[[Any, Ops], tuple[Any, Any, Any, Any, Any, Any]]
 
 #: Below this speed (m/s) the heading ``atan2(y', x')`` is refused as undefined.
 MIN_SPEED = 1e-9
@@ -85,6 +92,9 @@ class ReferenceTrajectory:
     name: str = "curve"
     params: dict[str, Any] = field(default_factory=dict)
     t_max: float | None = None
+    #: The built-ins' curve as one kernel (see :func:`_from_kernel`): both the
+    #: array path and the float path of :meth:`evaluate_one` run it.
+    kernel: CurveKernel | None = field(default=None, repr=False, compare=False)
 
     def __reduce__(self) -> Any:
         """Pickle a built-in reference by its builder and parameters.
@@ -128,15 +138,47 @@ class ReferenceTrajectory:
                 "(its parameters are beyond a physical scale)"
             ) from None
 
+    def evaluate_one(self, t: float, /) -> ReferencePoint:
+        """Return the reference at one time `t` (s) as floats.
+
+        The same curve as :meth:`__call__` (equal to round-off), on Python
+        floats: a few microseconds for the built-ins, for a robot's loop.
+
+        Raises
+        ------
+        ValueError
+            As :meth:`__call__`.
+        """
+        if self.kernel is None:  # a user curve: its own (array) functions
+            return point_of(self(t))
+        t = float(t)
+        if not math.isfinite(t) or (self.t_max is not None and t > self.t_max):
+            return point_of(self(t))  # raises the array path's message
+        try:
+            x, y, dx, dy, ddx, ddy = self.kernel(t, SCALAR)
+            speed = math.hypot(dx, dy)
+            omega = (dx * ddy - dy * ddx) / (speed * speed)
+        except (OverflowError, ZeroDivisionError, ValueError):
+            return point_of(self(t))  # raises the array path's message
+        if not (speed >= MIN_SPEED and math.isfinite(x + y + omega)):
+            return point_of(self(t))  # raises the array path's message
+        return ReferencePoint(x, y, math.atan2(dy, dx), speed, omega)
+
     def _evaluate(self, t: FloatArray) -> ReferenceSample:
         if self.t_max is not None and t.size and float(t.max()) > self.t_max:
             raise ValueError(
                 f"`t` must be <= t_max = {self.t_max} for reference "
                 f"{self.name!r}, got {float(t.max())}"
             )
-        p = self._curve(self.position, t, "position")
-        dp = self._curve(self.velocity, t, "velocity")
-        ddp = self._curve(self.acceleration, t, "acceleration")
+        if self.kernel is not None:
+            x, y, dx, dy, ddx, ddy = self.kernel(t, ARRAY)
+            p = np.stack(np.broadcast_arrays(x, y), -1)
+            dp = np.stack(np.broadcast_arrays(dx, dy), -1)
+            ddp = np.stack(np.broadcast_arrays(ddx, ddy), -1)
+        else:
+            p = self._curve(self.position, t, "position")
+            dp = self._curve(self.velocity, t, "velocity")
+            ddp = self._curve(self.acceleration, t, "acceleration")
         speed = np.hypot(dp[..., 0], dp[..., 1])
         if speed.size and float(speed.min()) < MIN_SPEED:
             where = float(np.broadcast_to(t, speed.shape).flat[int(np.argmin(speed))])
@@ -187,23 +229,18 @@ def figure_eight(
     a = check_positive(amplitude, "amplitude")
     w = 2.0 * math.pi / check_positive(period, "period")
 
-    def position(t: FloatArray) -> FloatArray:
-        return np.stack((a * np.sin(w * t), a * np.sin(2 * w * t)), -1)
-
-    def velocity(t: FloatArray) -> FloatArray:
-        return np.stack((a * w * np.cos(w * t), 2 * a * w * np.cos(2 * w * t)), -1)
-
-    def acceleration(t: FloatArray) -> FloatArray:
-        return np.stack(
-            (-a * w**2 * np.sin(w * t), -4 * a * w**2 * np.sin(2 * w * t)), -1
+    def kernel(t: Any, ops: Ops) -> tuple[Any, ...]:
+        s1, c1, s2, c2 = (
+            ops.sin(w * t),
+            ops.cos(w * t),
+            ops.sin(2 * w * t),
+            ops.cos(2 * w * t),
         )
+        aw, aww = a * w, a * w * w
+        return a * s1, a * s2, aw * c1, 2 * aw * c2, -aww * s1, -4 * aww * s2
 
-    return ReferenceTrajectory(
-        position,
-        velocity,
-        acceleration,
-        name="figure_eight",
-        params={"amplitude": a, "period": 2.0 * math.pi / w},
+    return _from_kernel(
+        kernel, "figure_eight", {"amplitude": a, "period": 2.0 * math.pi / w}
     )
 
 
@@ -240,35 +277,22 @@ def limacon(
         raise ValueError(f"`modulation` must be in [0, radius={big}), got {b}")
     c = check_positive(rate, "rate")
 
-    def position(t: FloatArray) -> FloatArray:
-        r = big + b * np.cos(c * t)
-        return np.stack((r * np.cos(c * t) - (big + b), r * np.sin(c * t)), -1)
-
-    # d/dphi of (R cos + b cos^2, R sin + b sin cos), written with double angles.
-    def velocity(t: FloatArray) -> FloatArray:
+    # the derivatives are d/dphi of (R cos + b cos^2, R sin + b sin cos),
+    # written with double angles
+    def kernel(t: Any, ops: Ops) -> tuple[Any, ...]:
         p = c * t
-        return c * np.stack(
-            (-big * np.sin(p) - b * np.sin(2 * p), big * np.cos(p) + b * np.cos(2 * p)),
-            -1,
+        s1, c1, s2, c2 = ops.sin(p), ops.cos(p), ops.sin(2 * p), ops.cos(2 * p)
+        r = big + b * c1
+        return (
+            r * c1 - (big + b),
+            r * s1,
+            c * (-big * s1 - b * s2),
+            c * (big * c1 + b * c2),
+            c * c * (-big * c1 - 2 * b * c2),
+            c * c * (-big * s1 - 2 * b * s2),
         )
 
-    def acceleration(t: FloatArray) -> FloatArray:
-        p = c * t
-        return c**2 * np.stack(
-            (
-                -big * np.cos(p) - 2 * b * np.cos(2 * p),
-                -big * np.sin(p) - 2 * b * np.sin(2 * p),
-            ),
-            -1,
-        )
-
-    return ReferenceTrajectory(
-        position,
-        velocity,
-        acceleration,
-        name="limacon",
-        params={"radius": big, "modulation": b, "rate": c},
-    )
+    return _from_kernel(kernel, "limacon", {"radius": big, "modulation": b, "rate": c})
 
 
 def circle(
@@ -308,24 +332,16 @@ def circle(
     p0 = check_finite_float(phase, "phase")
     w = (-1.0 if clockwise else 1.0) * v / r
 
-    def position(t: FloatArray) -> FloatArray:
+    def kernel(t: Any, ops: Ops) -> tuple[Any, ...]:
         p = p0 + w * t
-        return np.stack((cx + r * np.cos(p), cy + r * np.sin(p)), -1)
+        cp, sp = ops.cos(p), ops.sin(p)
+        rw, rww = r * w, r * w * w
+        return cx + r * cp, cy + r * sp, -rw * sp, rw * cp, -rww * cp, -rww * sp
 
-    def velocity(t: FloatArray) -> FloatArray:
-        p = p0 + w * t
-        return np.stack((-r * w * np.sin(p), r * w * np.cos(p)), -1)
-
-    def acceleration(t: FloatArray) -> FloatArray:
-        p = p0 + w * t
-        return np.stack((-r * w**2 * np.cos(p), -r * w**2 * np.sin(p)), -1)
-
-    return ReferenceTrajectory(
-        position,
-        velocity,
-        acceleration,
-        name="circle",
-        params={
+    return _from_kernel(
+        kernel,
+        "circle",
+        {
             "radius": r,
             "speed": v,
             "center": [cx, cy],
@@ -363,24 +379,12 @@ def line(
     x0, y0 = as_components(start, "start", 2, ("x", "y")).tolist()
     th = check_finite_float(heading, "heading")
     v = check_positive(speed, "speed")
-    d = np.array([math.cos(th), math.sin(th)])
+    vx, vy = v * math.cos(th), v * math.sin(th)
 
-    def position(t: FloatArray) -> FloatArray:
-        return np.asarray(np.array([x0, y0]) + v * t[..., None] * d)
+    def kernel(t: Any, ops: Ops) -> tuple[Any, ...]:
+        return x0 + vx * t, y0 + vy * t, vx + 0 * t, vy + 0 * t, 0 * t, 0 * t
 
-    def velocity(t: FloatArray) -> FloatArray:
-        return np.asarray(np.broadcast_to(v * d, (*t.shape, 2)).copy())
-
-    def acceleration(t: FloatArray) -> FloatArray:
-        return np.zeros((*t.shape, 2))
-
-    return ReferenceTrajectory(
-        position,
-        velocity,
-        acceleration,
-        name="line",
-        params={"start": [x0, y0], "heading": th, "speed": v},
-    )
+    return _from_kernel(kernel, "line", {"start": [x0, y0], "heading": th, "speed": v})
 
 
 def from_curve(
@@ -457,13 +461,15 @@ def from_waypoints(
     speed: float,
     bc_type: str = "natural",
 ) -> ReferenceTrajectory:
-    """Return a cubic-spline reference through waypoints.
+    """Return a cubic-spline reference through waypoints at a nominal speed.
 
     The timing law assigns each waypoint the time at which a point moving at
     `speed` along the polyline would reach it (cumulative chord length / speed);
-    a :class:`scipy.interpolate.CubicSpline` in time then interpolates ``x`` and
-    ``y``, and its derivatives are exact. The actual speed follows the spline and
-    is close to, not equal to, `speed`. The time domain is ``[0, t_max]``.
+    :func:`from_timed_points` then interpolates ``x`` and ``y`` in time. The
+    actual speed follows the spline and is close to, not equal to, `speed`,
+    and nothing bounds the turn rate: a sharp corner or a U-turn can ask for
+    more than a robot can do. :func:`~tsfmpc.paths.feasible_path` plans a
+    speed profile within a robot's limits instead.
 
     Parameters
     ----------
@@ -486,25 +492,136 @@ def from_waypoints(
             f"`points` must have shape (n, 2) with n >= 3, got {pts.shape}"
         )
     v = check_positive(speed, "speed")
+    chords = np.hypot(*np.diff(pts, axis=0).T)
+    if float(chords.min()) <= 0.0:
+        raise ValueError("`points` must not repeat consecutive waypoints")
+    times = np.concatenate(([0.0], np.cumsum(chords) / v))
+    ref = from_timed_points(times, pts, bc_type=bc_type)
+    params = {"points": pts.tolist(), "speed": v, "bc_type": bc_type}
+    return ReferenceTrajectory(
+        ref.position,
+        ref.velocity,
+        ref.acceleration,
+        "waypoints",
+        params,
+        ref.t_max,
+        kernel=ref.kernel,
+    )
+
+
+def from_timed_points(
+    times: npt.ArrayLike,
+    points: npt.ArrayLike,
+    *,
+    bc_type: str = "natural",
+    name: str = "timed_points",
+) -> ReferenceTrajectory:
+    """Return the cubic spline in time through points reached at given times.
+
+    ``x(t)`` and ``y(t)`` interpolate the points with a
+    :class:`scipy.interpolate.CubicSpline`; the heading, speed and turn rate
+    follow from its exact derivatives (a recorded or planned path with time
+    stamps, such as a ROS ``nav_msgs/Path``). The time domain is
+    ``[times[0], times[-1]]``.
+
+    Parameters
+    ----------
+    times : array_like, shape (n,)
+        Strictly increasing times in s.
+    points : array_like, shape (n, 2)
+        At least 3 points ``(x, y)`` in m.
+    bc_type : str, optional
+        Spline end condition ('natural', 'clamped', 'not-a-knot').
+    name : str, optional
+        Label for plots and metadata.
+
+    Returns
+    -------
+    ReferenceTrajectory
+        The reference, with ``t_max = times[-1]``; evaluating before
+        ``times[0]`` extrapolates the first cubic.
+
+    Examples
+    --------
+    >>> ref = from_timed_points([0.0, 1.0, 2.0, 3.0], [[0, 0], [1, 0], [2, 0], [3, 0]])
+    >>> ref.evaluate_one(1.5).v
+    1.0
+    """
+    t = as_finite_array(times, "times")
+    pts = as_components(points, "points", 2, ("x", "y"))
+    if pts.ndim != 2 or pts.shape[0] < 3 or t.shape != pts.shape[:1]:
+        raise ValueError(
+            "`times` (n,) and `points` (n, 2) must have matching shapes with "
+            f"n >= 3, got {t.shape} and {pts.shape}"
+        )
+    if np.any(np.diff(t) <= 0.0):
+        k = int(np.argmax(np.diff(t) <= 0.0))
+        raise ValueError(
+            f"`times` must be strictly increasing, got {t[k]} then {t[k + 1]} "
+            f"at index {k + 1}"
+        )
     if bc_type not in ("natural", "clamped", "not-a-knot"):
         raise ValueError(
             "`bc_type` must be one of 'natural', 'clamped', 'not-a-knot'; "
             f"got {bc_type!r}"
         )
-    chords = np.hypot(*np.diff(pts, axis=0).T)
-    if float(chords.min()) <= 0.0:
-        raise ValueError("`points` must not repeat consecutive waypoints")
-    times = np.concatenate(([0.0], np.cumsum(chords) / v))
-    spline = CubicSpline(times, pts, bc_type=bc_type, axis=0)
-    d1, d2 = spline.derivative(1), spline.derivative(2)
-    return ReferenceTrajectory(
-        lambda t: np.asarray(spline(t)),
-        lambda t: np.asarray(d1(t)),
-        lambda t: np.asarray(d2(t)),
-        name="waypoints",
-        params={"points": pts.tolist(), "speed": v, "bc_type": bc_type},
-        t_max=float(times[-1]),
+    spline = CubicSpline(t, pts, bc_type=bc_type, axis=0)
+    return _from_kernel(
+        PiecewiseCubic(spline.x, spline.c),
+        name,
+        {"times": t.tolist(), "points": pts.tolist(), "bc_type": bc_type},
+        t_max=float(t[-1]),
     )
+
+
+class PiecewiseCubic:
+    """A planar piecewise cubic and its derivatives, as a curve kernel.
+
+    One Horner evaluation serves a float (the segment found by bisection) and
+    an array (by ``searchsorted``); outside the breakpoints the end cubics
+    extrapolate, as scipy's ``PPoly`` does.
+
+    Parameters
+    ----------
+    breaks : ndarray, shape (m + 1,)
+        Increasing breakpoints.
+    coefficients : ndarray, shape (4, m, 2)
+        ``PPoly`` coefficients, highest power first, for ``x`` and ``y``.
+    """
+
+    def __init__(self, breaks: FloatArray, coefficients: FloatArray) -> None:
+        self.breaks = np.asarray(breaks, dtype=np.float64)
+        # (m, 8): c3x, c2x, c1x, c0x, c3y, c2y, c1y, c0y per segment
+        self.table = np.ascontiguousarray(
+            np.concatenate((coefficients[..., 0].T, coefficients[..., 1].T), axis=1)
+        )
+        self._breaks = self.breaks.tolist()
+        self._rows = [tuple(row) for row in self.table.tolist()]
+        self._last = len(self._rows) - 1
+
+    def __call__(self, t: Any, ops: Ops) -> tuple[Any, ...]:
+        """Return ``(x, y, x', y', x'', y'')`` at `t`."""
+        if ops is SCALAR:
+            i = min(max(bisect.bisect_right(self._breaks, t) - 1, 0), self._last)
+            tau = t - self._breaks[i]
+            c: Any = self._rows[i]
+        else:
+            index = np.searchsorted(self.breaks, t, side="right") - 1
+            index = np.clip(index, 0, self._last)
+            tau = t - self.breaks[index]
+            c = np.moveaxis(self.table[index], -1, 0)
+        x = ((c[0] * tau + c[1]) * tau + c[2]) * tau + c[3]
+        y = ((c[4] * tau + c[5]) * tau + c[6]) * tau + c[7]
+        dx = (3.0 * c[0] * tau + 2.0 * c[1]) * tau + c[2]
+        dy = (3.0 * c[4] * tau + 2.0 * c[5]) * tau + c[6]
+        return (
+            x,
+            y,
+            dx,
+            dy,
+            6.0 * c[0] * tau + 2.0 * c[1],
+            6.0 * c[4] * tau + 2.0 * c[5],
+        )
 
 
 @dataclass(frozen=True)
@@ -531,6 +648,13 @@ class SpinReference:
         v, omega = np.zeros(t.shape), np.full(t.shape, self.rate)
         _check_sample(self.name, t, q, v, omega)
         return ReferenceSample.trusted(t, q, v, omega)
+
+    def evaluate_one(self, t: float, /) -> ReferencePoint:
+        """Return the reference at one time `t` (s) as floats."""
+        heading = self.heading + self.rate * float(t)
+        if not math.isfinite(heading):
+            return point_of(self(t))  # raises the array path's message
+        return ReferencePoint(self.center[0], self.center[1], heading, 0.0, self.rate)
 
 
 def spin(
@@ -568,6 +692,32 @@ _BUILDERS: dict[str, Callable[..., ReferenceTrajectory]] = {
     "circle": circle,
     "line": line,
 }
+
+
+def _from_kernel(
+    kernel: CurveKernel,
+    name: str,
+    params: dict[str, Any],
+    t_max: float | None = None,
+) -> ReferenceTrajectory:
+    """Return the reference of a curve kernel (its functions derived from it)."""
+
+    def part(first: int) -> CurveFunction:
+        def f(t: FloatArray) -> FloatArray:
+            c = kernel(t, ARRAY)
+            return np.stack(np.broadcast_arrays(c[first], c[first + 1]), -1)
+
+        return f
+
+    return ReferenceTrajectory(
+        part(0), part(2), part(4), name, params, t_max, kernel=kernel
+    )
+
+
+def point_of(sample: ReferenceSample) -> ReferencePoint:
+    """Return the floats of a sample at one time."""
+    x, y, theta = np.asarray(sample.q, dtype=np.float64).tolist()
+    return ReferencePoint(x, y, theta, float(sample.v), float(sample.omega))
 
 
 def _check_sample(name: str, t: Any, q: Any, v: Any, omega: Any) -> None:

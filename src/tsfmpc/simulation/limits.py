@@ -142,6 +142,42 @@ class ActuatorLimits:
         saturated = np.any(limited != u, axis=-1)
         return limited, saturated
 
+    def speed_bound(self, curvature: Any) -> FloatArray:
+        """Return the largest speed (m/s) these limits allow on a path's curvature.
+
+        Driving at speed ``v`` along a path of curvature ``kappa`` (1/m) turns
+        at ``omega = kappa v``, so each bound caps ``v``: ``v_max``,
+        ``omega_max / |kappa|`` and ``wheel_speed_max * wheel_radius /
+        (1 + |kappa| track / 2)``. Unbounded (``inf``) where no limit applies.
+
+        Parameters
+        ----------
+        curvature : array_like
+            Path curvature in 1/m.
+
+        Returns
+        -------
+        ndarray
+            The speed bound, same shape as `curvature`.
+
+        Examples
+        --------
+        >>> from tsfmpc import TURTLEBOT3_BURGER
+        >>> TURTLEBOT3_BURGER.speed_bound([0.0, 10.0]).round(4)
+        array([0.22  , 0.1222])
+        """
+        kappa = np.abs(np.asarray(curvature, dtype=np.float64))
+        bound = np.full(kappa.shape, np.inf)
+        if self.v_max is not None:
+            bound = np.minimum(bound, self.v_max)
+        with np.errstate(divide="ignore"):
+            if self.omega_max is not None:
+                bound = np.minimum(bound, self.omega_max / kappa)
+        if self.wheel_speed_max is not None:
+            r, half, cap = self._wheels()
+            bound = np.minimum(bound, cap * r / (1.0 + half * kappa))
+        return bound
+
     def _wheels(self) -> tuple[float, float, float]:
         """Radius, half track and speed bound (validated together at init)."""
         return (

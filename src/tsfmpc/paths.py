@@ -1,0 +1,383 @@
+"""Feasible paths: waypoints driven by a speed profile within a robot's limits.
+
+:func:`~tsfmpc.from_waypoints` times a spline by a constant nominal speed and
+bounds nothing: through a U-turn it can ask for a turn rate no robot has.
+:func:`feasible_path` separates the path from its timing, as a planner does:
+
+1. the geometry: a cubic spline through the waypoints in the chord-length
+   parameter ``u``, sampled on a fine grid; its arc length ``s(u)`` by
+   Gauss-Legendre quadrature, its curvature ``kappa`` on every grid interval;
+2. the speed bound at each grid node, from the largest curvature of the
+   intervals beside it (:meth:`~tsfmpc.ActuatorLimits.speed_bound`: ``v_max``,
+   ``omega_max / |kappa|``, the wheel speeds), less a headroom for feedback;
+3. a forward pass (``v_{j+1}^2 <= v_j^2 + 2 a ds``) from the start speed and a
+   backward pass to the end speed for the acceleration bound ``a``;
+4. the time law: constant acceleration over each interval.
+
+The reference it returns is exactly consistent with the unicycle: its pose's
+time derivative is ``(v_r cos theta_r, v_r sin theta_r, omega_r)`` (the map
+``s -> u`` is a cubic Hermite interpolant whose derivative is used throughout),
+and its heading comes from the path's tangent, so ``v_r`` may be zero at the
+ends (a robot that starts and stops at rest).
+"""
+
+from __future__ import annotations
+
+import bisect
+import itertools
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy.interpolate import CubicSpline
+
+from ._ops import ARRAY, SCALAR
+from ._typing import FloatArray
+from ._validation import (
+    as_components,
+    as_finite_array,
+    check_finite_float,
+    check_positive,
+)
+from .protocols import ReferencePoint, ReferenceSample
+from .references import PiecewiseCubic
+from .simulation.limits import ActuatorLimits
+
+__all__ = ["PathReference", "feasible_path"]
+
+#: Gauss-Legendre nodes and weights on [0, 1] (5 points: exact for degree 9).
+_GAUSS_X, _GAUSS_W = (0.5 + 0.5 * a for a in np.polynomial.legendre.leggauss(5))
+_GAUSS_W = _GAUSS_W - 0.5  # the weights on [0, 1] are half those on [-1, 1]
+
+#: A path tangent slower than this (per unit chord length) is a cusp.
+_CUSP = 1e-3
+
+
+@dataclass(frozen=True, eq=False)
+class PathReference:
+    """A path in the plane driven by a speed profile (see :func:`feasible_path`).
+
+    Attributes
+    ----------
+    t_max : float
+        The time at which the profile reaches the path's end, s.
+    length : float
+        The path's arc length, m.
+    name : str
+        Label for plots and metadata.
+    params : dict
+        What defined it (metadata).
+    grid_t, grid_s, grid_v : ndarray, shape (m + 1,)
+        The profile: time, arc length and speed at the grid nodes.
+    """
+
+    t_max: float
+    length: float
+    name: str
+    params: dict[str, Any]
+    grid_t: FloatArray = field(repr=False)
+    grid_s: FloatArray = field(repr=False)
+    grid_v: FloatArray = field(repr=False)
+    _accel: FloatArray = field(repr=False)
+    _u: FloatArray = field(repr=False)
+    _du_ds: FloatArray = field(repr=False)
+    _geometry: PiecewiseCubic = field(repr=False)
+    _rows: list[tuple[float, ...]] = field(init=False, repr=False, compare=False)
+    _times: list[float] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        # One row of Python floats per grid interval for the float path (a
+        # list index is ~10x cheaper than numpy's): the profile, the Hermite
+        # ends and the coefficients of the path's cubic on that interval.
+        geometry = self._geometry
+        segment = np.clip(
+            np.searchsorted(geometry.breaks, self._u[:-1], side="right") - 1,
+            0,
+            len(geometry.table) - 1,
+        )
+        columns = (
+            self.grid_t[:-1],
+            self.grid_v[:-1],
+            self._accel,
+            np.diff(self.grid_s),
+            self._u[:-1],
+            self._du_ds[:-1],
+            self._u[1:],
+            self._du_ds[1:],
+            geometry.breaks[segment],
+            *geometry.table[segment].T,
+        )
+        rows = np.stack(columns, axis=1).tolist()
+        object.__setattr__(self, "_rows", [tuple(row) for row in rows])
+        object.__setattr__(self, "_times", self.grid_t[:-1].tolist())
+
+    def __call__(self, t: npt.ArrayLike, /) -> ReferenceSample:
+        """Evaluate the reference at time(s) `t` in ``[0, t_max]`` (s).
+
+        Before 0 the reference waits at its start with the start speed's
+        profile held at zero time (its pose at ``t = 0``).
+
+        Raises
+        ------
+        ValueError
+            If `t` is non-finite or beyond `t_max`.
+        """
+        t = as_finite_array(t, "t")
+        self._check_end(float(t.max()) if t.size else 0.0)
+        tc = np.maximum(t, 0.0)
+        j = np.clip(
+            np.searchsorted(self.grid_t, tc, side="right") - 1, 0, len(self._accel) - 1
+        )
+        tau = tc - self.grid_t[j]
+        a = self._accel[j]
+        v = np.maximum(self.grid_v[j] + a * tau, 0.0)
+        s = self.grid_s[j] + (self.grid_v[j] + 0.5 * a * tau) * tau
+        ds = self.grid_s[j + 1] - self.grid_s[j]
+        u, du_ds = _hermite(
+            (s - self.grid_s[j]) / ds,
+            ds,
+            self._u[j],
+            self._du_ds[j],
+            self._u[j + 1],
+            self._du_ds[j + 1],
+        )
+        x, y, dx, dy, ddx, ddy = self._geometry(u, ARRAY)
+        speed_u = np.hypot(dx, dy)
+        q = np.stack((x, y, np.arctan2(dy, dx)), -1)
+        omega = (dx * ddy - dy * ddx) / speed_u**2 * du_ds * v
+        return ReferenceSample.trusted(t, q, speed_u * du_ds * v, omega)
+
+    def evaluate_one(self, t: float, /) -> ReferencePoint:
+        """Return the reference at one time `t` (s) as floats."""
+        t = float(t)
+        if not (0.0 <= t <= self.t_max):
+            if not math.isfinite(t):
+                as_finite_array(t, "t")
+            self._check_end(t)
+            t = 0.0
+        row = self._rows[max(bisect.bisect_right(self._times, t) - 1, 0)]
+        t_j, v_j, a, ds, u0, m0, u1, m1, b, c3, c2, c1, c0, e3, e2, e1, e0 = row
+        tau = t - t_j
+        v = v_j + a * tau
+        v = v if v > 0.0 else 0.0
+        # _hermite and PiecewiseCubic inlined: this is a control loop's hot path
+        sg = (v_j + 0.5 * a * tau) * tau / ds
+        s2 = sg * sg
+        r = 1.0 - sg
+        u = (1.0 + 2.0 * sg) * r * r * u0 + sg * r * r * ds * m0
+        u += s2 * (3.0 - 2.0 * sg) * u1 + s2 * (sg - 1.0) * ds * m1
+        du_ds = (6.0 * s2 - 6.0 * sg) * (u0 - u1) / ds
+        du_ds += (3.0 * s2 - 4.0 * sg + 1.0) * m0 + (3.0 * s2 - 2.0 * sg) * m1
+        w = u - b
+        x = ((c3 * w + c2) * w + c1) * w + c0
+        y = ((e3 * w + e2) * w + e1) * w + e0
+        dx = (3.0 * c3 * w + 2.0 * c2) * w + c1
+        dy = (3.0 * e3 * w + 2.0 * e2) * w + e1
+        ddx, ddy = 6.0 * c3 * w + 2.0 * c2, 6.0 * e3 * w + 2.0 * e2
+        speed_u2 = dx * dx + dy * dy
+        rate = du_ds * v
+        omega = (dx * ddy - dy * ddx) / speed_u2 * rate
+        return ReferencePoint(
+            x, y, math.atan2(dy, dx), math.sqrt(speed_u2) * rate, omega
+        )
+
+    def _check_end(self, latest: float) -> None:
+        if latest > self.t_max:
+            raise ValueError(
+                f"`t` must be <= t_max = {self.t_max} for reference "
+                f"{self.name!r}, got {latest}"
+            )
+
+
+def _hermite(
+    sigma: Any, ds: Any, u0: Any, m0: Any, u1: Any, m1: Any
+) -> tuple[Any, Any]:
+    """Cubic Hermite ``u(s)`` on one interval and its derivative ``du/ds``."""
+    s2 = sigma * sigma
+    u = (
+        (1.0 + 2.0 * sigma) * (1.0 - sigma) ** 2 * u0
+        + sigma * (1.0 - sigma) ** 2 * ds * m0
+        + s2 * (3.0 - 2.0 * sigma) * u1
+        + s2 * (sigma - 1.0) * ds * m1
+    )
+    du = (
+        (6.0 * s2 - 6.0 * sigma) * (u0 - u1) / ds
+        + (3.0 * s2 - 4.0 * sigma + 1.0) * m0
+        + (3.0 * s2 - 2.0 * sigma) * m1
+    )
+    return u, du
+
+
+def feasible_path(
+    points: npt.ArrayLike,
+    limits: ActuatorLimits,
+    *,
+    accel_max: float | None = None,
+    headroom: float = 0.1,
+    v_start: float = 0.0,
+    v_end: float = 0.0,
+    spacing: float = 0.02,
+) -> PathReference:
+    """Return a reference along waypoints that a robot with `limits` can drive.
+
+    The path is a natural cubic spline through the waypoints; the speed is
+    the fastest profile that keeps ``|v|``, ``|omega|`` and both wheel speeds
+    within ``(1 - headroom)`` of `limits` (the rest is left to feedback) and
+    ``|dv/dt| <= accel_max``, starting at `v_start` and ending at `v_end`.
+    See the module's description for the method.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        At least 2 waypoints ``(x, y)`` in m; consecutive points distinct.
+    limits : ActuatorLimits
+        The robot's bounds; `v_max` or `wheel_speed_max` must be set.
+    accel_max : float, optional
+        Bound on ``|dv/dt|`` in m/s^2. Default: ``limits.accel_max[0]``; one
+        of the two is required.
+    headroom : float, optional
+        Fraction of each bound kept free for the controller, in [0, 1).
+    v_start, v_end : float, optional
+        Speed at the first and the last waypoint in m/s (0: start and stop at
+        rest).
+    spacing : float, optional
+        Grid spacing along the path in m (at least 8 intervals per waypoint
+        segment); the curvature is sampled at 7 points per interval.
+
+    Returns
+    -------
+    PathReference
+        The reference, from ``t = 0`` to ``t_max``.
+
+    Raises
+    ------
+    ValueError
+        If an argument is out of its domain, the limits do not bound the
+        speed, or the path reverses on itself (a cusp: the robot would have
+        to stop and turn on the spot there; split the path at that point).
+
+    Examples
+    --------
+    >>> from tsfmpc import TURTLEBOT3_BURGER
+    >>> ref = feasible_path([[0, 0], [1, 0], [1, 1]], TURTLEBOT3_BURGER, accel_max=0.5)
+    >>> round(ref.length, 3), ref.evaluate_one(0.0).v, round(ref.t_max, 2)
+    (2.061, 0.0, 11.67)
+    """
+    pts = as_components(points, "points", 2, ("x", "y"))
+    if pts.ndim != 2 or pts.shape[0] < 2:
+        raise ValueError(
+            f"`points` must have shape (n, 2) with n >= 2, got {pts.shape}"
+        )
+    if not isinstance(limits, ActuatorLimits):
+        raise TypeError(f"`limits` must be an ActuatorLimits, got {limits!r}")
+    if limits.v_max is None and limits.wheel_speed_max is None:
+        raise ValueError(
+            "`limits` must bound the speed (v_max or wheel_speed_max): on a "
+            "straight segment nothing else does"
+        )
+    if accel_max is None:
+        if limits.accel_max is None:
+            raise ValueError(
+                "`accel_max` is required when `limits.accel_max` is None "
+                "(the profile needs an acceleration bound)"
+            )
+        accel_max = limits.accel_max[0]
+    accel = check_positive(accel_max, "accel_max")
+    margin = check_finite_float(headroom, "headroom")
+    if not 0.0 <= margin < 1.0:
+        raise ValueError(f"`headroom` must be in [0, 1), got {margin}")
+    step = check_positive(spacing, "spacing")
+    chords = np.hypot(*np.diff(pts, axis=0).T)
+    if float(chords.min()) <= 0.0:
+        k = int(np.argmin(chords))
+        raise ValueError(
+            f"`points` must not repeat consecutive waypoints: {pts[k].tolist()} "
+            f"at index {k} and {k + 1}"
+        )
+    knots = np.concatenate(([0.0], np.cumsum(chords)))
+    spline = CubicSpline(knots, pts, bc_type="natural", axis=0)
+    geometry = PiecewiseCubic(spline.x, spline.c)
+    u = np.concatenate(
+        [
+            np.linspace(a, b, max(8, math.ceil((b - a) / step)), endpoint=False)
+            for a, b in itertools.pairwise(knots)
+        ]
+        + [knots[-1:]]
+    )
+    du = np.diff(u)
+    inner = u[:-1, None] + du[:, None] * _GAUSS_X  # (m, 5) quadrature points
+    samples = np.concatenate((u[:-1, None], inner, u[1:, None]), axis=1)
+    _, _, dx, dy, ddx, ddy = geometry(samples, ARRAY)
+    speed_u = np.hypot(dx, dy)
+    if float(speed_u.min()) < _CUSP:
+        j, k = np.unravel_index(int(np.argmin(speed_u)), speed_u.shape)
+        x, y = (float(c) for c in geometry(float(samples[j, k]), SCALAR)[:2])
+        raise ValueError(
+            f"the path through `points` reverses on itself near ({x:.3g}, {y:.3g}) "
+            "(a cusp): a robot would stop and turn on the spot there; split the "
+            "path at that waypoint"
+        )
+    ds = (speed_u[:, 1:-1] * _GAUSS_W).sum(axis=1) * du
+    kappa = np.abs(dx * ddy - dy * ddx) / speed_u**3
+    bound_interval = limits.speed_bound(kappa.max(axis=1)) * (1.0 - margin)
+    bound = np.minimum(
+        np.concatenate((bound_interval[:1], bound_interval)),
+        np.concatenate((bound_interval, bound_interval[-1:])),
+    )
+    v0 = _nonnegative(v_start, "v_start")
+    v1 = _nonnegative(v_end, "v_end")
+    for name, value, cap in (("v_start", v0, bound[0]), ("v_end", v1, bound[-1])):
+        if value > cap:
+            raise ValueError(
+                f"`{name}` must be at most {cap:.6g} m/s there (the limits with "
+                f"headroom on the path's curvature), got {value}"
+            )
+    v = _accelerate(bound, ds, accel, v0, v1)
+    if float((v[:-1] + v[1:]).min()) <= 0.0:
+        raise ValueError("the profile stops inside the path (its speed bound is 0)")
+    dt = 2.0 * ds / (v[:-1] + v[1:])
+    grid_t = np.concatenate(([0.0], np.cumsum(dt)))
+    grid_s = np.concatenate(([0.0], np.cumsum(ds)))
+    return PathReference(
+        t_max=float(grid_t[-1]),
+        length=float(grid_s[-1]),
+        name="path",
+        params={
+            "points": pts.tolist(),
+            "limits": asdict(limits),
+            "accel_max": accel,
+            "headroom": margin,
+            "v_start": v0,
+            "v_end": v1,
+            "spacing": step,
+        },
+        grid_t=grid_t,
+        grid_s=grid_s,
+        grid_v=v,
+        _accel=(v[1:] ** 2 - v[:-1] ** 2) / (2.0 * ds),
+        _u=u,
+        _du_ds=1.0 / np.concatenate((speed_u[:, 0], speed_u[-1:, -1])),
+        _geometry=geometry,
+    )
+
+
+def _accelerate(
+    bound: FloatArray, ds: FloatArray, accel: float, v0: float, v1: float
+) -> FloatArray:
+    """Return the fastest speeds under `bound` with ``|dv/dt| <= accel``."""
+    v = bound.copy()
+    v[0], v[-1] = v0, v1
+    for j in range(len(ds)):  # forward: how fast it can have accelerated
+        v[j + 1] = min(v[j + 1], math.sqrt(v[j] * v[j] + 2.0 * accel * ds[j]))
+    for j in range(len(ds) - 1, -1, -1):  # backward: how fast it can still stop
+        v[j] = min(v[j], math.sqrt(v[j + 1] * v[j + 1] + 2.0 * accel * ds[j]))
+    return v
+
+
+def _nonnegative(value: Any, name: str) -> float:
+    number = check_finite_float(value, name)
+    if number < 0.0:
+        raise ValueError(f"`{name}` must be >= 0, got {number}")
+    return number
