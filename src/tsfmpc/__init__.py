@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from ._version import __version__
 from .angles import wrap_angle
+from .control_loop import Command, ControlLoop, LoopStatus
 from .controllers import (
     TSFMPC,
     FuzzyCompensator,
@@ -35,12 +36,16 @@ from .models import (
     unicycle_from_wheel_speeds,
     wheel_speeds_from_unicycle,
 )
+from .paths import PathReference, feasible_path
 from .protocols import (
     Capabilities,
     Controller,
+    ControlsOne,
     DeclaresCapabilities,
     DeclaresStabilityBound,
+    EvaluatesOne,
     Reference,
+    ReferencePoint,
     ReferenceSample,
 )
 from .references import (
@@ -48,6 +53,7 @@ from .references import (
     circle,
     figure_eight,
     from_curve,
+    from_timed_points,
     from_waypoints,
     limacon,
     line,
@@ -70,18 +76,25 @@ __all__ = [
     "TURTLEBOT3_BURGER",
     "ActuatorLimits",
     "Capabilities",
+    "Command",
+    "ControlLoop",
     "Controller",
+    "ControlsOne",
     "DeclaresCapabilities",
     "DeclaresStabilityBound",
+    "EvaluatesOne",
     "Failure",
     "FuzzyCompensator",
     "Kanayama",
     "LQRTracker",
     "LookaheadTaylorMPC",
+    "LoopStatus",
     "Metrics",
     "MidSample",
+    "PathReference",
     "PlantMismatch",
     "Reference",
+    "ReferencePoint",
     "ReferenceSample",
     "ReferenceTrajectory",
     "SampledTaylorMPC",
@@ -93,8 +106,10 @@ __all__ = [
     "circle",
     "control_energy",
     "error_dynamics",
+    "feasible_path",
     "figure_eight",
     "from_curve",
+    "from_timed_points",
     "from_waypoints",
     "iae",
     "ise",

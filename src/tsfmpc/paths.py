@@ -59,41 +59,59 @@ _CUSP = 1e-3
 class PathReference:
     """A path in the plane driven by a speed profile (see :func:`feasible_path`).
 
+    Parameters
+    ----------
+    geometry : PiecewiseCubic
+        The path ``(x, y)`` as a cubic spline in its chord-length parameter.
+    grid_u : ndarray, shape (m + 1,)
+        The grid in that parameter.
+    grid_s, grid_t, grid_v : ndarray, shape (m + 1,)
+        The profile on the grid: arc length (m), time (s), speed (m/s),
+        with constant acceleration between the nodes.
+    name : str
+        Label for plots and metadata.
+    params : dict
+        What defined it (metadata).
+
     Attributes
     ----------
     t_max : float
         The time at which the profile reaches the path's end, s.
     length : float
         The path's arc length, m.
-    name : str
-        Label for plots and metadata.
-    params : dict
-        What defined it (metadata).
-    grid_t, grid_s, grid_v : ndarray, shape (m + 1,)
-        The profile: time, arc length and speed at the grid nodes.
     """
 
-    t_max: float
-    length: float
-    name: str
-    params: dict[str, Any]
-    grid_t: FloatArray = field(repr=False)
+    geometry: PiecewiseCubic = field(repr=False)
+    grid_u: FloatArray = field(repr=False)
     grid_s: FloatArray = field(repr=False)
+    grid_t: FloatArray = field(repr=False)
     grid_v: FloatArray = field(repr=False)
-    _accel: FloatArray = field(repr=False)
-    _u: FloatArray = field(repr=False)
-    _du_ds: FloatArray = field(repr=False)
-    _geometry: PiecewiseCubic = field(repr=False)
-    _rows: list[tuple[float, ...]] = field(init=False, repr=False, compare=False)
-    _times: list[float] = field(init=False, repr=False, compare=False)
+    name: str = "path"
+    params: dict[str, Any] = field(default_factory=dict)
+    t_max: float = field(init=False)
+    length: float = field(init=False)
+    _accel: FloatArray = field(init=False, repr=False)
+    _du_ds: FloatArray = field(init=False, repr=False)
+    _rows: list[tuple[float, ...]] = field(init=False, repr=False)
+    _times: list[float] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        v, ds = self.grid_v, np.diff(self.grid_s)
+        _, _, dx, dy, _, _ = self.geometry(self.grid_u, ARRAY)
+        derived = {
+            "t_max": float(self.grid_t[-1]),
+            "length": float(self.grid_s[-1]),
+            "_accel": (v[1:] ** 2 - v[:-1] ** 2) / (2.0 * ds),
+            "_du_ds": 1.0 / np.hypot(dx, dy),
+        }
+        for key, value in derived.items():
+            object.__setattr__(self, key, value)
         # One row of Python floats per grid interval for the float path (a
         # list index is ~10x cheaper than numpy's): the profile, the Hermite
         # ends and the coefficients of the path's cubic on that interval.
-        geometry = self._geometry
+        geometry = self.geometry
         segment = np.clip(
-            np.searchsorted(geometry.breaks, self._u[:-1], side="right") - 1,
+            np.searchsorted(geometry.breaks, self.grid_u[:-1], side="right") - 1,
             0,
             len(geometry.table) - 1,
         )
@@ -102,9 +120,9 @@ class PathReference:
             self.grid_v[:-1],
             self._accel,
             np.diff(self.grid_s),
-            self._u[:-1],
+            self.grid_u[:-1],
             self._du_ds[:-1],
-            self._u[1:],
+            self.grid_u[1:],
             self._du_ds[1:],
             geometry.breaks[segment],
             *geometry.table[segment].T,
@@ -138,12 +156,12 @@ class PathReference:
         u, du_ds = _hermite(
             (s - self.grid_s[j]) / ds,
             ds,
-            self._u[j],
+            self.grid_u[j],
             self._du_ds[j],
-            self._u[j + 1],
+            self.grid_u[j + 1],
             self._du_ds[j + 1],
         )
-        x, y, dx, dy, ddx, ddy = self._geometry(u, ARRAY)
+        x, y, dx, dy, ddx, ddy = self.geometry(u, ARRAY)
         speed_u = np.hypot(dx, dy)
         q = np.stack((x, y, np.arctan2(dy, dx)), -1)
         omega = (dx * ddy - dy * ddx) / speed_u**2 * du_ds * v
@@ -312,8 +330,8 @@ def feasible_path(
     _, _, dx, dy, ddx, ddy = geometry(samples, ARRAY)
     speed_u = np.hypot(dx, dy)
     if float(speed_u.min()) < _CUSP:
-        j, k = np.unravel_index(int(np.argmin(speed_u)), speed_u.shape)
-        x, y = (float(c) for c in geometry(float(samples[j, k]), SCALAR)[:2])
+        where = float(samples.flat[int(np.argmin(speed_u))])
+        x, y = (float(c) for c in geometry(where, SCALAR)[:2])
         raise ValueError(
             f"the path through `points` reverses on itself near ({x:.3g}, {y:.3g}) "
             "(a cusp): a robot would stop and turn on the spot there; split the "
@@ -338,12 +356,12 @@ def feasible_path(
     if float((v[:-1] + v[1:]).min()) <= 0.0:
         raise ValueError("the profile stops inside the path (its speed bound is 0)")
     dt = 2.0 * ds / (v[:-1] + v[1:])
-    grid_t = np.concatenate(([0.0], np.cumsum(dt)))
-    grid_s = np.concatenate(([0.0], np.cumsum(ds)))
     return PathReference(
-        t_max=float(grid_t[-1]),
-        length=float(grid_s[-1]),
-        name="path",
+        geometry,
+        u,
+        np.concatenate(([0.0], np.cumsum(ds))),
+        np.concatenate(([0.0], np.cumsum(dt))),
+        v,
         params={
             "points": pts.tolist(),
             "limits": asdict(limits),
@@ -353,13 +371,6 @@ def feasible_path(
             "v_end": v1,
             "spacing": step,
         },
-        grid_t=grid_t,
-        grid_s=grid_s,
-        grid_v=v,
-        _accel=(v[1:] ** 2 - v[:-1] ** 2) / (2.0 * ds),
-        _u=u,
-        _du_ds=1.0 / np.concatenate((speed_u[:, 0], speed_u[-1:, -1])),
-        _geometry=geometry,
     )
 
 
@@ -367,7 +378,7 @@ def _accelerate(
     bound: FloatArray, ds: FloatArray, accel: float, v0: float, v1: float
 ) -> FloatArray:
     """Return the fastest speeds under `bound` with ``|dv/dt| <= accel``."""
-    v = bound.copy()
+    v: FloatArray = bound.copy()
     v[0], v[-1] = v0, v1
     for j in range(len(ds)):  # forward: how fast it can have accelerated
         v[j + 1] = min(v[j + 1], math.sqrt(v[j] * v[j] + 2.0 * accel * ds[j]))

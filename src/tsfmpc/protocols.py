@@ -44,6 +44,7 @@ from ._validation import (
 __all__ = [
     "Capabilities",
     "Controller",
+    "ControlsOne",
     "DeclaresCapabilities",
     "DeclaresStabilityBound",
     "EvaluatesOne",
@@ -174,6 +175,22 @@ class Controller(Protocol):
 
     def __call__(self, t: float, q: FloatArray, ref: ReferenceSample, /) -> FloatArray:
         """Return the input ``u = (v, omega)`` for pose `q` and reference `ref`."""
+        ...
+
+
+@runtime_checkable
+class ControlsOne(Protocol):
+    """A controller with a fast path for one robot: floats in, floats out.
+
+    The built-ins have one (the law on Python floats, without the arrays of
+    the call); a control loop uses it when it exists. It must equal the call
+    ``controller(t, q, reference_point.sample(t))`` for that pose.
+    """
+
+    def evaluate_one(
+        self, t: float, pose: tuple[float, float, float], ref: ReferencePoint, /
+    ) -> tuple[float, float]:
+        """Return ``(v, omega)`` for one pose and one reference point."""
         ...
 
 

@@ -23,7 +23,7 @@ from .._ops import ARRAY, SCALAR, Ops
 from .._typing import FloatArray
 from .._validation import as_components, check_positive, check_positive_int
 from ..models import POSE
-from ..protocols import Capabilities, ReferenceSample
+from ..protocols import Capabilities, ReferencePoint, ReferenceSample
 from .midsample import midsample
 from .stability import frozen_time_stable_period
 
@@ -148,22 +148,38 @@ class KernelController:
         q = as_components(q, "q", 3, POSE)
         if q.ndim == 1 and ref.q.ndim == 1:
             # One robot: plain floats through math are ~10x faster than numpy.
-            pose, pose_r = tuple(q.tolist()), tuple(ref.q.tolist())
-            try:
-                v, w = self._evaluate(
-                    pose, pose_r, float(ref.v), float(ref.omega), SCALAR
-                )
-            except (OverflowError, ValueError):  # math's domain/range errors
-                v = w = math.nan
-            if not (math.isfinite(v) and math.isfinite(w)):
-                raise ValueError(_overflow(self))
-            return np.array((v, w))
+            x, y, th = q.tolist()
+            x_r, y_r, th_r = ref.q.tolist()
+            point = ReferencePoint(x_r, y_r, th_r, float(ref.v), float(ref.omega))
+            return np.array(self.evaluate_one(t, (x, y, th), point))
         with np.errstate(all="ignore"):
             v, w = self._evaluate(split(q), split(ref.q), ref.v, ref.omega, ARRAY)
             u = np.stack(np.broadcast_arrays(v, w), -1)
         if not np.isfinite(u).all():
             raise ValueError(_overflow(self))
         return u
+
+    def evaluate_one(
+        self, t: float, pose: tuple[float, float, float], ref: ReferencePoint, /
+    ) -> tuple[float, float]:
+        """Return ``(v, omega)`` for one pose on Python floats (a robot's loop).
+
+        The call's one-robot path, without its arrays: `pose` is the measured
+        ``(x, y, theta)``, `ref` the reference at ``t + reference_lead``.
+
+        Raises
+        ------
+        ValueError
+            If the input is not finite (parameters or pose beyond a physical
+            scale).
+        """
+        try:
+            v, w = self._evaluate(pose, ref[:3], ref.v, ref.omega, SCALAR)
+        except (OverflowError, ValueError):  # math's domain/range errors
+            v = w = math.nan
+        if not (math.isfinite(v) and math.isfinite(w)):
+            raise ValueError(_overflow(self))
+        return v, w
 
     def _evaluate(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:
         if self.period is None:

@@ -142,6 +142,59 @@ class ActuatorLimits:
         saturated = np.any(limited != u, axis=-1)
         return limited, saturated
 
+    def apply_one(
+        self,
+        v: float,
+        omega: float,
+        previous: tuple[float, float] | None = None,
+        period: float | None = None,
+    ) -> tuple[float, float, bool]:
+        """Limit one command on floats: :meth:`apply` for a robot's loop.
+
+        The same bounds in the same order (equal to :meth:`apply` to
+        round-off, tested), in about a microsecond.
+
+        Parameters
+        ----------
+        v, omega : float
+            Commanded speed (m/s) and turn rate (rad/s).
+        previous : tuple of float, optional
+            The command applied before (for `accel_max`).
+        period : float, optional
+            The time since then in s (for `accel_max`).
+
+        Returns
+        -------
+        v, omega : float
+            The limited command.
+        saturated : bool
+            True when any limit changed it.
+        """
+        v0, w0 = v, omega
+        if self.mode == "scale":
+            factor = 1.0
+            if self.v_max is not None and abs(v) > self.v_max:
+                factor = self.v_max / abs(v)
+            if self.omega_max is not None and abs(omega) > self.omega_max:
+                factor = min(factor, self.omega_max / abs(omega))
+            if self.wheel_speed_max is not None:
+                fastest = float(self._fastest_wheel(v, omega))
+                if fastest > self.wheel_speed_max:
+                    factor = min(factor, self.wheel_speed_max / fastest)
+            v, omega = v * factor, omega * factor
+        else:
+            if self.v_max is not None:
+                v = min(max(v, -self.v_max), self.v_max)
+            if self.omega_max is not None:
+                omega = min(max(omega, -self.omega_max), self.omega_max)
+            if self.wheel_speed_max is not None:
+                v, omega = (float(a) for a in self._clip_wheels(v, omega))
+        if self.accel_max is not None and previous is not None and period is not None:
+            dv, dw = self.accel_max[0] * period, self.accel_max[1] * period
+            v = previous[0] + min(max(v - previous[0], -dv), dv)
+            omega = previous[1] + min(max(omega - previous[1], -dw), dw)
+        return v, omega, (v != v0 or omega != w0)
+
     def speed_bound(self, curvature: Any) -> FloatArray:
         """Return the largest speed (m/s) these limits allow on a path's curvature.
 

@@ -1,0 +1,369 @@
+"""The piece a robot's node calls at every pose: :class:`ControlLoop`.
+
+``loop.step(stamp, pose)`` turns a measured pose into the command to send,
+with the controllers and references of :func:`~tsfmpc.simulate` and what a
+real loop adds around them: a time origin, stamps that must increase, poses
+that arrive late, repeat or jump, the end of the reference, actuator and rate
+limits, and a bounded log of every step that turns into a
+:class:`~tsfmpc.SimulationResult` for the same metrics and plots. A step
+never raises on what it receives: each returns a :class:`Command` with a
+:class:`LoopStatus`, and anything but ``OK`` or ``HELD`` commands zero.
+
+What happens at a step (``now`` defaults to `stamp`):
+
+=========================  =============================================
+``OK``                     a new pose: the controller's command
+``HELD``                   no new pose (the same or an older stamp) and the
+                           last one is within `timeout`: the last command
+                           held (``OUT_OF_ORDER`` when the stamp went back)
+``STALE``                  the newest pose is older than `timeout`: zero
+``JUMP``                   the pose moved more than `max_jump` since the
+                           last: zero (the pose is taken as the new start)
+``INVALID``                a non-finite stamp or pose: zero
+``FAULT``                  the controller or the reference failed: zero
+``FINISHED``               past the reference's end: zero
+=========================  =============================================
+"""
+
+from __future__ import annotations
+
+import collections
+import enum
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from ._kernels import error_components, split
+from ._ops import ARRAY
+from ._typing import FloatArray
+from ._validation import check_finite_float, check_positive, check_positive_int
+from ._version import __version__
+from .protocols import (
+    Controller,
+    ControlsOne,
+    EvaluatesOne,
+    Reference,
+    ReferencePoint,
+    capabilities_of,
+)
+from .references import point_of
+from .simulation.limits import ActuatorLimits
+from .simulation.result import SimulationResult, describe
+
+__all__ = ["Command", "ControlLoop", "LoopLog", "LoopStatus"]
+
+
+class LoopStatus(str, enum.Enum):
+    """What a :meth:`ControlLoop.step` did (see :mod:`tsfmpc.control_loop`)."""
+
+    OK = "OK"
+    HELD = "HELD"
+    OUT_OF_ORDER = "OUT_OF_ORDER"
+    STALE = "STALE"
+    JUMP = "JUMP"
+    INVALID = "INVALID"
+    FAULT = "FAULT"
+    FINISHED = "FINISHED"
+
+    def __str__(self) -> str:
+        """Return the value."""
+        return self.value
+
+
+_CODES = list(LoopStatus)
+_CODE = {status: code for code, status in enumerate(_CODES)}
+_OK, _HELD = _CODE[LoopStatus.OK], _CODE[LoopStatus.HELD]
+_OUT_OF_ORDER = _CODE[LoopStatus.OUT_OF_ORDER]
+
+
+class Command(NamedTuple):
+    """The command of one step: ``v, omega, status = loop.step(...)``.
+
+    Attributes
+    ----------
+    v : float
+        Speed to send, m/s (``geometry_msgs/Twist.linear.x``).
+    omega : float
+        Turn rate to send, rad/s (``Twist.angular.z``).
+    status : LoopStatus
+        What the step did.
+    """
+
+    v: float
+    omega: float
+    status: LoopStatus
+
+
+class LoopLog(NamedTuple):
+    """The steps a :class:`ControlLoop` kept, oldest first.
+
+    Attributes
+    ----------
+    now, stamp : ndarray, shape (n,)
+        The step's clock and its pose's stamp, s (as given).
+    pose : ndarray, shape (n, 3)
+        The pose given.
+    command : ndarray, shape (n, 2)
+        The command returned.
+    status : ndarray of LoopStatus, shape (n,)
+        What each step did.
+    saturated : ndarray of bool, shape (n,)
+        Where a limit changed the command.
+    """
+
+    now: FloatArray
+    stamp: FloatArray
+    pose: FloatArray
+    command: FloatArray
+    status: Any
+    saturated: Any
+
+
+#: columns of a log row: now, stamp, x, y, theta, v, omega, status, saturated
+_COLUMNS = 9
+
+
+class ControlLoop:
+    """A controller and its reference, run one pose at a time on a robot.
+
+    Parameters
+    ----------
+    controller : Controller
+        Any controller of :func:`~tsfmpc.simulate` (``u = ctrl(t, q, ref)``);
+        what it declares is used: its reference lead (a controller with a
+        period sees the reference that far ahead).
+    reference : Reference
+        The reference; its fast float path (``evaluate_one``) when it has one.
+        A reference with ``t_max`` ends there: the loop then commands zero.
+    limits : ActuatorLimits, optional
+        Applied to every command (rate limits over the time since the last
+        command; a zero command of a fault is not rate-limited).
+    t0 : float, optional
+        The clock value (s) at which the reference's time is 0. Default: the
+        first step's `now`.
+    timeout : float, optional
+        A pose older than this (``now - stamp``, s) stops the robot.
+    max_jump : float or None, optional
+        A pose farther than this (m) from the previous one stops the robot
+        for a step (a localisation jump). None: no check.
+    log_size : int, optional
+        Steps kept in the log (a ring buffer: the oldest go first).
+
+    Examples
+    --------
+    >>> import tsfmpc
+    >>> loop = ControlLoop(tsfmpc.TaylorMPC(h=0.1), tsfmpc.circle())
+    >>> v, omega, status = loop.step(0.0, (1.0, 0.0, 1.6))
+    >>> status
+    <LoopStatus.OK: 'OK'>
+    >>> loop.step(0.02, (float("nan"), 0.0, 1.6)).status
+    <LoopStatus.INVALID: 'INVALID'>
+    """
+
+    def __init__(
+        self,
+        controller: Controller,
+        reference: Reference,
+        *,
+        limits: ActuatorLimits | None = None,
+        t0: float | None = None,
+        timeout: float = 0.1,
+        max_jump: float | None = 1.0,
+        log_size: int = 100_000,
+    ) -> None:
+        if not callable(controller):
+            raise TypeError(f"`controller` must be callable, got {controller!r}")
+        if not callable(reference):
+            raise TypeError(f"`reference` must be callable, got {reference!r}")
+        if limits is not None and not isinstance(limits, ActuatorLimits):
+            raise TypeError(f"`limits` must be an ActuatorLimits, got {limits!r}")
+        self.controller, self.reference, self.limits = controller, reference, limits
+        self.lead = capabilities_of(controller).reference_lead
+        self.t0 = None if t0 is None else check_finite_float(t0, "t0")
+        self.timeout = check_positive(timeout, "timeout")
+        self.max_jump = (
+            None if max_jump is None else check_positive(max_jump, "max_jump")
+        )
+        self._log: collections.deque[tuple[float, ...]] = collections.deque(
+            maxlen=check_positive_int(log_size, "log_size")
+        )
+        t_max = getattr(reference, "t_max", None)
+        self.t_max = math.inf if t_max is None else float(t_max)
+        self._one = (
+            reference.evaluate_one
+            if isinstance(reference, EvaluatesOne)
+            else lambda t: point_of(reference(t))
+        )
+        self._law = (
+            controller.evaluate_one
+            if isinstance(controller, ControlsOne)
+            else self._call_controller
+        )
+        self.last_error = ""
+        self._stamp = -math.inf  # the newest pose accepted
+        self._pose: tuple[float, float, float] | None = None
+        self._command = (0.0, 0.0)  # the command returned last
+        self._now = -math.inf
+
+    def __repr__(self) -> str:
+        """Show the controller and the reference."""
+        return f"ControlLoop({self.controller!r}, {describe(self.reference)})"
+
+    def step(
+        self, stamp: float, pose: npt.ArrayLike, now: float | None = None
+    ) -> Command:
+        """Return the command for a pose measured at `stamp`.
+
+        Parameters
+        ----------
+        stamp : float
+            When the pose was measured, s (the clock of `t0`).
+        pose : sequence of 3 floats
+            ``(x, y, theta)`` in m, m, rad.
+        now : float, optional
+            The clock at this step, s (default `stamp`): a pose older than
+            `timeout` at `now` stops the robot.
+
+        Returns
+        -------
+        Command
+            ``(v, omega, status)``; never raises on what it is given.
+        """
+        try:
+            stamp = float(stamp)
+            now = stamp if now is None else float(now)
+            x, y, th = (float(c) for c in pose)  # type: ignore[union-attr, arg-type]
+        except (TypeError, ValueError):
+            return self._stop(math.nan, math.nan, (math.nan,) * 3, LoopStatus.INVALID)
+        if not math.isfinite(stamp + now + x + y + th):
+            return self._stop(now, stamp, (x, y, th), LoopStatus.INVALID)
+        if self.t0 is None:
+            self.t0 = now
+        if stamp <= self._stamp:  # nothing new: hold while the last pose is fresh
+            code = _HELD if stamp == self._stamp else _OUT_OF_ORDER
+            if now - self._stamp > self.timeout:
+                return self._stop(now, stamp, (x, y, th), LoopStatus.STALE)
+            v, w = self._command
+            self._keep(now, stamp, x, y, th, v, w, code, False)
+            return Command(v, w, _CODES[code])
+        last, self._stamp, self._pose = self._pose, stamp, (x, y, th)
+        if now - stamp > self.timeout:
+            return self._stop(now, stamp, (x, y, th), LoopStatus.STALE)
+        if (
+            self.max_jump is not None
+            and last is not None
+            and math.hypot(x - last[0], y - last[1]) > self.max_jump
+        ):
+            return self._stop(now, stamp, (x, y, th), LoopStatus.JUMP)
+        t = stamp - self.t0
+        if t >= self.t_max:
+            return self._stop(now, stamp, (x, y, th), LoopStatus.FINISHED)
+        try:
+            v, w = self._law(t, (x, y, th), self._one(min(t + self.lead, self.t_max)))
+        except (ValueError, ArithmeticError) as error:
+            self.last_error = f"{type(error).__name__}: {error}"
+            return self._stop(now, stamp, (x, y, th), LoopStatus.FAULT)
+        if not math.isfinite(v + w):
+            self.last_error = f"the controller returned ({v}, {w})"
+            return self._stop(now, stamp, (x, y, th), LoopStatus.FAULT)
+        hit = False
+        if self.limits is not None:
+            elapsed = now - self._now if math.isfinite(self._now) else None
+            previous = self._command if elapsed is not None else None
+            v, w, hit = self.limits.apply_one(v, w, previous, elapsed)
+        self._command, self._now = (v, w), now
+        self._keep(now, stamp, x, y, th, v, w, _OK, hit)
+        return Command(v, w, LoopStatus.OK)
+
+    def _call_controller(
+        self, t: float, pose: tuple[float, float, float], ref: ReferencePoint
+    ) -> tuple[float, float]:
+        """Return the law of a controller without a float path, by its call."""
+        t_seen = min(t + self.lead, self.t_max)
+        u = self.controller(t, np.array(pose), ref.sample(t_seen))
+        v, w = (float(c) for c in np.asarray(u).reshape(2))
+        return v, w
+
+    def _stop(
+        self,
+        now: float,
+        stamp: float,
+        pose: tuple[float, float, float],
+        status: LoopStatus,
+    ) -> Command:
+        """Command zero (not rate-limited: a stop is a stop) and log it."""
+        self._command = (0.0, 0.0)
+        if math.isfinite(now):
+            self._now = now
+        self._keep(now, stamp, *pose, 0.0, 0.0, _CODE[status], False)
+        return Command(0.0, 0.0, status)
+
+    def _keep(self, *row: float) -> None:
+        self._log.append(row)
+
+    @property
+    def log(self) -> LoopLog:
+        """The steps kept, oldest first (a copy)."""
+        rows = np.array(self._log, dtype=np.float64).reshape(-1, _COLUMNS)
+        return LoopLog(
+            now=rows[:, 0],
+            stamp=rows[:, 1],
+            pose=rows[:, 2:5],
+            command=rows[:, 5:7],
+            status=np.array([_CODES[int(c)] for c in rows[:, 7]], dtype=object),
+            saturated=rows[:, 8].astype(bool),
+        )
+
+    def to_result(self) -> SimulationResult:
+        """Return the steps that had a new pose as a record for metrics and plots.
+
+        ``t`` are their stamps (in the reference's time), ``q`` and
+        ``q_measured`` their poses, ``u[k]`` the command returned at pose
+        ``k`` (so ``u`` has one row fewer, as in a simulation: the last
+        command's interval has not ended), the reference and the error at the
+        stamps. Metrics of it (``summarize``) are those of the measured poses.
+
+        Raises
+        ------
+        ValueError
+            If fewer than two steps had a new pose.
+        """
+        log = self.log
+        fresh = np.isin(
+            log.status,
+            [LoopStatus.OK, LoopStatus.JUMP, LoopStatus.FINISHED, LoopStatus.FAULT],
+        )
+        if np.count_nonzero(fresh) < 2:
+            raise ValueError(
+                "the log must hold at least two steps with a new pose to make a "
+                f"record, got {np.count_nonzero(fresh)}"
+            )
+        t0 = 0.0 if self.t0 is None else self.t0
+        t = log.stamp[fresh] - t0
+        q = log.pose[fresh]
+        ref = self.reference(np.minimum(t, self.t_max))
+        e = np.stack(error_components(*split(q), *split(ref.q), ARRAY), -1)
+        counts = collections.Counter(str(s) for s in log.status)
+        return SimulationResult(
+            t=t,
+            q=q,
+            q_ref=ref.q,
+            v_ref=ref.v,
+            omega_ref=ref.omega,
+            e=e,
+            u=log.command[fresh][:-1],
+            q_measured=q[:-1],
+            message=f"a ControlLoop's log: {dict(sorted(counts.items()))}",
+            metadata={
+                "source": "ControlLoop",
+                "controller": describe(self.controller),
+                "reference": describe(self.reference),
+                "limits": describe(self.limits),
+                "t0": t0,
+                "statuses": dict(counts),
+                "saturated_fraction": float(np.mean(log.saturated[fresh])),
+                "version": __version__,
+            },
+        )

@@ -1,0 +1,242 @@
+"""ControlLoop: a robot's loop around the same controllers as simulate."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import tsfmpc
+from tsfmpc import ActuatorLimits, ControlLoop, LoopStatus
+from tsfmpc.simulation.plant import rk4_step
+
+TS, DT = 0.02, 0.002  # 50 Hz control, plant integrated at 500 Hz
+# they act on 2.5-3 % of the commands of test_same_trajectory_as_simulate
+LIMITS = ActuatorLimits(v_max=8.0, omega_max=10.0, accel_max=(100.0, 300.0))
+
+
+def _drive(loop, q0, times, *, rng=None, drop=0.0, jitter=0.0):
+    """Drive a simulated robot: poses measured at `times` (+ jitter), some dropped.
+
+    Returns the true poses at `times` and the statuses. The command is held
+    until the next step; the plant is RK4 at DT.
+    """
+    q = np.array(q0, dtype=float)
+    t_now, u = times[0], np.zeros(2)
+    poses, statuses = [], []
+    last_stamp, last_pose = None, None
+    for k, t_tick in enumerate(times):
+        # integrate from the last tick to this one, with the held command
+        while t_now < t_tick - 1e-12:
+            step = min(DT, t_tick - t_now)
+            q = rk4_step(tsfmpc.unicycle, 0.0, q, u, step)
+            t_now += step
+        poses.append(q.copy())
+        stamp = t_tick + (rng.uniform(-jitter, jitter) if jitter else 0.0)
+        if k == 0 or rng is None or rng.uniform() >= drop:
+            last_stamp, last_pose = stamp, q.copy()
+        v, w, status = loop.step(last_stamp, last_pose, now=t_tick)
+        u = np.array([v, w])
+        statuses.append(status)
+    return np.array(poses), statuses
+
+
+@pytest.mark.parametrize(
+    "controller",
+    [
+        tsfmpc.TaylorMPC(h=0.1, period=TS),
+        tsfmpc.TaylorMPC(h=0.1),
+        tsfmpc.TSFMPC(h=0.1, period=TS),
+        tsfmpc.Kanayama(period=TS),
+        tsfmpc.MidSample(tsfmpc.Kanayama(), period=TS),  # no float path: its call
+    ],
+    ids=repr,
+)
+def test_same_trajectory_as_simulate(controller) -> None:
+    ref = tsfmpc.figure_eight()
+    q0 = np.array([0.1, -0.1, 1.0])
+    sim = tsfmpc.simulate(
+        controller, ref, q0, t_final=4.0, dt=DT, control_period=TS, limits=LIMITS
+    )
+    loop = ControlLoop(controller, ref, limits=LIMITS, t0=0.0)
+    times = np.arange(201) * TS
+    poses, statuses = _drive(loop, q0, times)
+    assert all(s is LoopStatus.OK for s in statuses)
+    hold = round(TS / DT)
+    # the same arithmetic but for the reference's float path (equal to it to
+    # round-off) and the times k*Ts against (k*hold)*dt: 1e-12 m over 4 s
+    np.testing.assert_allclose(poses, sim.q[::hold][: len(poses)], rtol=0, atol=1e-12)
+    record = loop.to_result()
+    assert record.u.shape == (200, 2)
+    np.testing.assert_allclose(record.u, sim.u[::hold][:200], rtol=0, atol=1e-9)
+
+
+def test_dropped_poses_and_jitter_keep_a_bounded_error() -> None:
+    # a TurtleBot-scale figure-eight (<= 0.18 m/s) under its limits, 40 s
+    ref = tsfmpc.figure_eight(amplitude=1.0, period=80.0)
+    controller = tsfmpc.TaylorMPC(h=0.2, period=TS)
+    times = np.arange(2001) * TS
+    for seed in range(10):
+        rng = np.random.default_rng(seed)
+        loop = ControlLoop(controller, ref, limits=tsfmpc.TURTLEBOT3_BURGER, t0=0.0)
+        poses, statuses = _drive(
+            loop, ref(0.0).q, times, rng=rng, drop=0.2, jitter=5e-3
+        )
+        # the drops were there; five in a row (p = 3e-4 a tick) go stale
+        missed = sum(s in (LoopStatus.HELD, LoopStatus.STALE) for s in statuses)
+        assert 0.15 < missed / len(statuses) < 0.25
+        assert set(statuses) <= {LoopStatus.OK, LoopStatus.HELD, LoopStatus.STALE}
+        e = tsfmpc.tracking_error(poses, ref(times).q)
+        worst = np.hypot(e[:, 0], e[:, 1]).max()
+        if LoopStatus.STALE in statuses:
+            # a stop lasts at most timeout + Ts = 0.12 s: at most 0.22 m/s * 0.12 s
+            # = 2.6 cm behind (measured: 1.1 cm, seed 3)
+            assert worst < 0.03
+        else:
+            # held commands and jittered stamps alone: measured 0.30-0.46 mm
+            # (1e-6 m without them)
+            assert worst < 1e-3
+
+
+def test_zero_command_within_one_step_of_a_stale_pose() -> None:
+    ref = tsfmpc.circle()
+    loop = ControlLoop(tsfmpc.TaylorMPC(h=0.1), ref, timeout=0.1, t0=0.0)
+    pose = ref(0.0).q + [0.05, 0.0, 0.0]
+    assert loop.step(0.0, pose).status is LoopStatus.OK
+    commands = [loop.step(0.0, pose, now=k * TS) for k in range(1, 10)]
+    stale_from = next(k for k, c in enumerate(commands, 1) if k * TS > 0.1 + 1e-12)
+    for k, c in enumerate(commands, 1):
+        if k < stale_from:
+            assert c.status is LoopStatus.HELD
+            assert c.v != 0.0
+        else:
+            assert (c.v, c.omega, c.status) == (0.0, 0.0, LoopStatus.STALE)
+    # a fresh pose resumes
+    assert loop.step(0.2, ref(0.2).q, now=0.2).status is LoopStatus.OK
+
+
+def test_refusals_have_a_status_and_never_raise() -> None:
+    ref = tsfmpc.circle()
+    loop = ControlLoop(tsfmpc.TaylorMPC(h=0.1), ref, max_jump=0.5)
+    q = ref(0.0).q
+    assert loop.step(10.0, q).status is LoopStatus.OK  # t0 = 10 s: reference time 0
+    assert loop.step(9.99, q, now=10.02).status is LoopStatus.OUT_OF_ORDER
+    assert loop.step(10.04, q + [1.0, 0, 0]).status is LoopStatus.JUMP
+    assert loop.step(10.06, q + [1.0, 0, 0]).status is LoopStatus.OK  # the new start
+    for bad in ([np.nan, 0, 0], [0, 0], "pose", None, [0, 0, np.inf]):
+        v, w, status = loop.step(10.08, bad)
+        assert (v, w, status) == (0.0, 0.0, LoopStatus.INVALID)
+    assert loop.step(math.nan, q).status is LoopStatus.INVALID
+    huge = ControlLoop(tsfmpc.TaylorMPC(h=0.1), ref, max_jump=None)
+    assert huge.step(0.0, [1e308, -1e308, 0.0]).status is LoopStatus.FAULT
+    assert "non-finite" in huge.last_error
+
+
+def test_end_of_the_reference_stops_the_robot() -> None:
+    ref = tsfmpc.feasible_path(
+        [[0, 0], [1, 0], [2, 0.5]], tsfmpc.TURTLEBOT3_BURGER, accel_max=0.5
+    )
+    loop = ControlLoop(tsfmpc.TaylorMPC(h=0.2, period=TS), ref, t0=0.0)
+    # the controller sees the reference a half period ahead, held at t_max
+    assert loop.step(ref.t_max - 0.001, ref(ref.t_max).q).status is LoopStatus.OK
+    assert loop.step(ref.t_max, ref(ref.t_max).q) == (0.0, 0.0, LoopStatus.FINISHED)
+
+
+def test_log_is_a_ring_buffer_and_a_record() -> None:
+    ref = tsfmpc.circle()
+    loop = ControlLoop(tsfmpc.TaylorMPC(h=0.1), ref, log_size=50, t0=0.0)
+    times = np.arange(120) * TS
+    _drive(loop, ref(0.0).q + [0.1, 0, 0], times)
+    log = loop.log
+    assert log.now.shape == (50,)
+    assert log.pose.shape == (50, 3)
+    np.testing.assert_array_equal(log.now, times[-50:])
+    record = loop.to_result()
+    assert record.t.shape == (50,)
+    assert record.u.shape == (49, 2)
+    metrics = tsfmpc.summarize(record)
+    e = tsfmpc.tracking_error(log.pose, ref(times[-50:]).q)
+    assert float(metrics.rmse_position) == pytest.approx(
+        np.sqrt(np.mean(e[:, 0] ** 2 + e[:, 1] ** 2)), rel=1e-12
+    )
+    with pytest.raises(ValueError, match="at least two"):
+        ControlLoop(tsfmpc.TaylorMPC(h=0.1), ref).to_result()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"timeout": 0.0}, "timeout"),
+        ({"max_jump": -1.0}, "max_jump"),
+        ({"log_size": 0}, "log_size"),
+        ({"t0": math.nan}, "t0"),
+        ({"limits": (1.0, 2.0)}, "limits"),
+    ],
+)
+def test_bad_construction_is_named(kwargs: dict, match: str) -> None:
+    with pytest.raises((ValueError, TypeError), match=match):
+        ControlLoop(tsfmpc.TaylorMPC(h=0.1), tsfmpc.circle(), **kwargs)
+
+
+def test_limits_float_path_equals_array_path() -> None:
+    rng = np.random.default_rng(7)
+    cases = [
+        tsfmpc.TURTLEBOT3_BURGER,
+        ActuatorLimits(v_max=1, omega_max=2, mode="clip", accel_max=(1, 3)),
+        ActuatorLimits(
+            v_max=1, wheel_speed_max=10, wheel_radius=0.05, track=0.3, mode="clip"
+        ),
+        ActuatorLimits(v_max=0.5, omega_max=1.0, accel_max=(0.5, 1.0)),
+    ]
+    for limits in cases:
+        for _ in range(500):
+            u, previous = rng.normal(scale=2.0, size=2), rng.normal(size=2)
+            array, hit = limits.apply(u, previous, TS)
+            v, w, hit_one = limits.apply_one(*u.tolist(), tuple(previous.tolist()), TS)
+            np.testing.assert_allclose((v, w), array, rtol=1e-15, atol=1e-15)
+            assert hit_one == bool(hit)
+
+
+@pytest.mark.parametrize(
+    "reference",
+    [
+        tsfmpc.figure_eight(),
+        tsfmpc.limacon(),
+        tsfmpc.circle(clockwise=True),
+        tsfmpc.line(heading=0.3),
+        tsfmpc.spin(rate=-0.4),
+        tsfmpc.from_waypoints([[0, 0], [1, 0], [2, 1], [1, 2]], speed=0.5),
+        tsfmpc.from_curve(lambda t: np.stack((t, np.sin(t)), -1)),
+    ],
+    ids=lambda r: r.name,
+)
+def test_reference_float_path_equals_array_path(reference) -> None:
+    t = np.linspace(0.0, 2.5, 101)
+    s = reference(t)
+    points = np.array([reference.evaluate_one(x) for x in t])
+    np.testing.assert_allclose(points[:, :3], s.q, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(points[:, 3], s.v, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(points[:, 4], s.omega, rtol=0, atol=1e-12)
+    assert isinstance(reference, tsfmpc.EvaluatesOne)
+
+
+def test_controller_float_path_equals_its_call() -> None:
+    rng = np.random.default_rng(3)
+    ref = tsfmpc.figure_eight()
+    for controller in (
+        tsfmpc.TaylorMPC(h=0.1, period=TS),
+        tsfmpc.TSFMPC(h=0.1),
+        tsfmpc.LQRTracker(),
+        tsfmpc.LookaheadTaylorMPC(h=0.2),
+    ):
+        for t in rng.uniform(0, 6, 50):
+            point = ref.evaluate_one(t)
+            pose = (np.array(point[:3]) + rng.normal(scale=0.3, size=3)).tolist()
+            u = controller(t, np.array(pose), ref(t))
+            np.testing.assert_allclose(
+                controller.evaluate_one(t, tuple(pose), point),
+                u,
+                rtol=1e-14,
+                atol=1e-14,
+            )
