@@ -1,4 +1,4 @@
-"""Command line: ``tsfmpc reproduce``, ``tsfmpc study`` and ``tsfmpc simulate``."""
+"""The command line: reproduce, study, simulate, evaluate and track (see --help)."""
 
 from __future__ import annotations
 
@@ -23,6 +23,8 @@ EPILOG = """examples:
   tsfmpc simulate --reference figure_eight --h 0.1 --q0 0 2 0.785 --out run1
   tsfmpc simulate --reference limacon --controller lqr --q0 -20 -5 1.047 \\
       --t-final 80 --kv 0.8 --komega 0.8
+  tsfmpc evaluate run.bag --out run-report     # how a recorded run tracked its path
+  tsfmpc track run.bag --out cmd.bag --rate 50 # commands for the bag's path
 """
 
 
@@ -142,6 +144,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     sim.add_argument(
         "--out", type=Path, default=None, help="folder for figures and result"
     )
+    _add_bag_commands(sub)
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
@@ -151,6 +154,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _reproduce(args)
         if args.command == "study":
             return _study(args)
+        if args.command == "evaluate":
+            return _evaluate(args)
+        if args.command == "track":
+            return _track(args)
         return _simulate(args)
     except (ValueError, TypeError, OSError) as exc:  # OSError: the output folder
         print(f"tsfmpc: error: {exc}", file=sys.stderr)
@@ -341,4 +348,160 @@ def _simulate(args: argparse.Namespace) -> int:
             figure: Any = ax.figure
             save_figure(figure, args.out / f"{name}.png", dpi=110)
         write_text(args.out / "metrics.json", json.dumps(report, indent=2))
+    return 0
+
+
+def _add_bag_commands(sub: Any) -> None:
+    """``tsfmpc evaluate BAG`` and ``tsfmpc track BAG --out OUT`` (ROS 2 bags)."""
+    evaluate = sub.add_parser(
+        "evaluate",
+        help="report how a recorded ROS 2 run tracked its path (rosbags extra)",
+        formatter_class=_Help,
+    )
+    track = sub.add_parser(
+        "track",
+        help="run a controller on a ROS 2 bag's path into a bag of commands",
+        formatter_class=_Help,
+    )
+    for cmd in (evaluate, track):
+        cmd.add_argument("bag", type=Path, help="ROS 2 bag folder (sqlite3 or MCAP)")
+        cmd.add_argument("--path-topic", default="/plan", help="nav_msgs/Path")
+        cmd.add_argument("--odom-topic", default="/odom", help="nav_msgs/Odometry")
+        cmd.add_argument("--cmd-topic", default="/cmd_vel", help="geometry_msgs/Twist")
+        cmd.add_argument(
+            "--path-index", type=int, default=-1, help="which Path message (-1: last)"
+        )
+        cmd.add_argument(
+            "--limits",
+            choices=("turtlebot3_burger", "none"),
+            default="turtlebot3_burger",
+            help="actuator limits (they also time a path without stamps)",
+        )
+        cmd.add_argument(
+            "--accel-max",
+            type=float,
+            default=0.5,
+            help="[m/s^2] for timing a path without stamps",
+        )
+        cmd.add_argument(
+            "--t-start", type=float, default=0.0, help="metrics window start [s]"
+        )
+    evaluate.add_argument(
+        "--out", type=Path, default=None, help="folder for metrics.json and figures"
+    )
+    track.add_argument("--out", type=Path, required=True, help="the output bag folder")
+    track.add_argument(
+        "--controller",
+        choices=("tsmpc", "tsfmpc", "kanayama", "lqr", "lookahead"),
+        default="tsmpc",
+        help="built with period = 1/rate (the mid-sample law)",
+    )
+    track.add_argument(
+        "--h", type=float, default=0.2, help="prediction time [s] (tsmpc, tsfmpc)"
+    )
+    track.add_argument("--rate", type=float, default=50.0, help="control rate [Hz]")
+    track.add_argument(
+        "--storage", choices=("sqlite3", "mcap"), default="sqlite3", help="output"
+    )
+    track.add_argument(
+        "--overwrite", action="store_true", help="replace an existing output bag"
+    )
+
+
+def _bag_limits(args: argparse.Namespace) -> Any:
+    from .simulation import TURTLEBOT3_BURGER
+
+    return TURTLEBOT3_BURGER if args.limits == "turtlebot3_burger" else None
+
+
+def _bag_report(result: Any, t_start: float) -> dict[str, Any]:
+    from .metrics import summarize
+
+    m = summarize(result, t_start=t_start)
+    ex, ey, eth = (float(c) for c in m.rmse_e)
+    return {
+        "t_start_s": t_start,
+        "t_end_s": float(result.t[-1]),
+        "samples": len(result.t),
+        "rmse_position_m": float(m.rmse_position),
+        "rmse_e_x_m": ex,
+        "rmse_e_y_m": ey,
+        "rmse_e_theta_rad": eth,
+        "max_position_error_m": float(m.max_position_error),
+        "control_energy": float(m.control_energy),
+    }
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from ._atomic import save_figure, write_text
+    from .bags import evaluate_bag
+
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        raise ValueError(f"`--out` {str(args.out)!r} exists and is not a folder")
+    result = evaluate_bag(
+        args.bag,
+        path_topic=args.path_topic,
+        odom_topic=args.odom_topic,
+        cmd_topic=args.cmd_topic,
+        path_index=args.path_index,
+        limits=_bag_limits(args),
+        accel_max=args.accel_max,
+    )
+    report = _bag_report(result, args.t_start)
+    print(json.dumps(report, indent=2))
+    if args.out is not None:
+        _draw_into_files()
+        from . import plotting
+
+        args.out.mkdir(parents=True, exist_ok=True)
+        for name, ax in (
+            ("path", plotting.plot_path(result)),
+            ("errors", plotting.plot_errors(result)[0]),
+            ("inputs", plotting.plot_inputs(result)[0]),
+        ):
+            save_figure(ax.figure, args.out / f"{name}.png", dpi=110)
+        write_text(args.out / "metrics.json", json.dumps(report, indent=2) + "\n")
+    return 0
+
+
+def _track(args: argparse.Namespace) -> int:
+    from .bags import track_bag
+    from .controllers import (
+        TSFMPC,
+        Kanayama,
+        LookaheadTaylorMPC,
+        LQRTracker,
+        TaylorMPC,
+    )
+
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        raise ValueError(f"`--rate` must be a positive number of Hz, got {args.rate}")
+    if args.out.exists() and not args.overwrite:
+        raise ValueError(
+            f"`--out` {str(args.out)!r} exists; pass --overwrite to replace it"
+        )
+    period = 1.0 / args.rate
+    builders: dict[str, Any] = {
+        "tsmpc": lambda: TaylorMPC(h=args.h, period=period),
+        "tsfmpc": lambda: TSFMPC(h=args.h, period=period),
+        "kanayama": lambda: Kanayama(period=period),
+        "lqr": lambda: LQRTracker(period=period),
+        "lookahead": lambda: LookaheadTaylorMPC(h=args.h, period=period),
+    }
+    result = track_bag(
+        args.bag,
+        args.out,
+        builders[args.controller](),
+        rate=args.rate,
+        limits=_bag_limits(args),
+        accel_max=args.accel_max,
+        path_topic=args.path_topic,
+        odom_topic=args.odom_topic,
+        cmd_topic=args.cmd_topic,
+        path_index=args.path_index,
+        storage=args.storage,
+        overwrite=args.overwrite,
+    )
+    print(json.dumps(_bag_report(result, args.t_start), indent=2))
+    print(f"wrote {args.out}", file=sys.stderr)
     return 0
