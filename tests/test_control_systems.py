@@ -109,6 +109,8 @@ def test_systems_are_named_for_interconnection() -> None:
     assert plant.output_labels == ["x", "y", "theta"]
     assert ctrl.input_labels == ["x", "y", "theta"]
     assert ctrl.nstates == 0
+    loop = closed_loop(tsfmpc.Kanayama(), tsfmpc.circle())
+    assert loop.output_labels == ["x", "y", "theta", "v", "omega"]
     # the plant's mismatch acts: 0.8 of the commanded speed
     np.testing.assert_allclose(
         plant.updfcn(0.0, np.zeros(3), np.array([1.0, 0.0]), {}), [0.8, 0.0, 0.0]

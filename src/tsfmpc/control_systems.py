@@ -194,6 +194,7 @@ def closed_loop(
         ],
         inplist=[],
         outlist=[*POSE_SIGNALS, *INPUT_SIGNALS],
+        outputs=[*POSE_SIGNALS, *INPUT_SIGNALS],
         name=name,
     )
 
