@@ -32,8 +32,42 @@ WAYPOINTS = [
 PERIOD, DT = 0.02, 0.002  # 50 Hz loop, the robot integrated at 500 Hz
 
 
-def main(out: Path | None = None, seed: int = 0) -> dict[str, float]:
-    """Run the loop; print and return its figures (and save the path to `out`)."""
+def main(out: Path | None = None, seeds: int = 10) -> dict[str, float]:
+    """Run the loop for `seeds` seeds; print seed 0 and the range over seeds."""
+    runs = [_run(seed) for seed in range(seeds)]
+    loop, record, figures = runs[0]
+    statuses = collections.Counter(str(s) for s in loop.log.status)
+    limits = tsfmpc.TURTLEBOT3_BURGER
+    print(f"steps: {dict(statuses)}")
+    print(
+        f"path of {loop.reference.length:.2f} m in {loop.reference.t_max:.1f} s; "
+        f"after 5 s: RMSE {figures['rmse_position_m']:.2e} m, worst "
+        f"{figures['max_position_error_m']:.2e} m; wheels <= "
+        f"{figures['largest_wheel_speed_rad_s']:.2f} rad/s "
+        f"(limit {limits.wheel_speed_max:.2f}); stopped at the end: "
+        f"{figures['final_speed_m_s'] == 0.0}"
+    )
+    rmse = [run[2]["rmse_position_m"] for run in runs]
+    print(
+        f"RMSE after 5 s over seeds 0-{seeds - 1}: {min(rmse):.2e} to {max(rmse):.2e} m"
+    )
+    if out is not None:
+        import matplotlib.pyplot as plt
+
+        Path(out).mkdir(parents=True, exist_ok=True)
+        ax = tsfmpc.plotting.plot_path(record)
+        ax.plot(*np.array(WAYPOINTS).T, "k.", label="waypoints")
+        ax.legend()
+        ax.set_title("ControlLoop at 50 Hz, 20 % of the poses lost, +-5 ms jitter")
+        ax.figure.savefig(Path(out) / "robot_loop.png", dpi=110)
+        plt.close(ax.figure)
+    return {**figures, "rmse_min_m": min(rmse), "rmse_max_m": max(rmse)}
+
+
+def _run(
+    seed: int,
+) -> tuple[tsfmpc.ControlLoop, tsfmpc.SimulationResult, dict[str, float]]:
+    """One run of the loop with the drops and jitter of `seed`."""
     limits = tsfmpc.TURTLEBOT3_BURGER
     reference = tsfmpc.feasible_path(WAYPOINTS, limits, accel_max=0.5)
     loop = tsfmpc.ControlLoop(
@@ -54,39 +88,21 @@ def main(out: Path | None = None, seed: int = 0) -> dict[str, float]:
         u = np.array([v, omega])
         for _ in range(round(PERIOD / DT)):
             q = tsfmpc.rk4_step(tsfmpc.unicycle, 0.0, q, u, DT)
-    statuses = collections.Counter(str(s) for s in loop.log.status)
     record = loop.to_result()
     metrics = tsfmpc.summarize(record, t_start=5.0)
     wheels = tsfmpc.wheel_speeds_from_unicycle(
         loop.log.command, wheel_radius=limits.wheel_radius, track_width=limits.track
     )
-    figures = {
-        "duration_s": reference.t_max,
-        "rmse_position_m": float(metrics.rmse_position),
-        "max_position_error_m": float(metrics.max_position_error),
-        "largest_wheel_speed_rad_s": float(np.abs(wheels).max()),
-        "final_speed_m_s": float(loop.log.command[-1, 0]),
-    }
-    print(f"steps: {dict(statuses)}")
-    print(
-        f"path of {reference.length:.2f} m in {reference.t_max:.1f} s; after 5 s: "
-        f"RMSE {figures['rmse_position_m']:.2e} m, worst "
-        f"{figures['max_position_error_m']:.2e} m; wheels <= "
-        f"{figures['largest_wheel_speed_rad_s']:.2f} rad/s "
-        f"(limit {limits.wheel_speed_max:.2f}); stopped at the end: "
-        f"{figures['final_speed_m_s'] == 0.0}"
+    return (
+        loop,
+        record,
+        {
+            "rmse_position_m": float(metrics.rmse_position),
+            "max_position_error_m": float(metrics.max_position_error),
+            "largest_wheel_speed_rad_s": float(np.abs(wheels).max()),
+            "final_speed_m_s": float(loop.log.command[-1, 0]),
+        },
     )
-    if out is not None:
-        import matplotlib.pyplot as plt
-
-        Path(out).mkdir(parents=True, exist_ok=True)
-        ax = tsfmpc.plotting.plot_path(record)
-        ax.plot(*np.array(WAYPOINTS).T, "k.", label="waypoints")
-        ax.legend()
-        ax.set_title("ControlLoop at 50 Hz, 20 % of the poses lost, +-5 ms jitter")
-        ax.figure.savefig(Path(out) / "robot_loop.png", dpi=110)
-        plt.close(ax.figure)
-    return figures
 
 
 if __name__ == "__main__":
