@@ -50,6 +50,7 @@ nav:
       - References: references.md
       - Simulation: simulation.md
       - Real robots: real_robot.md
+      - The robot's loop, bags, python-control: robot_loop.md
       - Studies: robustness.md
       - Reproducing the paper: reproduction.md
   - Gallery: gallery.md
@@ -62,6 +63,7 @@ nav:
       - Plotting: api/plotting.md
       - Studies: api/studies.md
       - Fuzzy engine: api/fuzzy.md
+      - Control loop, paths, bags: api/robot.md
   - Outputs:
       - Reproduction summary: results/summary.md
       - Table 1: results/table1.md

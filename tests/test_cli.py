@@ -55,6 +55,12 @@ WRONG = [
     (["study", "basin", "--workers", "2", "--scheduler", "x:1"], 2, "exclude"),
     (["study", "basin", "--quick", "--out", "{file}"], 2, "`--out`"),
     (["study", "nothing"], 2, "argument name: invalid choice"),
+    (["evaluate", "{tmp}/no-bag"], 2, "does not exist"),
+    (["evaluate", "{tmp}/no-bag", "--accel-max", "-1"], 2, "argument --accel-max"),
+    (["evaluate", "{tmp}/no-bag", "--out", "{file}"], 2, "`--out`"),
+    (["track", "{tmp}/no-bag", "--out", "{tmp}/o", "--rate", "0"], 2, "--rate"),
+    (["track", "{tmp}/no-bag", "--out", "{file}"], 2, "pass --overwrite"),
+    (["track", "{tmp}/no-bag"], 2, "the following arguments are required: --out"),
     ([], 2, "usage: tsfmpc"),
 ]
 
