@@ -386,3 +386,27 @@ def test_a_robot_of_a_noisy_batch_equals_its_single_run_with_its_seed():
         np.testing.assert_allclose(batch.q[:, r], single.q, rtol=0, atol=1e-12)
     with pytest.raises(ValueError, match="one seed per robot"):
         simulate(TaylorMPC(h=0.5), ref, q0, rng=seeds[:2], **kw)
+
+
+def test_metrics_are_plain_floats_for_one_robot_arrays_for_a_batch():
+    import tsfmpc
+
+    ref = tsfmpc.circle(radius=5.0, speed=1.0)
+    one = tsfmpc.simulate(
+        tsfmpc.TaylorMPC(h=0.1), ref, [5.5, 0, 1.6], t_final=1, dt=0.01
+    )
+    m = tsfmpc.summarize(one, t_start=0.5)
+    for name in (
+        "rmse_position",
+        "max_position_error",
+        "iae_position",
+        "control_energy",
+    ):
+        assert type(getattr(m, name)) is float, name
+    assert m.rmse_e.shape == (3,)
+    q0 = [[5.5, 0, 1.6], [4.5, 0, 1.5]]
+    batch = tsfmpc.simulate(tsfmpc.TaylorMPC(h=0.1), ref, q0, t_final=1, dt=0.01)
+    mb = tsfmpc.summarize(batch, t_start=0.5)
+    assert mb.rmse_position.shape == mb.control_energy.shape == (2,)
+    assert mb.rmse_e.shape == (2, 3)
+    assert mb.rmse_position[0] == m.rmse_position  # the same robot, the same number

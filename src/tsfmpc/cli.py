@@ -574,7 +574,7 @@ def _simulate(args: argparse.Namespace) -> int:
         "rmse_e_y_m": float(m.rmse_e[1]),
         "rmse_e_theta_rad": float(m.rmse_e[2]),
         "control_energy": m.control_energy,
-        "control_energy_unit": "m^2/s + rad^2/s (int v^2 + omega^2 dt)",
+        "control_energy_unit": "(m/s)^2 s + (rad/s)^2 s: int (v^2 + omega^2) dt",
     }
     print(json.dumps(report, indent=2))
     if args.out is not None or args.animate is not None:

@@ -101,7 +101,8 @@ def control_energy(result: SimulationResult) -> FloatArray:
     Parameters
     ----------
     result : SimulationResult
-        A simulation record; the held input is piecewise constant.
+        A simulation record; the held input is piecewise constant: ``u[k]``
+        acts over ``[t[k], t[k+1])``, so ``u`` has one sample fewer than ``t``.
 
     Returns
     -------
@@ -157,8 +158,8 @@ class Metrics:
     iae_position : float or ndarray, shape (N,)
         Integral of the position error in m s.
     control_energy : float or ndarray, shape (N,)
-        ``int (v^2 + omega^2) dt`` over the whole run (m^2/s + rad^2/s: the
-        sum the paper's cost weighs equally).
+        ``int (v^2 + omega^2) dt`` over the whole run, in (m/s)^2 s +
+        (rad/s)^2 s.
     """
 
     t_start: float

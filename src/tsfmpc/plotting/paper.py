@@ -232,7 +232,8 @@ def plot_initial_poses(
     """
     fig, axes = plt.subplots(1, 2, figsize=(12, 5.6), layout="constrained")
     for n, (ax, (title, res, poses)) in enumerate(zip(axes, panels, strict=True)):
-        labels = [f"({p[0]:g}, {p[1]:g}, {p[2]:.2f})" for p in poses]
+        # as the table of fig11_initial_poses.md writes them
+        labels = [f"({p[0]:g}, {p[1]:g}, {p[2]:.3g})" for p in poses]
         plot_path(res, ax=ax, label=labels)
         final = float(np.hypot(res.e[-1, :, 0], res.e[-1, :, 1]).max())
         if n == 0:  # zoom on the transients: where a robot is > 1 cm off
