@@ -180,6 +180,7 @@ def _number(kind: Callable[[str], Any], test: Callable[[Any], bool], what: str) 
     return convert
 
 
+_integer = _number(int, lambda v: True, "an integer")
 _positive_int = _number(int, lambda v: v >= 1, "a positive integer")
 _nonnegative_int = _number(int, lambda v: v >= 0, "an integer >= 0")
 _positive = _number(
@@ -622,7 +623,7 @@ def _add_bag_commands(sub: Any, common: argparse.ArgumentParser) -> None:
         cmd.add_argument("--cmd-topic", default="/cmd_vel", help="geometry_msgs/Twist")
         cmd.add_argument(
             "--path-index",
-            type=_number(int, lambda v: True, "an integer"),
+            type=_integer,
             default=-1,
             help="which Path message (-1: last)",
         )

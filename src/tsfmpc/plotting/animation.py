@@ -86,8 +86,8 @@ def animate(
     >>> from tsfmpc.plotting import animate
     >>> res = tsfmpc.simulate(tsfmpc.TaylorMPC(h=0.1), tsfmpc.circle(),
     ...                       [5.5, 0.0, 1.6], t_final=2.0, dt=0.05)
-    >>> out = pathlib.Path(tempfile.mkdtemp()) / "run.gif"
-    >>> animate(res, out, frames=5, size=2.0).name
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     animate(res, pathlib.Path(folder) / "run.gif", frames=5, size=2.0).name
     'run.gif'
     """
     path = Path(path)
