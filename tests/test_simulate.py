@@ -310,7 +310,7 @@ def test_record_every_decimates_consistently():
     thin = simulate(*args, t_final=1.0, dt=1e-3, record_every=10)
     np.testing.assert_array_equal(thin.q, full.q[::10])
     np.testing.assert_array_equal(thin.u, full.u[::10])
-    assert summarize(thin).rmse_position.shape == ()
+    assert type(summarize(thin).rmse_position) is float  # one robot: a plain float
 
 
 def test_reference_is_not_evaluated_beyond_t_final():
