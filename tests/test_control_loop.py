@@ -128,6 +128,9 @@ def test_refusals_have_a_status_and_never_raise() -> None:
         v, w, status = loop.step(10.08, bad)
         assert (v, w, status) == (0.0, 0.0, LoopStatus.INVALID)
     assert loop.step(math.nan, q).status is LoopStatus.INVALID
+    assert loop.step(10.1, q + [1.0, 0, 0]).status is LoopStatus.OK
+    # the record keeps the steps with a new valid pose: 10, 10.04, 10.06, 10.1
+    np.testing.assert_allclose(loop.to_result().t, [0.0, 0.04, 0.06, 0.1], atol=1e-12)
     huge = ControlLoop(tsfmpc.TaylorMPC(h=0.1), ref, max_jump=None)
     assert huge.step(0.0, [1e308, -1e308, 0.0]).status is LoopStatus.FAULT
     assert "non-finite" in huge.last_error

@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from ._optional import import_optional
 from ._typing import FloatArray
-from .models import tracking_error
 from .paths import feasible_path
 from .protocols import Controller, Reference
 from .references import from_timed_points
@@ -99,15 +99,13 @@ class BagRun:
 
 
 def _rosbags() -> Any:
-    try:
-        import rosbags.rosbag2 as rosbag2
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError:  # pragma: no cover - the extra is installed in CI
-        raise ImportError(
-            "reading and writing ROS 2 bags needs the optional package rosbags: "
-            "pip install 'tsfmpc[ros]'"
-        ) from None
-    return rosbag2, get_typestore(Stores.ROS2_HUMBLE)
+    rosbag2 = import_optional(
+        "rosbags.rosbag2", "ros", "reading and writing ROS 2 bags"
+    )
+    typesys = import_optional(
+        "rosbags.typesys", "ros", "reading and writing ROS 2 bags"
+    )
+    return rosbag2, typesys.get_typestore(typesys.Stores.ROS2_HUMBLE)
 
 
 def _yaw(q: Any) -> float:
@@ -351,16 +349,11 @@ def recorded_result(
         sent = (np.asarray(commands.stamps, dtype=np.int64) - t0) / _NS
         index = np.searchsorted(sent, t, side="right") - 1
         u = np.where(index[:, None] >= 0, commands.commands[np.maximum(index, 0)], 0.0)
-    ref = reference(t)
-    return SimulationResult(
-        t=t,
-        q=q,
-        q_ref=ref.q,
-        v_ref=ref.v,
-        omega_ref=ref.omega,
-        e=tracking_error(q, ref.q),
-        u=u[:-1],
-        q_measured=q[:-1],
+    return SimulationResult.from_poses(
+        t,
+        q,
+        u[:-1],
+        reference,
         message="a recorded run",
         metadata={"source": "bag", "t0_ns": int(t0), "reference": describe(reference)},
     )

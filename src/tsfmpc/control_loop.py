@@ -35,8 +35,6 @@ from typing import Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from ._kernels import error_components, split
-from ._ops import ARRAY
 from ._typing import FloatArray
 from ._validation import check_finite_float, check_positive, check_positive_int
 from ._version import __version__
@@ -331,10 +329,10 @@ class ControlLoop:
             If fewer than two steps had a new pose.
         """
         log = self.log
-        fresh = np.isin(
-            log.status,
-            [LoopStatus.OK, LoopStatus.JUMP, LoopStatus.FINISHED, LoopStatus.FAULT],
-        )
+        # a new pose: a stamp later than every one before it (fmax: a NaN stamp
+        # of an invalid step is skipped), and a valid one
+        earlier = np.fmax.accumulate(np.concatenate(([-np.inf], log.stamp[:-1])))
+        fresh = (log.stamp > earlier) & (log.status != LoopStatus.INVALID)
         if np.count_nonzero(fresh) < 2:
             raise ValueError(
                 "the log must hold at least two steps with a new pose to make a "
@@ -343,18 +341,12 @@ class ControlLoop:
         t0 = 0.0 if self.t0 is None else self.t0
         t = log.stamp[fresh] - t0
         q = log.pose[fresh]
-        ref = self.reference(np.minimum(t, self.t_max))
-        e = np.stack(error_components(*split(q), *split(ref.q), ARRAY), -1)
         counts = collections.Counter(str(s) for s in log.status)
-        return SimulationResult(
-            t=t,
-            q=q,
-            q_ref=ref.q,
-            v_ref=ref.v,
-            omega_ref=ref.omega,
-            e=e,
-            u=log.command[fresh][:-1],
-            q_measured=q[:-1],
+        return SimulationResult.from_poses(
+            t,
+            q,
+            log.command[fresh][:-1],
+            lambda times: self.reference(np.minimum(times, self.t_max)),
             message=f"a ControlLoop's log: {dict(sorted(counts.items()))}",
             metadata={
                 "source": "ControlLoop",

@@ -22,6 +22,7 @@ import numpy as np
 
 from ._kernels import arc
 from ._ops import SCALAR
+from ._optional import import_optional
 from ._typing import FloatArray
 from .models import error_dynamics, unicycle
 from .protocols import Controller, Reference, capabilities_of
@@ -38,14 +39,7 @@ POSE_SIGNALS, INPUT_SIGNALS = ["x", "y", "theta"], ["v", "omega"]
 
 
 def _control() -> Any:
-    try:
-        import control
-    except ImportError:  # pragma: no cover - the extra is installed in CI
-        raise ImportError(
-            "python-control systems need the optional package control: "
-            "pip install 'tsfmpc[control]'"
-        ) from None
-    return control
+    return import_optional("control", "control", "python-control systems")
 
 
 def unicycle_system(

@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 
 from .._atomic import atomic_file
+from .._kernels import error_components, split
+from .._ops import ARRAY
 from .._typing import BoolArray, FloatArray
 from ..protocols import ReferenceSample
 
@@ -154,6 +156,57 @@ class SimulationResult:
                 if f.robot in renumber
             ),
             metadata=self.metadata,
+        )
+
+    @classmethod
+    def from_poses(
+        cls,
+        t: FloatArray,
+        q: FloatArray,
+        u: FloatArray,
+        reference: Any,
+        *,
+        message: str = "",
+        metadata: dict[str, Any] | None = None,
+    ) -> SimulationResult:
+        """Return the record of measured poses (a robot's log, a recording).
+
+        The reference and the tracking error are evaluated at `t`; the poses
+        are both ``q`` and ``q_measured`` (what was measured is all there is).
+
+        Parameters
+        ----------
+        t : ndarray, shape (n,)
+            Times of the poses in the reference's time, s.
+        q : ndarray, shape (n, 3)
+            The poses.
+        u : ndarray, shape (n - 1, 2)
+            The command issued at each pose but the last.
+        reference : callable
+            ``reference(t) -> ReferenceSample``.
+        message : str, optional
+            What the record is.
+        metadata : dict, optional
+            JSON-serializable metadata.
+
+        Returns
+        -------
+        SimulationResult
+            The record, for the metrics and the plots.
+        """
+        ref = reference(t)
+        e = np.stack(error_components(*split(q), *split(ref.q), ARRAY), -1)
+        return cls(
+            t=t,
+            q=q,
+            q_ref=ref.q,
+            v_ref=ref.v,
+            omega_ref=ref.omega,
+            e=e,
+            u=u,
+            q_measured=q[:-1],
+            message=message,
+            metadata={} if metadata is None else metadata,
         )
 
     def save(self, path: str | Path) -> Path:
