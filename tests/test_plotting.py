@@ -1,10 +1,12 @@
 """Figures: every function draws on given or new axes, labels units, checks input."""
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
+from matplotlib.colors import to_rgb
 
 from tsfmpc import figure_eight, plotting, simulate
-from tsfmpc.controllers import TSFMPC
+from tsfmpc.controllers import TSFMPC, TaylorMPC
 
 
 @pytest.fixture(scope="module")
@@ -95,3 +97,25 @@ def test_animate_refuses_what_it_cannot_write(tmp_path):
     with pytest.raises(ValueError, match="`trail` must be >= 0"):
         animate(res, tmp_path / "a.gif", trail=-1.0)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_plot_path_marks_both_ways_of_a_robot_that_backs_up():
+    """Maneuver 1's start: the robot backs up, then returns on the same line."""
+    res = simulate(
+        TaylorMPC(h=0.1), figure_eight(), [0, 2, np.pi / 4], t_final=5, dt=0.01
+    )
+    assert (res.u[:, 0] < 0).any()  # it does back up
+    ax = plotting.plot_path(res)
+    robot = ax.get_lines()[2].get_color()  # reference, reference start, robot
+    ways = set()
+    for arrow in ax.texts:
+        if tuple(arrow.arrow_patch.get_facecolor()[:3]) != to_rgb(robot):
+            continue
+        (x0, y0), (x1, y1) = arrow.xyann, arrow.xy
+        k = np.argmin(np.hypot(res.q[:, 0] - x0, res.q[:, 1] - y0))
+        heading = res.q[k, 2]
+        ways.add(np.sign((x1 - x0) * np.cos(heading) + (y1 - y0) * np.sin(heading)))
+    assert ways == {-1.0, 1.0}
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert {"reference start", "start", "end"} <= set(labels)
+    plt.close(ax.figure)

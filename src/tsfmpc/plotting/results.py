@@ -107,9 +107,10 @@ def plot_path(
 def _direction_arrows(ax: Axes, xy: Any, color: Any, n: int, speed: Any = None) -> None:
     """Draw arrowheads along the path `xy`.
 
-    `n` evenly spaced in arc length, and one in the middle of every stretch
-    driven forwards or backwards (`speed`), so that a robot that backs up and
-    returns on the same line shows both ways.
+    `n` evenly spaced in arc length, and one on every stretch driven forwards
+    or backwards (`speed`), a third of the way in (of the shorter of it and the
+    stretch before), so that a robot that backs up and returns on the same
+    line shows both ways, at two points.
     """
     step = np.hypot(*np.diff(xy, axis=0).T)
     arc = np.concatenate([[0.0], np.cumsum(step)])
@@ -120,9 +121,12 @@ def _direction_arrows(ax: Axes, xy: Any, color: Any, n: int, speed: Any = None) 
     if speed is not None:
         sign = np.sign(speed)
         cuts = np.flatnonzero(np.diff(sign) != 0) + 1
+        before = np.inf
         for lo, hi in zip(np.r_[0, cuts], np.r_[cuts, len(sign)], strict=True):
-            if arc[hi] - arc[lo] > 0.01 * total:
-                where.append(0.5 * (arc[lo] + arc[hi]))
+            length = float(arc[hi] - arc[lo])
+            if length > 0.01 * total:
+                where.append(float(arc[lo]) + min(length, before) / 3)
+                before = length
     for s in where:
         k = min(int(np.searchsorted(arc, s)), len(xy) - 2)
         j = k + 1
