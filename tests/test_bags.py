@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
+import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -250,3 +255,41 @@ def test_cli_evaluate_and_track(
         main(["track", str(source), "--out", str(tmp_path / "x"), "--rate", "0"]) == 2
     )
     assert "--rate" in capsys.readouterr().err
+
+
+def test_a_bag_write_killed_midway_leaves_the_old_bag_intact(tmp_path: Path) -> None:
+    good = bags.write_bag(tmp_path / "run", path=_path(), odometry=_odometry())
+    # a writer replacing it is killed while it writes its messages
+    marker = tmp_path / "writing"
+    code = f"""
+        import pathlib, time, numpy as np
+        from rosbags.rosbag2 import Writer
+        from tsfmpc import bags
+        write = Writer.write
+        count = [0]
+        def slow_write(self, *args):
+            count[0] += 1
+            if count[0] == 500:
+                pathlib.Path({str(marker)!r}).touch()
+                time.sleep(60)
+            write(self, *args)
+        Writer.write = slow_write
+        odom = bags.StampedPoses(np.arange(100000) * 10**7, np.zeros((100000, 3)))
+        bags.write_bag({str(good)!r}, odometry=odom, overwrite=True)
+    """
+    proc = subprocess.Popen([sys.executable, "-c", textwrap.dedent(code)])
+    deadline = time.monotonic() + 120
+    while not marker.exists():
+        assert proc.poll() is None, "the writer ended before it was killed"
+        assert time.monotonic() < deadline, "the writer never started writing"
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    run = bags.read_bag(good)  # the old bag, whole
+    assert len(run.odometry.stamps) == len(_odometry().stamps)
+    np.testing.assert_array_equal(run.path.stamps, _path().stamps)
+    assert (tmp_path / ".run.partial").exists()  # the half-written one, hidden
+    # the next write clears it and completes
+    bags.write_bag(good, path=_path(), overwrite=True)
+    assert not (tmp_path / ".run.partial").exists()
+    assert bags.read_bag(good, odom_topic=None).odometry is None
