@@ -13,6 +13,7 @@ from __future__ import annotations
 from ._version import __version__
 from .angles import wrap_angle
 from .controllers import (
+    NMPC,
     TSFMPC,
     FuzzyCompensator,
     Kanayama,
@@ -66,6 +67,7 @@ from .simulation import (
 )
 
 __all__ = [
+    "NMPC",
     "TSFMPC",
     "TURTLEBOT3_BURGER",
     "ActuatorLimits",

@@ -5,6 +5,8 @@
 * :mod:`~tsfmpc.controllers.lookahead`: the same design on a point ahead of
   the axle (converges on straight lines);
 * :mod:`~tsfmpc.controllers.baselines`: Kanayama (1990) and a scheduled LQR;
+* :mod:`~tsfmpc.controllers.nmpc`: a numerical NMPC (CasADi + IPOPT, an
+  optional extra imported when one is built);
 * :mod:`~tsfmpc.controllers.midsample`: the mid-sample correction behind every
   ``period=`` option, and :class:`MidSample` for a controller of one's own;
 * :mod:`~tsfmpc.controllers.stability`: the sampled law's stability bound;
@@ -15,11 +17,13 @@ from .base import KernelController
 from .baselines import Kanayama, LQRTracker, lqr_gain
 from .lookahead import LookaheadTaylorMPC
 from .midsample import MidSample, midsample
+from .nmpc import NMPC, SolveLog, SolveRecord
 from .stability import max_stable_ratio
 from .taylor import SampledTaylorMPC, TaylorMPC, tsmpc_input, tsmpc_outputs
 from .tsfmpc import TSFMPC, FuzzyCompensator, output_rule_base
 
 __all__ = [
+    "NMPC",
     "TSFMPC",
     "FuzzyCompensator",
     "Kanayama",
@@ -28,6 +32,8 @@ __all__ = [
     "LookaheadTaylorMPC",
     "MidSample",
     "SampledTaylorMPC",
+    "SolveLog",
+    "SolveRecord",
     "TaylorMPC",
     "lqr_gain",
     "max_stable_ratio",
