@@ -15,6 +15,7 @@ from tsfmpc import (
     simulate,
     tracking_error,
 )
+from tsfmpc.controllers import lqr_cost_to_go
 
 BASELINES = [Kanayama(), LQRTracker()]
 IDS = ["kanayama", "lqr"]
@@ -134,3 +135,15 @@ def test_bad_pose_raises(ctrl):
         ctrl(0.0, [1.0, 2.0], ref)
     with pytest.raises(ValueError, match="finite"):
         ctrl(0.0, [1.0, np.nan, 0.0], ref)
+
+
+@pytest.mark.parametrize(("v", "w"), [(1.2, 0.3), (6.0, -1.5), (0.5, 0.0)])
+def test_lqr_cost_to_go_is_scipys_riccati_solution(v, w):
+    a = np.array([[0.0, w, 0.0], [-w, 0.0, v], [0.0, 0.0, 0.0]])
+    q, r = np.diag([100.0, 50.0, 10.0]), np.diag([1.0, 2.0])
+    p = scipy.linalg.solve_continuous_are(a, B, q, r)
+    # 1e-7: at omega_r = 0 the Hamiltonian's spectrum is nearly repeated and its
+    # eigenvectors (the route both functions share) lose ~1e-8 relative there
+    np.testing.assert_allclose(
+        lqr_cost_to_go(v, w, (100.0, 50.0, 10.0), (1.0, 2.0)), p, rtol=1e-7, atol=1e-9
+    )

@@ -38,6 +38,7 @@ from .simulation import ActuatorLimits, PlantMismatch, simulate
 
 __all__ = [
     "StudyTable",
+    "mean_interval",
     "monte_carlo",
     "poses_from_errors",
     "random_initial_errors",
@@ -79,6 +80,48 @@ def wilson_interval(
     center = (p + z * z / (2 * n)) / denominator
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denominator
     return max(0.0, center - half), min(1.0, center + half)
+
+
+def mean_interval(
+    values: npt.ArrayLike, level: float = 0.95
+) -> tuple[float, float, float]:
+    """Return the mean of `values` and its Student-t confidence interval.
+
+    The interval is ``mean +- t_{(1 + level)/2, n-1} s / sqrt(n)`` with ``s``
+    the sample standard deviation: the interval over independent runs (seeds)
+    of one configuration. A sample with a non-finite value (a diverged run)
+    gives ``inf`` or NaN throughout rather than a mean of the rest.
+
+    Parameters
+    ----------
+    values : array_like, shape (n,)
+        At least 2 values.
+    level : float, optional
+        Confidence level in (0, 1).
+
+    Returns
+    -------
+    tuple of float
+        ``(mean, low, high)``.
+
+    Examples
+    --------
+    >>> [round(v, 3) for v in mean_interval([1.0, 2.0, 3.0, 4.0])]
+    [2.5, 0.446, 4.554]
+    """
+    from scipy.stats import t as student
+
+    x = np.asarray(values, dtype=np.float64).ravel()
+    if x.size < 2:
+        raise ValueError(f"`values` must hold at least 2 values, got {x.size}")
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"`level` must be in (0, 1), got {level}")
+    mean = float(x.mean())
+    if not np.isfinite(x).all():
+        return mean, mean, mean
+    half = float(student.ppf(0.5 + 0.5 * level, x.size - 1) * x.std(ddof=1))
+    half /= math.sqrt(x.size)
+    return mean, mean - half, mean + half
 
 
 def random_initial_errors(

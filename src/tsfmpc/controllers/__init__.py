@@ -14,7 +14,7 @@
 """
 
 from .base import KernelController
-from .baselines import Kanayama, LQRTracker, lqr_gain
+from .baselines import Kanayama, LQRTracker, lqr_cost_to_go, lqr_gain
 from .lookahead import LookaheadTaylorMPC
 from .midsample import MidSample, midsample
 from .nmpc import NMPC, SolveLog, SolveRecord
@@ -35,6 +35,7 @@ __all__ = [
     "SolveLog",
     "SolveRecord",
     "TaylorMPC",
+    "lqr_cost_to_go",
     "lqr_gain",
     "max_stable_ratio",
     "midsample",

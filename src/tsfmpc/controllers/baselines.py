@@ -27,7 +27,7 @@ from .._typing import FloatArray
 from .._validation import as_finite_array, check_finite_float, check_positive
 from .base import Input, KernelController, Pose
 
-__all__ = ["Kanayama", "LQRTracker", "lqr_gain"]
+__all__ = ["Kanayama", "LQRTracker", "lqr_cost_to_go", "lqr_gain"]
 
 
 @dataclass(frozen=True, repr=False)
@@ -125,6 +125,47 @@ def lqr_gain(
     ValueError
         If ``v_ref = omega_ref = 0`` (``e_y`` is then not stabilizable).
     """
+    v, w, q, r = _checked(v_ref, omega_ref, q_weights, r_weights)
+    return _lqr_gain(v, w, q, 1.0 / r)
+
+
+def lqr_cost_to_go(
+    v_ref: float,
+    omega_ref: float,
+    q_weights: npt.ArrayLike = (100.0, 100.0, 100.0),
+    r_weights: npt.ArrayLike = (1.0, 1.0),
+) -> FloatArray:
+    """Return the Riccati solution ``P (3, 3)``: the LQR's cost-to-go ``e' P e``.
+
+    Of the model and cost of :func:`lqr_gain` (whose gain is ``R^-1 B' P``),
+    solved the same way.
+
+    Parameters
+    ----------
+    v_ref, omega_ref : float
+        The reference's speed (m/s) and turn rate (rad/s).
+    q_weights : array_like, shape (3,), optional
+        Diagonal of ``Q`` for ``(e_x, e_y, e_theta)``, positive.
+    r_weights : array_like, shape (2,), optional
+        Diagonal of ``R`` for ``(u1, u2)``, positive.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        ``P``, symmetric positive definite.
+
+    Raises
+    ------
+    ValueError
+        If ``v_ref = omega_ref = 0`` (``e_y`` is then not stabilizable).
+    """
+    v, w, q, r = _checked(v_ref, omega_ref, q_weights, r_weights)
+    return _riccati(v, w, q, 1.0 / r)
+
+
+def _checked(
+    v_ref: Any, omega_ref: Any, q_weights: Any, r_weights: Any
+) -> tuple[float, float, FloatArray, FloatArray]:
     v = check_finite_float(v_ref, "v_ref")
     w = check_finite_float(omega_ref, "omega_ref")
     q = as_finite_array(q_weights, "q_weights")
@@ -134,10 +175,10 @@ def lqr_gain(
             "`q_weights` and `r_weights` must be 3 and 2 positive numbers, "
             f"got {q.tolist()} and {r.tolist()}"
         )
-    return _lqr_gain(v, w, q, 1.0 / r)
+    return v, w, q, r
 
 
-def _lqr_gain(v_r: float, w_r: float, q: FloatArray, r_inv: FloatArray) -> FloatArray:
+def _riccati(v_r: float, w_r: float, q: FloatArray, r_inv: FloatArray) -> FloatArray:
     # Hamiltonian [[A, -B R^-1 B'], [-Q, -A']] filled in place (np.block is slow)
     hamiltonian = np.zeros((6, 6))
     hamiltonian[0, 1], hamiltonian[1, 0], hamiltonian[1, 2] = w_r, -w_r, v_r
@@ -158,7 +199,12 @@ def _lqr_gain(v_r: float, w_r: float, q: FloatArray, r_inv: FloatArray) -> Float
             f"v_ref={v_r}, omega_ref={w_r}: {why}"
         )
     p = np.real(np.linalg.solve(stable[:3].T, stable[3:].T)).T  # U2 U1^-1
-    p = 0.5 * (p + p.T)
+    symmetric: FloatArray = 0.5 * (p + p.T)
+    return symmetric
+
+
+def _lqr_gain(v_r: float, w_r: float, q: FloatArray, r_inv: FloatArray) -> FloatArray:
+    p = _riccati(v_r, w_r, q, r_inv)
     # K = R^-1 B' P with B' = [[-1, 0, 0], [0, 0, -1]]
     return np.stack([-r_inv[0] * p[0], -r_inv[1] * p[2]])
 

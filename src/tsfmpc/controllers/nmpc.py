@@ -49,6 +49,7 @@ from .._validation import as_components, check_positive, check_positive_int
 from ..models import POSE
 from ..protocols import Capabilities, Reference, ReferenceSample
 from ..simulation.limits import ActuatorLimits
+from .baselines import lqr_cost_to_go
 
 __all__ = ["NMPC", "SolveLog", "SolveRecord"]
 
@@ -452,16 +453,9 @@ class NMPC:
 
     def _terminal_cost(self, v_r: float, w_r: float) -> FloatArray:
         """Return the LQR's cost-to-go ``P`` of the error model at the reference."""
-        from scipy.linalg import solve_continuous_are
-
         if abs(v_r) < self.min_speed:
             v_r = self.min_speed if v_r >= 0.0 else -self.min_speed
-        a = np.array([[0.0, w_r, 0.0], [-w_r, 0.0, v_r], [0.0, 0.0, 0.0]])
-        b = np.array([[-1.0, 0.0], [0.0, 0.0], [0.0, -1.0]])
-        p: FloatArray = solve_continuous_are(
-            a, b, np.diag(self.q_weights), np.diag(self.r_weights)
-        )
-        return p
+        return lqr_cost_to_go(v_r, w_r, self.q_weights, self.r_weights)
 
 
 class _Warm:

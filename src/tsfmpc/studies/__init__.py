@@ -18,6 +18,7 @@ from typing import Protocol
 
 from ..montecarlo import StudyTable
 from .basin import basin
+from .compare import compare
 from .mismatch import mismatch
 from .noise import noise
 from .sampling import sampling
@@ -28,6 +29,7 @@ __all__ = [
     "Study",
     "StudyFunction",
     "basin",
+    "compare",
     "mismatch",
     "noise",
     "sampling",
@@ -75,4 +77,5 @@ STUDIES: dict[str, Study] = {
     "noise": Study(noise, "R2: tracking error against pose noise"),
     "saturation": Study(saturation, "R9: convergence under actuator limits"),
     "mismatch": Study(mismatch, "R5: wheel-radius, track and wheel-asymmetry errors"),
+    "compare": Study(compare, "every controller (NMPC too) on the same scenarios"),
 }

@@ -1,0 +1,544 @@
+"""``tsfmpc study compare``: every controller on the same scenarios, over seeds.
+
+References x control rates x conditions x controllers, each cell one batched
+:func:`~tsfmpc.simulate` run of ``n`` robots (seeds): robot ``i`` starts at a
+random offset of its own (std 0.1 m, 0.1 m, 0.1 rad; the same offsets for every
+cell, so controllers are compared on the same starts) and draws its own
+pose-noise stream. The plant is integrated at 1 ms whatever the control rate.
+Every controller is tuned by one rule (docs/comparison.md): its linearized
+longitudinal and heading errors decay at 10/s (``h = 0.1`` s, Kanayama's
+``k_x = 10``, the LQR's ``Q = 100 I, R = I``), and the NMPC minimizes the
+LQR's own cost. Per robot: the steady position RMSE and peak error over the
+second half of the run, the feedback effort (RMS of ``u - u_ref`` there) and
+the fraction of commands a limit changed; per cell: the compute time of every
+controller call (per robot: a batched call's time divided by the robots; the
+NMPC solves robot by robot), its median and 99th percentile, and the NMPC's
+fallbacks and solves slower than the period.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable
+from concurrent.futures import Executor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._typing import FloatArray
+from ..controllers import (
+    NMPC,
+    TSFMPC,
+    Kanayama,
+    LookaheadTaylorMPC,
+    LQRTracker,
+    TaylorMPC,
+)
+from ..montecarlo import StudyTable, mean_interval
+from ..protocols import Capabilities, ReferenceSample, capabilities_of, stable_period_of
+from ..references import (
+    ReferenceTrajectory,
+    circle,
+    figure_eight,
+    from_curve,
+    from_waypoints,
+    limacon,
+    line,
+)
+from ..simulation import ActuatorLimits, PlantMismatch, simulate
+from ._report import H, feed_forward_peaks, quiet, write_report
+
+__all__ = [
+    "CONDITIONS",
+    "CONTROLLERS",
+    "RATES",
+    "REFERENCES",
+    "cell_summary",
+    "compare",
+]
+
+#: Integration step of the plant [s], whatever the control rate.
+PLANT_DT = 1e-3
+
+
+def _lissajous() -> ReferenceTrajectory:
+    # a 2:3 Lissajous curve: not one of the shapes any gain was chosen on
+    def position(t: Any) -> Any:
+        t = np.asarray(t, dtype=np.float64)
+        return np.stack((2.0 * np.sin(0.5 * t), 1.5 * np.sin(0.75 * t + 0.5)), -1)
+
+    return from_curve(position, name="lissajous")
+
+
+def _u_turn() -> ReferenceTrajectory:
+    # out 5 m, a U-turn of radius ~1 m, back: a waypoint path at 1 m/s
+    points = [(0, 0), (3, 0), (5, 0), (6, 1), (5, 2), (3, 2), (0, 2)]
+    return from_waypoints(np.array(points, dtype=float), speed=1.0)
+
+
+#: The references, by the name the table uses.
+REFERENCES: dict[str, Callable[[], ReferenceTrajectory]] = {
+    "figure-eight": figure_eight,
+    "limacon": limacon,
+    "circle": lambda: circle(radius=2.0, speed=1.0),
+    "line": lambda: line(speed=1.0),
+    "u-turn": _u_turn,
+    "lissajous": _lissajous,
+}
+
+#: Control rates [Hz].
+RATES = (1000, 100, 50, 20)
+
+#: The conditions: the keyword arguments of :func:`~tsfmpc.simulate` they set.
+CONDITIONS = ("nominal", "noise", "mismatch", "limits", "delay")
+
+#: The rates the NMPC runs at: one solve takes ~1-3 ms (IPOPT, horizon 10),
+#: which a 1 ms (1 kHz) period cannot hold and a 10 ms one (100 Hz) holds with
+#: no margin on a loaded machine; it is not run at those rates.
+NMPC_RATES = (50, 20)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One cell of the grid: a reference, a rate, a condition, a controller."""
+
+    reference: str
+    rate: int
+    condition: str
+    controller: str
+
+
+def _limits(reference: ReferenceTrajectory, t_final: float) -> ActuatorLimits:
+    # the reference's peaks with 25 % headroom, as a TurtleBot3 Burger (0.22 m/s,
+    # 2.84 rad/s) driven near its top speed: the bounds act in the transient
+    v_peak, w_peak = feed_forward_peaks(reference, t_final)
+    return ActuatorLimits(v_max=1.25 * v_peak, omega_max=1.25 * w_peak)
+
+
+def _controller(
+    name: str, period: float, reference: ReferenceTrajectory, limits: Any
+) -> Any:
+    builders: dict[str, Callable[[], Any]] = {
+        "TaylorMPC": lambda: TaylorMPC(h=H),
+        "TaylorMPC(period)": lambda: TaylorMPC(h=H, period=period),
+        "TS-FMPC": lambda: TSFMPC(h=H),
+        "TS-FMPC(period)": lambda: TSFMPC(h=H, period=period),
+        "Lookahead": lambda: LookaheadTaylorMPC(h=H),
+        "Kanayama": Kanayama,
+        "Kanayama(period)": lambda: Kanayama(period=period),
+        "LQR": LQRTracker,
+        "LQR(period)": lambda: LQRTracker(period=period),
+        "NMPC": lambda: NMPC(
+            period=period, horizon=10, reference=reference, limits=limits
+        ),
+    }
+    return builders[name]()
+
+
+#: The controllers, by the name the table uses.
+CONTROLLERS = (
+    "TaylorMPC",
+    "TaylorMPC(period)",
+    "TS-FMPC",
+    "TS-FMPC(period)",
+    "Lookahead",
+    "Kanayama",
+    "Kanayama(period)",
+    "LQR",
+    "LQR(period)",
+    "NMPC",
+)
+
+
+class _Timed:
+    """A controller whose every call is timed; it declares what the inner one does."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.seconds: list[float] = []
+
+    def capabilities(self) -> Capabilities:
+        return capabilities_of(self.inner)
+
+    def largest_stable_period(self, reference: ReferenceSample) -> float | None:
+        return stable_period_of(self.inner, reference)
+
+    def __call__(self, t: float, q: Any, ref: ReferenceSample) -> FloatArray:
+        start = time.perf_counter()
+        u: FloatArray = self.inner(t, q, ref)
+        self.seconds.append(time.perf_counter() - start)
+        return u
+
+
+def _offsets(n: int, seed: int) -> FloatArray:
+    """Return the robots' initial offsets: the same in every cell."""
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0]))
+    return rng.normal(scale=0.1, size=(n, 3))
+
+
+def _run_cell(job: tuple[Cell, int, int, float]) -> dict[str, Any]:
+    """Run one cell (in a worker): one batched run of `n` robots."""
+    cell, n, seed, t_final = job
+    ref = REFERENCES[cell.reference]()
+    period = 1.0 / cell.rate
+    limits = _limits(ref, t_final) if cell.condition == "limits" else None
+    inner = _controller(cell.controller, period, ref, limits)
+    timed = _Timed(inner)
+    noise_seeds = np.random.SeedSequence([seed, 1]).spawn(n)
+    by_condition: dict[str, dict[str, Any]] = {
+        "noise": {"measurement_noise": 1e-3, "rng": noise_seeds},
+        "mismatch": {"plant": PlantMismatch(0.8, 0.8)},
+        "limits": {"limits": limits},
+        "delay": {"measurement_delay": 1},
+        "nominal": {},
+    }
+    kwargs = by_condition[cell.condition]
+    q0 = ref(0.0).q + _offsets(n, seed)
+    with warnings.catch_warnings():
+        # what they warn about (saturation, a period above the bound, e_y left
+        # on straights) is what the table measures
+        warnings.simplefilter("ignore", UserWarning)
+        res = simulate(
+            timed,
+            ref,
+            q0,
+            t_final=t_final,
+            dt=PLANT_DT,
+            control_period=period,
+            record_every=10,
+            ignore_errors=True,
+            **kwargs,
+        )
+    late = res.t >= 0.5 * t_final
+    e = res.e[late]
+    distance = np.hypot(e[..., 0], e[..., 1])
+    held = late[:-1]  # u[k] is held over [t_k, t_k+1)
+    u_ref = np.stack((res.v_ref[:-1], res.omega_ref[:-1]), -1)[held]
+    du = res.u[held] - u_ref[:, None, :]
+    if isinstance(inner, NMPC):  # solved robot by robot: one time per solve
+        per_robot = call_seconds = inner.log.seconds
+    else:  # one batched call for all robots: its share per robot
+        call_seconds = np.asarray(timed.seconds)
+        per_robot = call_seconds / n
+    saturated = res.metadata["saturated_fraction_per_robot"]
+    ok = np.asarray(res.success)
+    return {
+        "cell": cell,
+        "rmse": np.where(ok, np.sqrt(np.mean(distance**2, axis=0)), np.inf),
+        "peak": np.where(ok, distance.max(axis=0), np.inf),
+        "effort": np.where(ok, np.sqrt(np.mean((du**2).sum(-1), axis=0)), np.inf),
+        "saturated": np.zeros(n) if saturated is None else np.asarray(saturated),
+        "converged": ok,
+        "compute_median_us": float(np.median(per_robot) * 1e6),
+        "compute_p99_us": float(np.percentile(per_robot, 99) * 1e6),
+        "fallback_fraction": (
+            inner.log.fallbacks / max(len(inner.log), 1)
+            if isinstance(inner, NMPC)
+            else 0.0
+        ),
+        # calls (the NMPC: solves) slower than the period they must fit in
+        "late_fraction": float(
+            np.mean(per_robot * (1 if isinstance(inner, NMPC) else n) > period)
+        ),
+    }
+
+
+def _grid(quick: bool) -> list[Cell]:
+    refs = ("figure-eight", "line") if quick else tuple(REFERENCES)
+    rates = (50, 20) if quick else RATES
+    conditions = ("nominal", "noise") if quick else CONDITIONS
+    cells = [
+        Cell(r, rate, c, ctrl)
+        for r in refs
+        for rate in rates
+        for c in conditions
+        for ctrl in CONTROLLERS
+        if ctrl != "NMPC" or rate in NMPC_RATES
+    ]
+    # the longest first (the NMPC's, then the fastest rates): the pool stays busy
+    return sorted(cells, key=lambda c: (c.controller != "NMPC", -c.rate))
+
+
+def compare(
+    out: Path,
+    *,
+    n: int = 20,
+    seed: int = 2022,
+    quick: bool = False,
+    executor: Executor | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> StudyTable:
+    """Compare every controller on the same references, rates and conditions.
+
+    The grid: references :data:`REFERENCES` x rates :data:`RATES` (the NMPC at
+    :data:`NMPC_RATES` only) x conditions :data:`CONDITIONS` (nominal; 1e-3
+    pose noise; 20 % actuator mismatch ``k_v = k_omega = 0.8``; actuator
+    limits at 1.25x the reference's peak speed and turn rate; a one-sample
+    measurement delay) x :data:`CONTROLLERS`, each cell `n` seeded robots over
+    8 s (``quick``: figure-eight and line, 50 and 20 Hz, nominal and noise, 3
+    robots, 4 s). Writes ``compare.csv`` (one row per robot and cell),
+    ``compare_summary.csv`` (per cell: mean and 95 % t-interval over the
+    seeds), ``compare.md`` and ``compare.png``.
+
+    Parameters
+    ----------
+    out : Path
+        Output folder.
+    n : int, optional
+        Robots (seeds) per cell, at least 2.
+    seed : int, optional
+        Seed of the initial offsets and of the noise.
+    quick : bool, optional
+        A smoke run of the grid's corners.
+    executor : concurrent.futures.Executor, optional
+        Runs the cells (one task per cell); None: in this process.
+    progress : callable, optional
+        Called with a message per finished cell.
+
+    Returns
+    -------
+    StudyTable
+        One row per robot and cell: ``reference``, ``rate_hz``, ``condition``,
+        ``controller``, ``seed`` (the robot), ``rmse``, ``peak``, ``effort``,
+        ``saturated``, ``converged``, and the cell's ``compute_median_us``,
+        ``compute_p99_us``, ``fallback_fraction``, ``late_fraction``.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    say = progress or quiet
+    n = 3 if quick else n
+    if n < 2:
+        raise ValueError(f"`n` must be at least 2 (an interval needs two), got {n}")
+    t_final = 4.0 if quick else 8.0
+    cells = _grid(quick)
+    jobs = [(cell, n, seed, t_final) for cell in cells]
+    started = time.perf_counter()
+    if executor is None:
+        results = []
+        for k, job in enumerate(jobs):
+            results.append(_run_cell(job))
+            say(f"compare: {k + 1}/{len(jobs)} cells")
+    else:
+        futures = [executor.submit(_run_cell, job) for job in jobs]
+        results = []
+        for k, future in enumerate(futures):
+            results.append(future.result())
+            say(f"compare: {k + 1}/{len(jobs)} cells")
+    columns: dict[str, list[Any]] = {
+        name: []
+        for name in (
+            "reference",
+            "rate_hz",
+            "condition",
+            "controller",
+            "seed",
+            "rmse",
+            "peak",
+            "effort",
+            "saturated",
+            "converged",
+            "compute_median_us",
+            "compute_p99_us",
+            "fallback_fraction",
+            "late_fraction",
+        )
+    }
+    order = {c: i for i, c in enumerate(_grid_order(cells))}
+    for r in sorted(results, key=lambda r: order[r["cell"]]):
+        cell = r["cell"]
+        for i in range(n):
+            columns["reference"].append(cell.reference)
+            columns["rate_hz"].append(cell.rate)
+            columns["condition"].append(cell.condition)
+            columns["controller"].append(cell.controller)
+            columns["seed"].append(i)
+            for key in ("rmse", "peak", "effort", "saturated", "converged"):
+                columns[key].append(r[key][i].item())
+            for key in (
+                "compute_median_us",
+                "compute_p99_us",
+                "fallback_fraction",
+                "late_fraction",
+            ):
+                columns[key].append(r[key])
+    metadata = {
+        "study": "compare",
+        "n": n,
+        "seed": seed,
+        "quick": quick,
+        "t_final": t_final,
+        "steady_window": [0.5 * t_final, t_final],
+        "plant_dt": PLANT_DT,
+        "h": H,
+        "initial_offset_std": [0.1, 0.1, 0.1],
+        "nmpc": {"horizon": 10, "rates_hz": list(NMPC_RATES), "preview": True},
+        "wall_time_s": round(time.perf_counter() - started, 1),
+        "interval": "Student-t 95 % interval of the mean over the seeds",
+    }
+    table = StudyTable({k: np.asarray(v) for k, v in columns.items()}, metadata)
+    summary = cell_summary(table)
+    summary.to_csv(out / "compare_summary.csv")
+    from ..plotting.compare import plot_compare  # matplotlib only to draw
+
+    write_report(out, "compare", table, _markdown(summary), plot_compare(summary))
+    return table
+
+
+def _grid_order(cells: list[Cell]) -> list[Cell]:
+    """Return the cells in reading order: reference, rate, condition, controller."""
+    refs, conds = list(REFERENCES), list(CONDITIONS)
+    return sorted(
+        cells,
+        key=lambda c: (
+            refs.index(c.reference),
+            -c.rate,
+            conds.index(c.condition),
+            CONTROLLERS.index(c.controller),
+        ),
+    )
+
+
+#: The metrics :func:`cell_summary` gives a mean and an interval.
+METRICS = ("rmse", "peak", "effort", "saturated")
+
+
+def cell_summary(table: StudyTable) -> StudyTable:
+    """Return one row per cell: each metric's mean and 95 % interval over seeds.
+
+    Parameters
+    ----------
+    table : StudyTable
+        A table of :func:`compare`.
+
+    Returns
+    -------
+    StudyTable
+        Columns ``reference``, ``rate_hz``, ``condition``, ``controller``,
+        ``n``, ``diverged`` and, per metric of :data:`METRICS`, ``METRIC``,
+        ``METRIC_low`` and ``METRIC_high`` (Student-t interval of the mean;
+        all ``inf`` when a robot diverged), then the cell's compute and NMPC
+        columns.
+    """
+    keys = ("reference", "rate_hz", "condition", "controller")
+    groups = list(
+        zip(*(table[k].tolist() for k in keys), strict=True)
+    )  # one tuple per row
+    columns: dict[str, list[Any]] = {k: [] for k in keys}
+    columns.update({"n": [], "diverged": []})
+    for m in METRICS:
+        columns.update({m: [], f"{m}_low": [], f"{m}_high": []})
+    cell_columns = (
+        "compute_median_us",
+        "compute_p99_us",
+        "fallback_fraction",
+        "late_fraction",
+    )
+    columns.update({k: [] for k in cell_columns})
+    for group in dict.fromkeys(groups):
+        rows = np.array([g == group for g in groups])
+        for k, v in zip(keys, group, strict=True):
+            columns[k].append(v)
+        columns["n"].append(int(rows.sum()))
+        columns["diverged"].append(int((~table["converged"][rows]).sum()))
+        for m in METRICS:
+            mean, low, high = mean_interval(table[m][rows])
+            columns[m].append(mean)
+            columns[f"{m}_low"].append(low)
+            columns[f"{m}_high"].append(high)
+        first = int(np.flatnonzero(rows)[0])
+        for k in cell_columns:
+            columns[k].append(table[k][first].item())
+    return StudyTable(
+        {k: np.asarray(v) for k, v in columns.items()},
+        {**table.metadata, "summary_of": "compare.csv"},
+    )
+
+
+def _fmt(mean: float, low: float, high: float) -> str:
+    if not np.isfinite(mean):
+        return "diverged"
+    return f"{mean:.2e} [{max(low, 0.0):.2e}, {high:.2e}]"
+
+
+def _markdown(summary: StudyTable) -> list[str]:
+    meta = summary.metadata
+    t_final = meta["t_final"]
+    lines = [
+        f"Comparison: {meta['n']} seeds per cell (initial offset std 0.1 m, 0.1 m, "
+        f"0.1 rad, and the noise stream), plant at {PLANT_DT * 1e3:g} ms, "
+        f"{t_final:g} s runs, metrics over t >= {0.5 * t_final:g} s; mean and "
+        f"{meta['interval']}. Wall time {meta['wall_time_s']} s.",
+        "",
+    ]
+    has = set(summary["condition"].tolist())
+    for rate in sorted(set(summary["rate_hz"].tolist()) & set(NMPC_RATES), key=int):
+        for condition in [c for c in ("nominal", "noise") if c in has]:
+            lines += [
+                f"### figure-eight, {rate} Hz, {condition}",
+                "",
+                "| controller | steady RMSE [m] | peak [m] | compute median / p99 "
+                "[us per robot] | NMPC fallbacks |",
+                "|---|---|---|---|---|",
+            ]
+            for i in _rows(summary, "figure-eight", rate, condition):
+                nmpc = summary["controller"][i] == "NMPC"
+                lines.append(
+                    f"| {summary['controller'][i]} "
+                    f"| {_fmt(*(summary[k][i] for k in _triple('rmse')))} "
+                    f"| {_fmt(*(summary[k][i] for k in _triple('peak')))} "
+                    f"| {summary['compute_median_us'][i]:.3g} / "
+                    f"{summary['compute_p99_us'][i]:.3g} "
+                    f"| {summary['fallback_fraction'][i]:.1%} |"
+                    if nmpc
+                    else f"| {summary['controller'][i]} "
+                    f"| {_fmt(*(summary[k][i] for k in _triple('rmse')))} "
+                    f"| {_fmt(*(summary[k][i] for k in _triple('peak')))} "
+                    f"| {summary['compute_median_us'][i]:.3g} / "
+                    f"{summary['compute_p99_us'][i]:.3g} | |"
+                )
+            lines.append("")
+    lines += _ranking(summary)
+    return lines
+
+
+def _triple(metric: str) -> tuple[str, str, str]:
+    return metric, f"{metric}_low", f"{metric}_high"
+
+
+def _rows(summary: StudyTable, reference: str, rate: int, condition: str) -> list[int]:
+    mask = (
+        (summary["reference"] == reference)
+        & (summary["rate_hz"] == rate)
+        & (summary["condition"] == condition)
+    )
+    return [int(i) for i in np.flatnonzero(mask)]
+
+
+def _ranking(summary: StudyTable) -> list[str]:
+    """Per rate and controller: in how many cells it has the lowest mean RMSE."""
+    lines = [
+        "### Lowest mean steady RMSE: cells won per rate (over references and "
+        "conditions)",
+        "",
+        "| rate [Hz] | " + " | ".join(CONTROLLERS) + " | cells |",
+        "|---|" + "---|" * (len(CONTROLLERS) + 1),
+    ]
+    for rate in sorted(set(summary["rate_hz"].tolist()), key=lambda r: -r):
+        wins = dict.fromkeys(CONTROLLERS, 0)
+        cells = 0
+        for reference in dict.fromkeys(summary["reference"].tolist()):
+            for condition in dict.fromkeys(summary["condition"].tolist()):
+                idx = _rows(summary, reference, rate, condition)
+                if not idx:
+                    continue
+                cells += 1
+                best = min(idx, key=lambda i: summary["rmse"][i])
+                wins[str(summary["controller"][best])] += 1
+        lines.append(
+            f"| {rate} | "
+            + " | ".join(str(wins[c]) for c in CONTROLLERS)
+            + f" | {cells} |"
+        )
+    return lines

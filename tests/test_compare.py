@@ -1,0 +1,78 @@
+"""``tsfmpc study compare --quick``: the comparison's files, grid and intervals."""
+
+import numpy as np
+import pytest
+
+from tsfmpc.cli import main
+from tsfmpc.montecarlo import StudyTable, mean_interval
+from tsfmpc.studies.compare import CONTROLLERS, NMPC_RATES, cell_summary
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("compare")
+    assert main(["study", "compare", "--quick", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def test_quick_mode_writes_the_tidy_table_the_summary_and_the_figure(quick):
+    for name in ("compare.csv", "compare.json", "compare.md", "compare.png"):
+        assert (quick / name).stat().st_size > 0
+    assert (quick / "compare.manifest.json").exists()
+    table = StudyTable.from_csv(quick / "compare.csv")
+    n = table.metadata["n"]
+    cells = len(table) // n
+    # figure-eight and line x 50, 20 Hz x nominal, noise x every controller
+    assert cells == 2 * 2 * 2 * len(CONTROLLERS)
+    assert set(table["controller"].tolist()) == set(CONTROLLERS)
+    assert set(table["rate_hz"].tolist()) == set(NMPC_RATES)
+
+
+def test_the_nmpc_runs_beside_the_taylor_family_on_the_same_cells(quick):
+    table = StudyTable.from_csv(quick / "compare.csv")
+    nmpc = table["controller"] == "NMPC"
+    assert nmpc.any()
+    assert (table["fallback_fraction"][nmpc] == 0.0).all()  # every solve solved
+    # the NMPC's solves take milliseconds, the closed-form laws' calls do not
+    taylor = table["controller"] == "TaylorMPC(period)"
+    assert (
+        table["compute_median_us"][nmpc].min()
+        > table["compute_median_us"][taylor].max()
+    )
+    # on the figure-eight at 20 Hz both sampled designs track to millimetres
+    for ctrl in ("NMPC", "TS-FMPC(period)"):
+        m = (
+            (table["controller"] == ctrl)
+            & (table["reference"] == "figure-eight")
+            & (table["rate_hz"] == 20)
+        )
+        assert table["rmse"][m].max() < 1e-2
+
+
+def test_the_summary_holds_each_cells_mean_inside_its_interval(quick):
+    table = StudyTable.from_csv(quick / "compare.csv")
+    summary = StudyTable.from_csv(quick / "compare_summary.csv")
+    again = cell_summary(table)
+    np.testing.assert_array_equal(summary["rmse"], again["rmse"])
+    finite = np.isfinite(summary["rmse"])
+    assert (summary["rmse_low"][finite] <= summary["rmse"][finite]).all()
+    assert (summary["rmse"][finite] <= summary["rmse_high"][finite]).all()
+    first = (
+        (table["reference"] == summary["reference"][0])
+        & (table["rate_hz"] == summary["rate_hz"][0])
+        & (table["condition"] == summary["condition"][0])
+        & (table["controller"] == summary["controller"][0])
+    )
+    assert summary["rmse"][0] == pytest.approx(table["rmse"][first].mean())
+    text = (quick / "compare.md").read_text()
+    assert "NMPC" in text
+    assert "95 %" in text
+
+
+def test_mean_interval_is_the_student_t_interval():
+    # n = 4, s = 1.2910, t_{0.975, 3} = 3.1824: half-width 2.0543
+    mean, low, high = mean_interval([1.0, 2.0, 3.0, 4.0])
+    assert (mean, low, high) == pytest.approx((2.5, 0.4457, 4.5543), abs=1e-4)
+    assert mean_interval([1.0, np.inf])[1:] == (np.inf, np.inf)
+    with pytest.raises(ValueError, match="at least 2"):
+        mean_interval([1.0])
