@@ -204,20 +204,25 @@ def _draw_into_files() -> None:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+
     from .paper import reproduce
 
     if args.quick and args.dt != 1e-3:
         raise ValueError("`--dt` does not apply with `--quick` (which runs at 0.01 s)")
     _draw_into_files()
     progress = ProgressReporter(enabled=not args.quiet)
-    table = reproduce(
-        args.out,
-        quick=args.quick,
-        h=args.h,
-        dt=args.dt,
-        progress=progress,
-        overwrite=args.overwrite,
-    )
+    # the batches of other noise seeds run in a worker beside the main runs
+    with ProcessPoolExecutor(max(1, min(2, _cores() - 1))) as pool:
+        table = reproduce(
+            args.out,
+            quick=args.quick,
+            h=args.h,
+            dt=args.dt,
+            progress=progress,
+            overwrite=args.overwrite,
+            executor=pool,
+        )
     for row in table["rows"]:
         print(
             f"{row['maneuver']:10s} {row['controller']:10s} "
@@ -233,9 +238,7 @@ def _study(args: argparse.Namespace) -> int:
     from .studies import STUDIES
 
     progress = ProgressReporter(enabled=not args.quiet)
-    # the cores this process may run on (affinity), not all the machine's
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 0
-    workers = (cores or os.cpu_count() or 1) if args.workers is None else args.workers
+    workers = _cores() if args.workers is None else args.workers
     if workers < 1:
         raise ValueError(f"`--workers` must be >= 1, got {args.workers}")
     run = STUDIES[args.name].run
@@ -264,6 +267,12 @@ def _study(args: argparse.Namespace) -> int:
     print((args.out / f"{args.name}.md").read_text(), end="")
     print(f"wrote {args.out / args.name}.csv, .json, .md and .png")
     return 0
+
+
+def _cores() -> int:
+    """Return the cores this process may run on (affinity), not all the machine's."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 0
+    return cores or os.cpu_count() or 1
 
 
 def _refuse_another_configuration(args: argparse.Namespace) -> None:

@@ -13,6 +13,7 @@ import csv
 import json
 import math
 from collections.abc import Callable
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,7 @@ from ._outputs import StagedFolder
 from ._version import __version__
 from .controllers import TSFMPC, Kanayama, LQRTracker, TaylorMPC
 from .metrics import summarize
+from .montecarlo import mean_interval
 from .protocols import Controller
 from .references import ReferenceTrajectory, figure_eight, limacon
 from .simulation import SimulationResult, simulate
@@ -41,6 +43,8 @@ __all__ = [
 #: adds "white noise to the state variables" without a level; this one is ours.
 NOISE_STD = (1e-3, 1e-3, 1e-3)
 SEED = 2022
+#: The other noise seeds of the intervals beside Table 1: SEED + 1 ... SEED + 20.
+N_SEEDS = 20
 RMSE_DEFINITION = (
     "RMSE of the true position error sqrt(e_x^2 + e_y^2) over every simulation "
     "step with t >= t_steady (maneuver 1: 10 s, maneuver 2: 50 s; halved with --quick)"
@@ -141,6 +145,8 @@ def expected_files() -> list[str]:
         "table1.md",
         "table1.csv",
         "table1.json",
+        "table1_seeds.md",
+        "table1_seeds.csv",
         "fig11_initial_poses.md",
     ]
     for m in MANEUVERS:
@@ -171,6 +177,7 @@ def reproduce(
     dt: float = DEFAULT_DT,
     progress: Callable[[str], None] | None = None,
     overwrite: bool = False,
+    executor: Executor | None = None,
 ) -> dict[str, Any]:
     """Run the maneuvers, save figures and tables in `out`, return the summary.
 
@@ -197,12 +204,16 @@ def reproduce(
     overwrite : bool, optional
         Replace a complete folder made with another configuration (a folder
         that holds anything else is never replaced).
+    executor : concurrent.futures.Executor, optional
+        Runs the batches of other noise seeds (one task per maneuver and
+        controller) while this process makes the seed-2022 runs and the
+        figures; None: they run here, after them.
 
     Returns
     -------
     dict
-        The table rows, the metadata and the bound checks written to
-        ``table1.json``.
+        The table rows, the metadata, the bound checks and the intervals over
+        :data:`N_SEEDS` other noise seeds written to ``table1.json``.
     """
     import matplotlib.pyplot as plt
 
@@ -210,7 +221,7 @@ def reproduce(
 
     report = progress or (lambda message: None)
     # every stage numbered, so that a progress bar knows how far the run is
-    n_stages = len(MANEUVERS) * (len(CONTROLLERS) + 2) + 1
+    n_stages = len(MANEUVERS) * (len(CONTROLLERS) + 2) + 2
     stage = 0
 
     def say(message: str, stages: int = 1) -> None:
@@ -244,6 +255,15 @@ def reproduce(
         plt.close(fig)
         return name
 
+    seeds_done = staged.finished("seeds")
+    seed_jobs = [
+        (k, label, h, dt, quick) for k in range(len(MANEUVERS)) for label in CONTROLLERS
+    ]
+    pending = (
+        [executor.submit(_seed_batch, job) for job in seed_jobs]
+        if seeds_done is None and executor is not None
+        else None
+    )
     rows: list[dict[str, Any]] = []
     files: list[str] = []
     for m in MANEUVERS:
@@ -301,11 +321,31 @@ def reproduce(
         staged.record("fig11", fig11_files, excursions)
     files.append(fig11_files[0])
     fig11_md = _excursion_table(excursions)
+    if seeds_done is None:
+        say(f"both maneuvers: {N_SEEDS} other noise seeds")
+        if pending is None:
+            per_seed = [_seed_batch(job) for job in seed_jobs]
+        else:
+            per_seed = [future.result() for future in pending]
+        seeds_done = {
+            "rmse": [
+                {"maneuver": MANEUVERS[k].name, "controller": label, "rmse": rmse}
+                for (k, label, *_), rmse in zip(seed_jobs, per_seed, strict=True)
+            ]
+        }
+        staged.record("seeds", [], seeds_done)
+    else:
+        say(f"both maneuvers: {N_SEEDS} other noise seeds: done before, kept")
+    intervals = _seed_intervals(seeds_done["rmse"], rows)
+    _write_seed_csv(staged.path("table1_seeds.csv"), seeds_done["rmse"], metadata)
+    seeds_md = _seed_table(intervals)
+    write_text(staged.path("table1_seeds.md"), "\n".join(seeds_md) + "\n")
     checks = _check_bounds(rows, mode)
     table = {
         "rows": rows,
         "metadata": metadata,
         "bounds": checks,
+        "seed_intervals": intervals,
         "fig11_initial_poses": excursions,
     }
     write_text(staged.path("table1.json"), json.dumps(table, indent=2) + "\n")
@@ -327,6 +367,11 @@ def reproduce(
         "",
         *md,
         "",
+        f"Over {N_SEEDS} other noise seeds ({SEED + 1} to {SEED + N_SEEDS}; "
+        "the same runs otherwise, RMSE of the pose sampled every 10 steps):",
+        "",
+        *seeds_md,
+        "",
         f"Bounds ({mode}): "
         + (
             "all met."
@@ -347,6 +392,108 @@ def reproduce(
     write_text(staged.path("summary.md"), "\n".join(summary) + "\n")
     staged.commit(expected_files())
     return table
+
+
+def _seed_batch(job: tuple[int, str, float, float, bool]) -> list[float]:
+    """One maneuver and controller from the paper's pose: one run of 20 robots.
+
+    Robot ``i`` draws the noise of seed ``SEED + 1 + i`` (as a single run with
+    that seed would); the pose is kept every 10 steps, and the RMSE is that of
+    the kept samples after the steady-state start.
+    """
+    k, label, h, dt, quick = job
+    m = MANEUVERS[k]
+    ref = m.reference()
+    t_final = m.t_final / (2 if quick else 1)
+    t_steady = m.t_steady / (2 if quick else 1)
+    res = simulate(
+        CONTROLLERS[label](h),
+        ref,
+        np.tile(m.q0, (N_SEEDS, 1)),
+        t_final=t_final,
+        dt=dt,
+        measurement_noise=NOISE_STD,
+        rng=[SEED + 1 + i for i in range(N_SEEDS)],
+        record_every=10,
+    )
+    return [float(v) for v in summarize(res, t_start=t_steady).rmse_position]
+
+
+def _seed_intervals(
+    per_seed: list[dict[str, Any]], rows: list[dict[str, Any]]
+) -> list[dict[str, Any]]:
+    """Mean, 95 % t-interval and range per maneuver and controller, and ratios.
+
+    Two ratios, each with its interval over the seeds: the paper's RMSE over
+    ours (TS-FMPC, seed by seed), and each controller's RMSE over TaylorMPC's
+    with the same noise seed (paired).
+    """
+    by = {(r["maneuver"], r["controller"]): np.array(r["rmse"]) for r in per_seed}
+    table_seed = {(r["maneuver"], r["controller"]): r["rmse_position_m"] for r in rows}
+    out = []
+    for (maneuver, label), rmse in by.items():
+        mean, low, high = mean_interval(rmse)
+        paired = rmse / by[(maneuver, "TaylorMPC")]
+        paper = PAPER_TABLE1[maneuver]["proposed"] if label == "TS-FMPC" else None
+        out.append(
+            {
+                "maneuver": maneuver,
+                "controller": label,
+                "n_seeds": len(rmse),
+                "seed_2022_m": table_seed.get((maneuver, label)),
+                "mean_m": mean,
+                "low_m": low,
+                "high_m": high,
+                "min_m": float(rmse.min()),
+                "max_m": float(rmse.max()),
+                "paper_m": paper,
+                "paper_over_ours": (
+                    None if paper is None else list(mean_interval(paper / rmse))
+                ),
+                "over_taylormpc": list(mean_interval(paired)),
+                "over_taylormpc_range": [float(paired.min()), float(paired.max())],
+            }
+        )
+    return out
+
+
+def _seed_table(intervals: list[dict[str, Any]]) -> list[str]:
+    md = [
+        "| maneuver | controller | seed 2022 [m] | mean over seeds [m] "
+        "| 95 % interval [m] | range [m] | paper [m] | paper / ours "
+        "| / TaylorMPC, same seed |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in intervals:
+        paper = "" if r["paper_m"] is None else f"{r['paper_m']}"
+        ratio = (
+            ""
+            if r["paper_over_ours"] is None
+            else "{:.3g} [{:.3g}, {:.3g}]".format(*r["paper_over_ours"])
+        )
+        mean, low, high = r["over_taylormpc"]
+        md.append(
+            f"| {r['maneuver']} | {r['controller']} | {r['seed_2022_m']:.3g} "
+            f"| {r['mean_m']:.3g} | [{r['low_m']:.3g}, {r['high_m']:.3g}] "
+            f"| {r['min_m']:.3g} - {r['max_m']:.3g} | {paper} | {ratio} "
+            f"| {mean:.3g} [{low:.3g}, {high:.3g}] |"
+        )
+    return md
+
+
+def _write_seed_csv(
+    path: Path, per_seed: list[dict[str, Any]], metadata: dict[str, Any]
+) -> None:
+    """One tidy row per maneuver, controller and noise seed."""
+    with atomic_file(path, "w") as f:
+        writer = csv.writer(f)
+        writer.writerow(["maneuver", "controller", "seed", "rmse_position_m", "mode"])
+        for r in per_seed:
+            for i, value in enumerate(r["rmse"]):
+                writer.writerow(
+                    [r["maneuver"], r["controller"], SEED + 1 + i, repr(value)]
+                    + [metadata["mode"]]
+                )
 
 
 def _bounds_line(mode: str, checks: list[dict[str, Any]]) -> str:
