@@ -18,17 +18,21 @@ fallbacks and solves slower than the period.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import time
 import warnings
 from collections.abc import Callable
-from concurrent.futures import Executor
-from dataclasses import dataclass
+from concurrent.futures import Executor, as_completed
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .._atomic import atomic_file
 from .._typing import FloatArray
+from .._version import __version__
 from ..controllers import (
     NMPC,
     TSFMPC,
@@ -58,6 +62,7 @@ __all__ = [
     "REFERENCES",
     "cell_summary",
     "compare",
+    "write_compare_report",
 ]
 
 #: Integration step of the plant [s], whatever the control rate.
@@ -153,20 +158,34 @@ CONTROLLERS = (
 )
 
 
-class _Timed:
-    """A controller whose every call is timed; it declares what the inner one does."""
+class Timed:
+    """A controller whose every call is timed; it declares what the inner one does.
+
+    Parameters
+    ----------
+    inner : callable
+        Any controller ``u = inner(t, q, ref)``.
+
+    Attributes
+    ----------
+    seconds : list of float
+        The wall-clock time of every call, in s.
+    """
 
     def __init__(self, inner: Any) -> None:
         self.inner = inner
         self.seconds: list[float] = []
 
     def capabilities(self) -> Capabilities:
+        """Return the inner controller's declaration."""
         return capabilities_of(self.inner)
 
     def largest_stable_period(self, reference: ReferenceSample) -> float | None:
+        """Return the inner controller's stability bound on `reference`."""
         return stable_period_of(self.inner, reference)
 
     def __call__(self, t: float, q: Any, ref: ReferenceSample) -> FloatArray:
+        """Return the inner controller's input, timing the call."""
         start = time.perf_counter()
         u: FloatArray = self.inner(t, q, ref)
         self.seconds.append(time.perf_counter() - start)
@@ -186,7 +205,7 @@ def _run_cell(job: tuple[Cell, int, int, float]) -> dict[str, Any]:
     period = 1.0 / cell.rate
     limits = _limits(ref, t_final) if cell.condition == "limits" else None
     inner = _controller(cell.controller, period, ref, limits)
-    timed = _Timed(inner)
+    timed = Timed(inner)
     noise_seeds = np.random.SeedSequence([seed, 1]).spawn(n)
     by_condition: dict[str, dict[str, Any]] = {
         "noise": {"measurement_noise": 1e-3, "rng": noise_seeds},
@@ -313,56 +332,37 @@ def compare(
         raise ValueError(f"`n` must be at least 2 (an interval needs two), got {n}")
     t_final = 4.0 if quick else 8.0
     cells = _grid(quick)
+    # finished cells are kept until the report: an interrupted study resumes them
+    partial = out / ".compare.partial"
+    partial.mkdir(exist_ok=True)
     jobs = [(cell, n, seed, t_final) for cell in cells]
     started = time.perf_counter()
+    results: dict[Cell, dict[str, Any]] = {}
+    todo = []
+    for job in jobs:
+        kept = _load_cell(partial, job)
+        if kept is None:
+            todo.append(job)
+        else:
+            results[job[0]] = kept
+    if results:
+        say(f"compare: {len(results)} cells done before, kept")
+    done = len(results)
+
+    def finished(job: tuple[Cell, int, int, float], result: dict[str, Any]) -> None:
+        nonlocal done
+        _save_cell(partial, job, result)
+        results[job[0]] = result
+        done += 1
+        say(f"compare: {done}/{len(jobs)} cells")
+
     if executor is None:
-        results = []
-        for k, job in enumerate(jobs):
-            results.append(_run_cell(job))
-            say(f"compare: {k + 1}/{len(jobs)} cells")
+        for job in todo:
+            finished(job, _run_cell(job))
     else:
-        futures = [executor.submit(_run_cell, job) for job in jobs]
-        results = []
-        for k, future in enumerate(futures):
-            results.append(future.result())
-            say(f"compare: {k + 1}/{len(jobs)} cells")
-    columns: dict[str, list[Any]] = {
-        name: []
-        for name in (
-            "reference",
-            "rate_hz",
-            "condition",
-            "controller",
-            "seed",
-            "rmse",
-            "peak",
-            "effort",
-            "saturated",
-            "converged",
-            "compute_median_us",
-            "compute_p99_us",
-            "fallback_fraction",
-            "late_fraction",
-        )
-    }
-    order = {c: i for i, c in enumerate(_grid_order(cells))}
-    for r in sorted(results, key=lambda r: order[r["cell"]]):
-        cell = r["cell"]
-        for i in range(n):
-            columns["reference"].append(cell.reference)
-            columns["rate_hz"].append(cell.rate)
-            columns["condition"].append(cell.condition)
-            columns["controller"].append(cell.controller)
-            columns["seed"].append(i)
-            for key in ("rmse", "peak", "effort", "saturated", "converged"):
-                columns[key].append(r[key][i].item())
-            for key in (
-                "compute_median_us",
-                "compute_p99_us",
-                "fallback_fraction",
-                "late_fraction",
-            ):
-                columns[key].append(r[key])
+        futures = {executor.submit(_run_cell, job): job for job in todo}
+        for future in as_completed(futures):
+            finished(futures[future], future.result())
     metadata = {
         "study": "compare",
         "n": n,
@@ -377,13 +377,93 @@ def compare(
         "wall_time_s": round(time.perf_counter() - started, 1),
         "interval": "Student-t 95 % interval of the mean over the seeds",
     }
-    table = StudyTable({k: np.asarray(v) for k, v in columns.items()}, metadata)
+    table = _table([results[c] for c in _grid_order(cells)], n, metadata)
+    write_compare_report(out, table)
+    return table
+
+
+def write_compare_report(out: Path, table: StudyTable) -> None:
+    """Write the comparison's summary, Markdown and figure beside its table.
+
+    ``compare.csv`` (with ``compare.json``), ``compare_summary.csv``,
+    ``compare.md`` and ``compare.png``, the manifest last. A report can be
+    redrawn from a saved table: ``write_compare_report(out,
+    StudyTable.from_csv(out / "compare.csv"))``.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder.
+    table : StudyTable
+        A table of :func:`compare`.
+    """
     summary = cell_summary(table)
     summary.to_csv(out / "compare_summary.csv")
     from ..plotting.compare import plot_compare  # matplotlib only to draw
 
-    write_report(out, "compare", table, _markdown(summary), plot_compare(summary))
-    return table
+    markdown = _markdown(summary) + _compensator(table)
+    write_report(out, "compare", table, markdown, plot_compare(summary))
+
+
+#: The per-robot columns of a cell's result, then its per-cell ones.
+ROBOT_COLUMNS = ("rmse", "peak", "effort", "saturated", "converged")
+CELL_COLUMNS = (
+    "compute_median_us",
+    "compute_p99_us",
+    "fallback_fraction",
+    "late_fraction",
+)
+
+
+def _table(
+    results: list[dict[str, Any]], n: int, metadata: dict[str, Any]
+) -> StudyTable:
+    """One row per robot and cell, in the cells' order."""
+    keys = ("reference", "rate_hz", "condition", "controller", "seed")
+    columns: dict[str, list[Any]] = {
+        name: [] for name in (*keys, *ROBOT_COLUMNS, *CELL_COLUMNS)
+    }
+    for r in results:
+        cell = r["cell"]
+        columns["reference"] += [cell.reference] * n
+        columns["rate_hz"] += [cell.rate] * n
+        columns["condition"] += [cell.condition] * n
+        columns["controller"] += [cell.controller] * n
+        columns["seed"] += list(range(n))
+        for key in ROBOT_COLUMNS:
+            columns[key] += np.asarray(r[key]).tolist()
+        for key in CELL_COLUMNS:
+            columns[key] += [float(r[key])] * n
+    return StudyTable({k: np.asarray(v) for k, v in columns.items()}, metadata)
+
+
+def _cell_file(partial: Path, job: tuple[Cell, int, int, float]) -> Path:
+    cell, n, seed, t_final = job
+    key = json.dumps([__version__, asdict(cell), n, seed, t_final])
+    return partial / f"{hashlib.sha256(key.encode()).hexdigest()[:32]}.npz"
+
+
+def _save_cell(
+    partial: Path, job: tuple[Cell, int, int, float], result: dict[str, Any]
+) -> None:
+    arrays: dict[str, Any] = {
+        k: np.asarray(result[k]) for k in (*ROBOT_COLUMNS, *CELL_COLUMNS)
+    }
+    with atomic_file(_cell_file(partial, job)) as f:
+        np.savez(f, **arrays)
+
+
+def _load_cell(
+    partial: Path, job: tuple[Cell, int, int, float]
+) -> dict[str, Any] | None:
+    try:
+        with np.load(_cell_file(partial, job), allow_pickle=False) as data:
+            result: dict[str, Any] = {k: data[k] for k in data.files}
+    except (OSError, ValueError):
+        return None  # not run yet, or not whole
+    if set(result) != {*ROBOT_COLUMNS, *CELL_COLUMNS}:
+        return None
+    return {**result, "cell": job[0]}
 
 
 def _grid_order(cells: list[Cell]) -> list[Cell]:
@@ -541,4 +621,50 @@ def _ranking(summary: StudyTable) -> list[str]:
             + " | ".join(str(wins[c]) for c in CONTROLLERS)
             + f" | {cells} |"
         )
+    return lines
+
+
+def _compensator(table: StudyTable) -> list[str]:
+    """Under 20 % mismatch: TaylorMPC's RMSE over TS-FMPC's, seed by seed."""
+    mismatch = table["condition"] == "mismatch"
+    if not mismatch.any():
+        return []
+    rates = sorted(set(table["rate_hz"][mismatch].tolist()), key=lambda r: -r)
+    lines = [
+        "",
+        "### The compensator under 20 % actuator mismatch (k_v = k_omega = 0.8)",
+        "",
+        "TaylorMPC's steady RMSE over TS-FMPC's with the same seed, mean and 95 % "
+        "interval; without / with `period=`.",
+        "",
+        "| reference | " + " | ".join(f"{r} Hz" for r in rates) + " |",
+        "|---|" + "---|" * len(rates),
+    ]
+
+    def rmse(ref: str, rate: int, ctrl: str) -> FloatArray:
+        m = (
+            mismatch
+            & (table["reference"] == ref)
+            & (table["rate_hz"] == rate)
+            & (table["controller"] == ctrl)
+        )
+        values: FloatArray = table["rmse"][m]
+        return values
+
+    for ref in dict.fromkeys(table["reference"][mismatch].tolist()):
+        cells = []
+        for rate in rates:
+            pair = []
+            for plain, fuzzy in (
+                ("TaylorMPC", "TS-FMPC"),
+                ("TaylorMPC(period)", "TS-FMPC(period)"),
+            ):
+                a, b = rmse(ref, rate, plain), rmse(ref, rate, fuzzy)
+                if not (np.isfinite(a).all() and np.isfinite(b).all()):
+                    pair.append("diverged")
+                    continue
+                mean, low, high = mean_interval(a / b)
+                pair.append(f"{mean:.3g} [{low:.3g}, {high:.3g}]")
+            cells.append(" / ".join(pair))
+        lines.append(f"| {ref} | " + " | ".join(cells) + " |")
     return lines
