@@ -1,5 +1,7 @@
 """``tsfmpc study compare --quick``: the comparison's files, grid and intervals."""
 
+import importlib
+
 import numpy as np
 import pytest
 
@@ -76,3 +78,35 @@ def test_mean_interval_is_the_student_t_interval():
     assert mean_interval([1.0, np.inf])[1:] == (np.inf, np.inf)
     with pytest.raises(ValueError, match="at least 2"):
         mean_interval([1.0])
+
+
+def test_the_report_redraws_from_the_saved_table_and_no_partial_is_left(
+    quick, tmp_path
+):
+    from tsfmpc.studies.compare import write_compare_report
+
+    assert not (quick / ".compare.partial").exists()
+    write_compare_report(tmp_path, StudyTable.from_csv(quick / "compare.csv"))
+    assert (tmp_path / "compare.md").read_text() == (quick / "compare.md").read_text()
+
+
+def test_an_interrupted_comparison_resumes_its_finished_cells(tmp_path):
+    study = importlib.import_module("tsfmpc.studies.compare")  # not the function
+
+    calls = []
+
+    def stop_after_three(message):
+        calls.append(message)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        study.compare(tmp_path, quick=True, progress=stop_after_three)
+    kept = list((tmp_path / ".compare.partial").glob("*.npz"))
+    assert len(kept) == 3
+    messages = []
+    table = study.compare(tmp_path, quick=True, progress=messages.append)
+    assert messages[0] == "compare: 3 cells done before, kept"
+    cells = 2 * 2 * 2 * len(CONTROLLERS)
+    assert messages[1] == f"compare: 4/{cells} cells"
+    assert len(table) == cells * 3
