@@ -84,3 +84,21 @@ def test_committed_results_are_the_readme_table_and_meet_the_bounds():
         )
     for name in expected_files():
         assert (results / name).exists(), name
+
+
+def test_the_intervals_over_seeds_are_in_the_readme_and_the_docs(quick_run):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    seeds_md = (root / "docs" / "results" / "table1_seeds.md").read_text().strip()
+    for page in ("README.md", "docs/reproduction.md", "docs/comparison.md"):
+        assert seeds_md in (root / page).read_text(), page
+    table = json.loads((quick_run / "table1.json").read_text())
+    for row in table["seed_intervals"]:
+        assert row["n_seeds"] == 20
+        assert row["low_m"] <= row["mean_m"] <= row["high_m"]
+        assert row["min_m"] <= row["mean_m"] <= row["max_m"]
+    with (quick_run / "table1_seeds.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 20 * len(table["seed_intervals"])
+    assert {int(r["seed"]) for r in rows} == set(range(2023, 2043))
