@@ -1,6 +1,7 @@
 """``tsfmpc study compare --quick``: the comparison's files, grid and intervals."""
 
 import importlib
+import json
 
 import numpy as np
 import pytest
@@ -110,3 +111,16 @@ def test_an_interrupted_comparison_resumes_its_finished_cells(tmp_path):
     cells = 2 * 2 * 2 * len(CONTROLLERS)
     assert messages[1] == f"compare: 4/{cells} cells"
     assert len(table) == cells * 3
+
+
+def test_the_docs_carry_the_committed_comparison():
+    """docs/studies/compare.md is `tsfmpc study compare --out docs/studies`."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    committed = (root / "docs" / "studies" / "compare.md").read_text().strip()
+    assert committed in (root / "docs" / "comparison.md").read_text()
+    assert "20 seeds per cell" in committed
+    meta = json.loads((root / "docs" / "studies" / "compare.json").read_text())
+    assert meta["metadata"]["n"] == 20
+    assert not meta["metadata"]["quick"]

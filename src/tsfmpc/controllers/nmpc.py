@@ -13,7 +13,7 @@ controller is usually built:
   robot-frame error ``e`` of Eq. (3) and the input deviations
   ``u = (v - v_r cos e_theta, omega - omega_r)``, plus the LQR's
   continuous-time cost-to-go ``e_N' P e_N`` at the last node (the Riccati
-  solution at the reference's current ``(v_r, omega_r)``). Without
+  solution at the reference's ``(v_r, omega_r)`` at the horizon's end). Without
   constraints and with small errors it therefore does what the LQR does; it
   differs by its nonlinear prediction, the reference preview and the bounds;
 * **bounds** on ``v``, ``omega`` and the wheel speeds from

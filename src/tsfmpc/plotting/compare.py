@@ -57,7 +57,7 @@ def plot_compare(summary: StudyTable, reference: str = "figure-eight") -> Figure
         1, 2, figsize=(12, 4.8), layout="constrained"
     )
     colors = plt.get_cmap("tab10")
-    markers = ("o", "s", "^", "v", "D", "P", "X", "*")
+    markers = ("o", "s", "^", "v", "D", "P", "X", "*", "h", "p")
     for j, ctrl in enumerate(controllers):
         mine = mask & (summary["controller"] == ctrl)
         color, marker = colors(j % 10), markers[j % len(markers)]
