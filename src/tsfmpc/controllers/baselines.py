@@ -142,12 +142,9 @@ def lqr_cost_to_go(
 
     Parameters
     ----------
-    v_ref, omega_ref : float
-        The reference's speed (m/s) and turn rate (rad/s).
-    q_weights : array_like, shape (3,), optional
-        Diagonal of ``Q`` for ``(e_x, e_y, e_theta)``, positive.
-    r_weights : array_like, shape (2,), optional
-        Diagonal of ``R`` for ``(u1, u2)``, positive.
+    v_ref, omega_ref, q_weights, r_weights : float or array_like
+        The reference's speed and turn rate and the weights, as in
+        :func:`lqr_gain`.
 
     Returns
     -------
@@ -157,7 +154,7 @@ def lqr_cost_to_go(
     Raises
     ------
     ValueError
-        If ``v_ref = omega_ref = 0`` (``e_y`` is then not stabilizable).
+        Where :func:`lqr_gain` does.
     """
     v, w, q, r = _checked(v_ref, omega_ref, q_weights, r_weights)
     return _riccati(v, w, q, 1.0 / r)
