@@ -52,6 +52,7 @@ nav:
       - Real robots: real_robot.md
       - The robot's loop, bags, python-control: robot_loop.md
       - Studies: robustness.md
+      - Comparisons: comparison.md
       - Reproducing the paper: reproduction.md
   - Gallery: gallery.md
   - API reference:
@@ -67,9 +68,11 @@ nav:
   - Outputs:
       - Reproduction summary: results/summary.md
       - Table 1: results/table1.md
+      - Table 1 over seeds: results/table1_seeds.md
       - Fig. 11 table: results/fig11_initial_poses.md
       - Basin study: studies/basin.md
       - Sampling study: studies/sampling.md
       - Noise study: studies/noise.md
       - Saturation study: studies/saturation.md
       - Mismatch study: studies/mismatch.md
+      - Comparison: studies/compare.md

@@ -14,6 +14,7 @@ from ._version import __version__
 from .angles import wrap_angle
 from .control_loop import Command, ControlLoop, LoopStatus
 from .controllers import (
+    NMPC,
     TSFMPC,
     FuzzyCompensator,
     Kanayama,
@@ -72,6 +73,7 @@ from .simulation import (
 )
 
 __all__ = [
+    "NMPC",
     "TSFMPC",
     "TURTLEBOT3_BURGER",
     "ActuatorLimits",

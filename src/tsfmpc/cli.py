@@ -415,6 +415,8 @@ def _draw_into_files() -> None:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+
     from .paper import DEFAULT_DT, reproduce
 
     if args.quick and args.dt is not None:
@@ -422,14 +424,17 @@ def _reproduce(args: argparse.Namespace) -> int:
     _check_folder(args.out, "--out")
     _draw_into_files()
     progress = ProgressReporter(enabled=not args.quiet)
-    table = reproduce(
-        args.out,
-        quick=args.quick,
-        h=args.h,
-        dt=DEFAULT_DT if args.dt is None else args.dt,
-        progress=progress,
-        overwrite=args.overwrite,
-    )
+    # the batches of other noise seeds run in a worker beside the main runs
+    with ProcessPoolExecutor(max(1, min(2, _cores() - 1))) as pool:
+        table = reproduce(
+            args.out,
+            quick=args.quick,
+            h=args.h,
+            dt=DEFAULT_DT if args.dt is None else args.dt,
+            progress=progress,
+            overwrite=args.overwrite,
+            executor=pool,
+        )
     for row in table["rows"]:
         print(
             f"{row['maneuver']:10s} {row['controller']:10s} "
@@ -463,9 +468,7 @@ def _study(args: argparse.Namespace) -> int:
     _check_folder(args.out, "--out")
     seed = 2022 if args.seed is None else args.seed
     progress = ProgressReporter(enabled=not args.quiet)
-    # the cores this process may run on (affinity), not all the machine's
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 0
-    workers = (cores or os.cpu_count() or 1) if args.workers is None else args.workers
+    workers = _cores() if args.workers is None else args.workers
     if "executor" not in study.uses:
         workers = 1
     _refuse_another_configuration(args, seed)
@@ -493,6 +496,12 @@ def _study(args: argparse.Namespace) -> int:
     print((args.out / f"{args.name}.md").read_text(), end="")
     print(f"wrote {args.out / args.name}.csv, .json, .md and .png")
     return 0
+
+
+def _cores() -> int:
+    """Return the cores this process may run on (affinity), not all the machine's."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 0
+    return cores or os.cpu_count() or 1
 
 
 def _refuse_another_configuration(args: argparse.Namespace, seed: int) -> None:

@@ -18,6 +18,7 @@ from typing import Protocol
 
 from ..montecarlo import StudyTable
 from .basin import basin
+from .compare import compare
 from .mismatch import mismatch
 from .noise import noise
 from .sampling import sampling
@@ -28,6 +29,7 @@ __all__ = [
     "Study",
     "StudyFunction",
     "basin",
+    "compare",
     "mismatch",
     "noise",
     "sampling",
@@ -92,4 +94,5 @@ STUDIES: dict[str, Study] = {
         "wheel-radius, track and wheel-asymmetry errors",
         uses=frozenset({"n", "seed"}),  # one batched run per case
     ),
+    "compare": Study(compare, "every controller (NMPC too) on the same scenarios"),
 }
