@@ -3,13 +3,12 @@
 import runpy
 from pathlib import Path
 
-import pytest
-
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
 def test_symbolic_derivation_holds(capsys):
-    pytest.importorskip("sympy", reason="sympy (dev extra) checks the derivation")
+    import sympy  # noqa: F401  (the dev extra, installed in CI: a failure, not a skip)
+
     runpy.run_path(str(DOCS / "derivation.py"), run_name="__main__")
     out = capsys.readouterr().out
     assert "FAIL" not in out

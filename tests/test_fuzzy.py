@@ -95,10 +95,11 @@ def trapezoid_gaussian(**options):
 
 def skfuzzy_system(fis):
     """Build the same system with scikit-fuzzy at the same output grid."""
-    fuzz = pytest.importorskip(
-        "skfuzzy", reason="scikit-fuzzy (test extra) is the reference"
-    )
-    ctrl = pytest.importorskip("skfuzzy.control")
+    # scikit-fuzzy (the test extra, installed in CI) is the reference: an import
+    # error fails the test rather than skipping it
+    import skfuzzy as fuzz
+    import skfuzzy.control as ctrl
+
     fns = {
         "triangular": fuzz.trimf,
         "trapezoidal": fuzz.trapmf,
