@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from .._optional import import_optional
 from .._typing import FloatArray
 from .._validation import as_components, check_positive, check_positive_int
 from ..models import POSE
@@ -284,10 +285,7 @@ class NMPC:
         return v_max, w_max
 
     def _build(self) -> tuple[Any, FloatArray, FloatArray]:
-        try:
-            import casadi as ca
-        except ImportError:
-            raise ImportError("NMPC needs CasADi: pip install 'tsfmpc[nmpc]'") from None
+        ca = import_optional("casadi", "nmpc", "NMPC")
         n, ts = self.horizon, self.period
         x = ca.SX.sym("x", 3, n + 1)
         u = ca.SX.sym("u", 2, n)
