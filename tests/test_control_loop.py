@@ -69,7 +69,9 @@ def test_same_trajectory_as_simulate(controller) -> None:
     np.testing.assert_allclose(poses, sim.q[::hold][: len(poses)], rtol=0, atol=1e-12)
     record = loop.to_result()
     assert record.u.shape == (200, 2)
-    np.testing.assert_allclose(record.u, sim.u[::hold][:200], rtol=0, atol=1e-9)
+    # the commands: the poses' round-off times the law's gains (~1/h^2 = 100
+    # here) and the command's own size (up to 8 m/s): 1.2e-13 measured
+    np.testing.assert_allclose(record.u, sim.u[::hold][:200], rtol=0, atol=1e-11)
 
 
 def test_dropped_poses_and_jitter_keep_a_bounded_error() -> None:
@@ -243,3 +245,63 @@ def test_controller_float_path_equals_its_call() -> None:
                 rtol=1e-14,
                 atol=1e-14,
             )
+
+
+def test_one_bad_stamp_does_not_hide_the_record() -> None:
+    ref = tsfmpc.circle()
+    loop = ControlLoop(tsfmpc.TaylorMPC(h=0.1), ref, t0=0.0)
+    for k in range(3):
+        loop.step(k * TS, ref(k * TS).q)
+    assert loop.step(math.inf, ref(0.0).q).status is LoopStatus.INVALID
+    assert loop.step(10.0, (math.nan, 0.0, 0.0)).status is LoopStatus.INVALID
+    for k in range(3, 6):
+        loop.step(k * TS, ref(k * TS).q)
+    np.testing.assert_allclose(loop.to_result().t, np.arange(6) * TS, atol=1e-15)
+
+
+def test_a_clock_that_goes_back_holds_the_command() -> None:
+    ref = tsfmpc.line(speed=0.5)
+    limits = ActuatorLimits(v_max=2.0, accel_max=(1.0, 1.0))
+    loop = ControlLoop(tsfmpc.TaylorMPC(h=0.1), ref, limits=limits, t0=0.0)
+    first = loop.step(0.02, ref(0.02).q, now=0.10)
+    back = loop.step(0.04, ref(0.04).q, now=0.05)  # the clock stepped back
+    assert back.status is LoopStatus.OUT_OF_ORDER
+    assert (back.v, back.omega) == (first.v, first.omega)
+    with pytest.raises(ValueError, match="period"):
+        limits.apply_one(1.0, 0.0, (0.0, 0.0), -0.01)
+
+
+def test_a_failing_controller_is_a_fault_not_a_crash() -> None:
+    def broken(t, q, ref):
+        raise RuntimeError("solver died")
+
+    loop = ControlLoop(broken, tsfmpc.circle())
+    assert loop.step(0.0, (1.0, 0.0, 1.6)) == (0.0, 0.0, LoopStatus.FAULT)
+    assert loop.last_error == "RuntimeError: solver died"
+
+
+def test_time_origin_is_the_first_pose_stamp() -> None:
+    ref = tsfmpc.circle()
+    loop = ControlLoop(tsfmpc.TaylorMPC(h=0.1), ref)
+    loop.step(5.0, ref(0.0).q, now=5.05)  # 50 ms of latency
+    assert loop.t0 == 5.0  # not 5.05: the reference is not evaluated at -0.05 s
+    loop.step(5.02, ref(0.02).q, now=5.07)
+    np.testing.assert_allclose(loop.to_result().t, [0.0, 0.02], atol=1e-12)
+
+
+def test_a_glitch_stops_once_and_a_relocalisation_is_followed() -> None:
+    ref = tsfmpc.line(speed=0.5)
+    q = ref(0.0).q
+    glitch = ControlLoop(tsfmpc.TaylorMPC(h=0.1), ref, t0=0.0, max_jump=0.5)
+    poses = [q, q, q + [3.0, 0, 0], q, q]
+    statuses = [glitch.step(k * TS, p).status for k, p in enumerate(poses)]
+    assert statuses == ["OK", "OK", "JUMP", "OK", "OK"]
+    moved = ControlLoop(tsfmpc.TaylorMPC(h=0.1), ref, t0=0.0, max_jump=0.5)
+    poses = [q, q, q + [3.0, 0, 0], q + [3.01, 0, 0], q + [3.02, 0, 0]]
+    statuses = [moved.step(k * TS, p).status for k, p in enumerate(poses)]
+    assert statuses == ["OK", "OK", "JUMP", "OK", "OK"]
+    # a third kind: far from both the last good pose and the first jump
+    again = ControlLoop(tsfmpc.TaylorMPC(h=0.1), ref, t0=0.0, max_jump=0.5)
+    poses = [q, q + [3.0, 0, 0], q + [6.0, 0, 0], q + [6.01, 0, 0]]
+    statuses = [again.step(k * TS, p).status for k, p in enumerate(poses)]
+    assert statuses == ["OK", "JUMP", "JUMP", "OK"]

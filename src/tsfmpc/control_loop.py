@@ -13,12 +13,14 @@ What happens at a step (``now`` defaults to `stamp`):
 
 =========================  =============================================
 ``OK``                     a new pose: the controller's command
-``HELD``                   no new pose (the same or an older stamp) and the
-                           last one is within `timeout`: the last command
-                           held (``OUT_OF_ORDER`` when the stamp went back)
+``HELD``                   no new pose (the same or an older stamp, or a
+                           clock that went back) and the last one is within
+                           `timeout`: the last command held
+                           (``OUT_OF_ORDER`` when the stamp or clock went back)
 ``STALE``                  the newest pose is older than `timeout`: zero
-``JUMP``                   the pose moved more than `max_jump` since the
-                           last: zero (the pose is taken as the new start)
+``JUMP``                   the pose is more than `max_jump` from the last
+                           good one: zero (a second pose near the far one is
+                           a relocalisation: tracked from there)
 ``INVALID``                a non-finite stamp or pose: zero
 ``FAULT``                  the controller or the reference failed: zero
 ``FINISHED``               past the reference's end: zero
@@ -140,12 +142,13 @@ class ControlLoop:
         command; a zero command of a fault is not rate-limited).
     t0 : float, optional
         The clock value (s) at which the reference's time is 0. Default: the
-        first step's `now`.
+        stamp of the first new pose.
     timeout : float, optional
         A pose older than this (``now - stamp``, s) stops the robot.
     max_jump : float or None, optional
-        A pose farther than this (m) from the previous one stops the robot
-        for a step (a localisation jump). None: no check.
+        A pose farther than this (m) from the last good one stops the robot
+        (a localisation glitch); a second pose consistent with the far one is
+        taken as a relocalisation and tracked from. None: no check.
     log_size : int, optional
         Steps kept in the log (a ring buffer: the oldest go first).
 
@@ -201,7 +204,8 @@ class ControlLoop:
         )
         self.last_error = ""
         self._stamp = -math.inf  # the newest pose accepted
-        self._pose: tuple[float, float, float] | None = None
+        self._pose: tuple[float, float, float] | None = None  # the last good one
+        self._candidate: tuple[float, float] | None = None  # a jumped position
         self._command = (0.0, 0.0)  # the command returned last
         self._now = -math.inf
 
@@ -237,30 +241,41 @@ class ControlLoop:
             return self._stop(math.nan, math.nan, (math.nan,) * 3, LoopStatus.INVALID)
         if not math.isfinite(stamp + now + x + y + th):
             return self._stop(now, stamp, (x, y, th), LoopStatus.INVALID)
-        if self.t0 is None:
-            self.t0 = now
-        if stamp <= self._stamp:  # nothing new: hold while the last pose is fresh
+        if stamp <= self._stamp or now < self._now:
+            # nothing new (the same or an older stamp, or a clock that went
+            # back): hold the last command while the last pose is fresh
             code = _HELD if stamp == self._stamp else _OUT_OF_ORDER
             if now - self._stamp > self.timeout:
                 return self._stop(now, stamp, (x, y, th), LoopStatus.STALE)
             v, w = self._command
             self._keep(now, stamp, x, y, th, v, w, code, False)
             return Command(v, w, _CODES[code])
-        last, self._stamp, self._pose = self._pose, stamp, (x, y, th)
+        if self.t0 is None:
+            self.t0 = stamp  # the first new pose is at the reference's time 0
+        self._stamp, last = stamp, self._pose
         if now - stamp > self.timeout:
+            self._pose = (x, y, th)
             return self._stop(now, stamp, (x, y, th), LoopStatus.STALE)
         if (
             self.max_jump is not None
             and last is not None
             and math.hypot(x - last[0], y - last[1]) > self.max_jump
         ):
-            return self._stop(now, stamp, (x, y, th), LoopStatus.JUMP)
+            # one pose far away is a glitch (the last good pose stays the
+            # baseline); a second one consistent with it, a relocalisation
+            candidate, self._candidate = self._candidate, (x, y)
+            if candidate is None or (
+                math.hypot(x - candidate[0], y - candidate[1]) > self.max_jump
+            ):
+                return self._stop(now, stamp, (x, y, th), LoopStatus.JUMP)
+        self._candidate = None
+        self._pose = (x, y, th)
         t = stamp - self.t0
         if t >= self.t_max:
             return self._stop(now, stamp, (x, y, th), LoopStatus.FINISHED)
         try:
             v, w = self._law(t, (x, y, th), self._one(min(t + self.lead, self.t_max)))
-        except (ValueError, ArithmeticError) as error:
+        except Exception as error:  # a node must not die: any failure is a FAULT
             self.last_error = f"{type(error).__name__}: {error}"
             return self._stop(now, stamp, (x, y, th), LoopStatus.FAULT)
         if not math.isfinite(v + w):
@@ -329,10 +344,13 @@ class ControlLoop:
             If fewer than two steps had a new pose.
         """
         log = self.log
-        # a new pose: a stamp later than every one before it (fmax: a NaN stamp
-        # of an invalid step is skipped), and a valid one
-        earlier = np.fmax.accumulate(np.concatenate(([-np.inf], log.stamp[:-1])))
-        fresh = (log.stamp > earlier) & (log.status != LoopStatus.INVALID)
+        # a new pose: a valid step whose stamp is later than every valid
+        # step's before it (an invalid step's stamp, even a huge one, is no
+        # evidence of anything)
+        valid = log.status != LoopStatus.INVALID
+        stamps = np.where(valid, log.stamp, -np.inf)
+        earlier = np.maximum.accumulate(np.concatenate(([-np.inf], stamps[:-1])))
+        fresh = valid & (log.stamp > earlier)
         if np.count_nonzero(fresh) < 2:
             raise ValueError(
                 "the log must hold at least two steps with a new pose to make a "

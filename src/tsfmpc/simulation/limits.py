@@ -170,6 +170,8 @@ class ActuatorLimits:
         saturated : bool
             True when any limit changed it.
         """
+        if period is not None and not period >= 0.0:
+            raise ValueError(f"`period` must be >= 0, got {period}")
         v0, w0 = v, omega
         if self.mode == "scale":
             factor = 1.0
