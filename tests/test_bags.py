@@ -255,6 +255,9 @@ def test_cli_evaluate_and_track(
         main(["track", str(source), "--out", str(tmp_path / "x"), "--rate", "0"]) == 2
     )
     assert "--rate" in capsys.readouterr().err
+    argv = ["track", str(source), "--out", str(tmp_path / "k"), "--controller", "lqr"]
+    assert main([*argv, "--h", "0.5"]) == 2
+    assert "`--h` does not apply to the lqr controller" in capsys.readouterr().err
 
 
 def test_a_bag_write_killed_midway_leaves_the_old_bag_intact(tmp_path: Path) -> None:
@@ -293,3 +296,26 @@ def test_a_bag_write_killed_midway_leaves_the_old_bag_intact(tmp_path: Path) -> 
     bags.write_bag(good, path=_path(), overwrite=True)
     assert not (tmp_path / ".run.partial").exists()
     assert bags.read_bag(good, odom_topic=None).odometry is None
+
+
+def test_timed_path_edge_cases_are_named() -> None:
+    two = bags.StampedPoses(np.array([T0, T0 + 10**9]), np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="at least 3 poses"):
+        bags.path_reference(two)
+    # poses that face against the way the stamps move them: driven backwards
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    backwards = bags.StampedPoses(
+        T0 + np.round(t * 1e9).astype(np.int64),
+        np.column_stack((-0.2 * t, 0 * t, 0 * t + 1e-3)),  # yaw ~0, moving to -x
+    )
+    with pytest.warns(UserWarning, match="face against their direction"):
+        reference, _ = bags.path_reference(backwards)
+    assert reference(1.0).q[2] == pytest.approx(np.pi)
+
+
+def test_track_checks_its_numbers_before_reading(tmp_path: Path) -> None:
+    for kwargs, match in (({"rate": 0.0}, "rate"), ({"steps_per_sample": 0}, "steps")):
+        with pytest.raises(ValueError, match=match):
+            bags.track_bag(
+                tmp_path / "none", tmp_path / "out", tsfmpc.Kanayama(), **kwargs
+            )

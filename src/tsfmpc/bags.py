@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import os
 import shutil
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,6 +29,7 @@ import numpy as np
 
 from ._optional import import_optional
 from ._typing import FloatArray
+from ._validation import check_positive, check_positive_int
 from .paths import feasible_path
 from .protocols import Controller, Reference
 from .references import from_timed_points
@@ -288,8 +290,14 @@ def path_reference(
     stamps = np.asarray(path.stamps, dtype=np.int64)
     steps = np.diff(stamps)
     if np.all(steps > 0):
+        if len(stamps) < 3:
+            raise ValueError(
+                f"a path with time stamps must have at least 3 poses (a spline in "
+                f"time through them), got {len(stamps)}"
+            )
         times = (stamps - stamps[0]) / _NS
         ref = from_timed_points(times, path.poses[:, :2], name="bag_path")
+        _warn_if_driven_backwards(ref(times).q[:, 2], path.poses[:, 2])
         return ref, int(stamps[0])
     if np.all(steps == 0):
         if limits is None:
@@ -304,6 +312,19 @@ def path_reference(
         f"(a path to be timed), got {stamps[k]} ns then {stamps[k + 1]} ns at "
         f"pose {k + 1}"
     )
+
+
+def _warn_if_driven_backwards(tangent: FloatArray, yaw: FloatArray) -> None:
+    """Warn when most poses face against their direction of travel."""
+    against = np.abs(np.angle(np.exp(1j * (yaw - tangent)))) > 0.5 * np.pi
+    if np.count_nonzero(yaw) and np.mean(against) > 0.5:
+        warnings.warn(
+            f"{np.mean(against):.0%} of the path's poses face against their "
+            "direction of travel (a path driven backwards?): the reference drives "
+            "it forwards, its heading the path's tangent",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 def recorded_result(
@@ -451,6 +472,8 @@ def track_bag(
     SimulationResult
         The simulated run (its ``t`` from the time origin).
     """
+    hz = check_positive(rate, "rate")
+    steps = check_positive_int(steps_per_sample, "steps_per_sample")
     run = read_bag(
         bag,
         path_topic=path_topic,
@@ -461,9 +484,6 @@ def track_bag(
     reference, t0 = path_reference(run.path, limits=limits, accel_max=accel_max)
     if t0 is None:
         t0 = int(run.odometry.stamps[0]) if run.odometry is not None else 0
-    hz = float(rate)
-    if not (math.isfinite(hz) and hz > 0.0):
-        raise ValueError(f"`rate` must be a positive number of Hz, got {rate!r}")
     period = 1.0 / hz
     t_max = float(reference.t_max)  # type: ignore[attr-defined]  # both kinds have one
     n = math.floor(t_max / period + 1e-9)
@@ -478,10 +498,10 @@ def track_bag(
         reference,
         q0,
         t_final=n * period,
-        dt=period / int(steps_per_sample),
+        dt=period / steps,
         control_period=period,
         limits=limits,
-        record_every=int(steps_per_sample),
+        record_every=steps,
     )
     stamps = t0 + np.round(result.t * _NS).astype(np.int64)
     write_bag(

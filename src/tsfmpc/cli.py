@@ -664,8 +664,8 @@ def _add_bag_commands(sub: Any, common: argparse.ArgumentParser) -> None:
     track.add_argument(
         "--h",
         type=_positive,
-        default=0.2,
-        help="prediction time [s] (tsmpc, tsfmpc, lookahead)",
+        default=None,
+        help="prediction time [s] (tsmpc, tsfmpc, lookahead; default 0.2)",
     )
     track.add_argument("--rate", type=_positive, default=50.0, help="control rate [Hz]")
     track.add_argument(
@@ -747,13 +747,16 @@ def _track(args: argparse.Namespace) -> int:
             f"`--out` {str(args.out)!r} exists; pass --overwrite to replace it"
         )
     _check_writable(args.out.parent, "--out")
+    if args.h is not None and args.controller in ("kanayama", "lqr"):
+        raise _UsageError(f"`--h` does not apply to the {args.controller} controller")
+    h = 0.2 if args.h is None else args.h
     period = 1.0 / args.rate
     builders: dict[str, Any] = {
-        "tsmpc": lambda: TaylorMPC(h=args.h, period=period),
-        "tsfmpc": lambda: TSFMPC(h=args.h, period=period),
+        "tsmpc": lambda: TaylorMPC(h=h, period=period),
+        "tsfmpc": lambda: TSFMPC(h=h, period=period),
         "kanayama": lambda: Kanayama(period=period),
         "lqr": lambda: LQRTracker(period=period),
-        "lookahead": lambda: LookaheadTaylorMPC(h=args.h, period=period),
+        "lookahead": lambda: LookaheadTaylorMPC(h=h, period=period),
     }
     result = track_bag(
         args.bag,
