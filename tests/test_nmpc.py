@@ -7,6 +7,7 @@ import sys
 import numpy as np
 import pytest
 
+import tsfmpc
 from tsfmpc import (
     NMPC,
     TURTLEBOT3_BURGER,
@@ -182,3 +183,17 @@ def test_importing_tsfmpc_does_not_import_casadi():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     ).stdout
     assert out.strip() == "False"
+
+
+def test_preview_is_held_at_the_end_of_a_reference() -> None:
+    # the horizon reaches past t_max near the end: the preview holds the end
+    ref = tsfmpc.feasible_path(
+        [[0.0, 0.0], [1.0, 0.0], [1.5, 0.5]], tsfmpc.TURTLEBOT3_BURGER, accel_max=0.5
+    )
+    ts = 0.05
+    nmpc = tsfmpc.NMPC(period=ts, horizon=10, reference=ref)
+    t_final = round(np.floor(ref.t_max / ts) * ts, 6)
+    res = tsfmpc.simulate(nmpc, ref, ref(0.0).q, t_final=t_final, dt=ts / 10)
+    assert res.all_succeeded
+    assert nmpc.log.fallbacks == 0
+    assert float(np.hypot(*res.e[-1, :2])) < 1e-2

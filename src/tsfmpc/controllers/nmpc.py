@@ -388,7 +388,11 @@ class NMPC:
         """Return the reference over the horizon, per robot: poses, inputs."""
         n, ts = self.horizon, self.period
         if self.reference is not None:
-            ahead = self.reference(t + ts * np.arange(n + 1))
+            times = t + ts * np.arange(n + 1)
+            t_max = getattr(self.reference, "t_max", None)
+            if t_max is not None:  # a reference that ends: held at its end
+                times = np.minimum(times, float(t_max))
+            ahead = self.reference(times)
             q_r = ahead.q
             u_r = np.stack((ahead.v[:-1], ahead.omega[:-1]), -1)
             return lambda i: (q_r, u_r)
