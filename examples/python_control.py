@@ -17,6 +17,7 @@ Run: ``python examples/python_control.py [OUTDIR]``
 
 from __future__ import annotations
 
+import itertools
 import sys
 from pathlib import Path
 
@@ -52,8 +53,31 @@ def main(out: Path | None = None) -> dict[str, float]:
         f"poles at t = {t_op} s: {np.round(poles, 6).tolist()} "
         f"(theory: -1/h = {-1 / H:g} twice, -|omega_r| = {-abs(omega_r):.6f})"
     )
-    sampled = closed_loop(tsfmpc.TaylorMPC(h=H, period=0.05), reference)
-    print(f"with period=0.05: a discrete-time loop, dt = {sampled.dt} s")
+    # the held-input order: simulate's gap to the continuous loop halves with dt
+    short = control.input_output_response(
+        loop, t[:201], initial_state=q0, solve_ivp_kwargs={"rtol": 1e-11, "atol": 1e-12}
+    )
+    gaps = []
+    for dt in (5e-3, 2.5e-3, 1.25e-3, 6.25e-4):
+        run = tsfmpc.simulate(controller, reference, q0, t_final=2.0, dt=dt)
+        gaps.append(np.abs(run.q[:: round(0.01 / dt)].T - short.states).max())
+    ratios = ", ".join(f"{a / b:.2f}" for a, b in itertools.pairwise(gaps))
+    print(
+        f"gap over 2 s, dt halved from 5 ms three times: ratios {ratios} (order 1: 2)"
+    )
+    ts = 0.05
+    sampled_ctrl = tsfmpc.TaylorMPC(h=H, period=ts)
+    sampled = closed_loop(sampled_ctrl, reference)
+    discrete = control.input_output_response(
+        sampled, np.arange(41) * ts, initial_state=q0
+    )
+    held = tsfmpc.simulate(
+        sampled_ctrl, reference, q0, t_final=2.0, dt=ts / 50, control_period=ts
+    )
+    print(
+        f"with period={ts}: a discrete-time loop (dt = {sampled.dt} s), "
+        f"{np.abs(discrete.states - held.q[::50].T).max():.1e} m from simulate"
+    )
     if out is not None:
         import matplotlib.pyplot as plt
 
