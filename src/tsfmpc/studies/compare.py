@@ -539,7 +539,9 @@ def cell_summary(table: StudyTable) -> StudyTable:
 def _fmt(mean: float, low: float, high: float) -> str:
     if not np.isfinite(mean):
         return "diverged"
-    return f"{mean:.2e} [{max(low, 0.0):.2e}, {high:.2e}]"
+    # the raw t-interval, even below 0: a negative lower bound flags a cell
+    # whose seeds disagree (some converge, some do not), not a small error
+    return f"{mean:.2e} [{low:.2e}, {high:.2e}]"
 
 
 def _markdown(summary: StudyTable) -> list[str]:
@@ -549,7 +551,9 @@ def _markdown(summary: StudyTable) -> list[str]:
         f"Comparison: {meta['n']} seeds per cell (initial offset std 0.1 m, 0.1 m, "
         f"0.1 rad, and the noise stream), plant at {PLANT_DT * 1e3:g} ms, "
         f"{t_final:g} s runs, metrics over t >= {0.5 * t_final:g} s; mean and "
-        f"{meta['interval']}. Wall time {meta['wall_time_s']} s.",
+        f"{meta['interval']} (a lower bound below 0 marks a cell whose seeds "
+        "disagree: read its mean with care). Wall time "
+        f"{meta['wall_time_s']} s.",
         "",
     ]
     has = set(summary["condition"].tolist())
