@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -37,3 +42,22 @@ def _global_rng_untouched():
     state = np.random.get_state()[1].copy()
     yield
     np.testing.assert_array_equal(np.random.get_state()[1], state)
+
+
+def _kill_while_running(code, marker_path, timeout=60.0):
+    """Start `code` in a fresh interpreter; SIGKILL it once `marker_path` appears."""
+    proc = subprocess.Popen([sys.executable, "-c", textwrap.dedent(code)])
+    deadline = time.monotonic() + timeout
+    while not marker_path.exists():
+        assert proc.poll() is None, "the writer ended before it was killed"
+        assert time.monotonic() < deadline, "the writer never started writing"
+        time.sleep(0.001)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+
+
+@pytest.fixture
+def kill_while_running():
+    """Return a runner that starts code in a process and SIGKILLs it mid-write."""
+    return _kill_while_running

@@ -3,11 +3,6 @@
 from __future__ import annotations
 
 import json
-import signal
-import subprocess
-import sys
-import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
@@ -260,7 +255,9 @@ def test_cli_evaluate_and_track(
     assert "`--h` does not apply to the lqr controller" in capsys.readouterr().err
 
 
-def test_a_bag_write_killed_midway_leaves_the_old_bag_intact(tmp_path: Path) -> None:
+def test_a_bag_write_killed_midway_leaves_the_old_bag_intact(
+    tmp_path: Path, kill_while_running
+) -> None:
     good = bags.write_bag(tmp_path / "run", path=_path(), odometry=_odometry())
     # a writer replacing it is killed while it writes its messages
     marker = tmp_path / "writing"
@@ -280,14 +277,7 @@ def test_a_bag_write_killed_midway_leaves_the_old_bag_intact(tmp_path: Path) -> 
         odom = bags.StampedPoses(np.arange(100000) * 10**7, np.zeros((100000, 3)))
         bags.write_bag({str(good)!r}, odometry=odom, overwrite=True)
     """
-    proc = subprocess.Popen([sys.executable, "-c", textwrap.dedent(code)])
-    deadline = time.monotonic() + 120
-    while not marker.exists():
-        assert proc.poll() is None, "the writer ended before it was killed"
-        assert time.monotonic() < deadline, "the writer never started writing"
-        time.sleep(0.01)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
+    kill_while_running(code, marker, timeout=120.0)
     run = bags.read_bag(good)  # the old bag, whole
     assert len(run.odometry.stamps) == len(_odometry().stamps)
     np.testing.assert_array_equal(run.path.stamps, _path().stamps)

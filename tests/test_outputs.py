@@ -5,7 +5,6 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 
 import numpy as np
@@ -22,20 +21,7 @@ def big_result(n_robots=2000):
     return simulate(TaylorMPC(h=0.5), ref, q0, t_final=2.0, dt=0.01)
 
 
-def kill_while_running(code, marker_path, timeout=60.0):
-    """Start `code` in a fresh interpreter; SIGKILL it once `marker_path` appears."""
-    proc = subprocess.Popen([sys.executable, "-c", textwrap.dedent(code)])
-    deadline = time.monotonic() + timeout
-    while not marker_path.exists():
-        assert proc.poll() is None, "the writer ended before it was killed"
-        assert time.monotonic() < deadline, "the writer never started writing"
-        time.sleep(0.001)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
-    assert proc.returncode == -signal.SIGKILL
-
-
-def test_a_save_killed_midway_leaves_the_good_file_intact(tmp_path):
+def test_a_save_killed_midway_leaves_the_good_file_intact(tmp_path, kill_while_running):
     good = big_result(10)
     target = good.save(tmp_path / "run.npz")
     # the writer signals once it is inside np.savez (the temporary file is open)
@@ -60,7 +46,9 @@ def test_a_save_killed_midway_leaves_the_good_file_intact(tmp_path):
     assert back.metadata == good.metadata
 
 
-def test_to_csv_killed_midway_leaves_the_good_table_intact(tmp_path):
+def test_to_csv_killed_midway_leaves_the_good_table_intact(
+    tmp_path, kill_while_running
+):
     good = StudyTable({"robot": np.arange(3), "x": np.array([0.1, 0.2, 0.3])}, {"n": 3})
     target = good.to_csv(tmp_path / "t.csv")
     code = f"""
