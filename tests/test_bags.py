@@ -309,3 +309,25 @@ def test_track_checks_its_numbers_before_reading(tmp_path: Path) -> None:
             bags.track_bag(
                 tmp_path / "none", tmp_path / "out", tsfmpc.Kanayama(), **kwargs
             )
+
+
+def test_a_missing_extra_is_named_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # as on a machine without the `ros` extra: importing rosbags fails
+    import tsfmpc._optional as optional
+
+    real = optional.importlib.import_module
+
+    def without_rosbags(name: str):
+        if name.startswith("rosbags"):
+            raise ImportError(f"No module named {name!r}")
+        return real(name)
+
+    monkeypatch.setattr(optional.importlib, "import_module", without_rosbags)
+    assert main(["evaluate", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == [
+        "tsfmpc evaluate: error: reading and writing ROS 2 bags needs the optional "
+        "package rosbags: pip install 'tsfmpc[ros]'"
+    ]

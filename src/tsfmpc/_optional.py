@@ -10,7 +10,7 @@ def import_optional(module: str, extra: str, purpose: str) -> ModuleType:
     """Return `module`, or raise ImportError naming the extra that provides it."""
     try:
         return importlib.import_module(module)
-    except ImportError:  # pragma: no cover - every extra is installed in CI
+    except ImportError:  # every extra is installed in CI; a test removes one
         raise ImportError(
             f"{purpose} needs the optional package {module.split('.')[0]}: "
             f"pip install 'tsfmpc[{extra}]'"

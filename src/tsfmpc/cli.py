@@ -97,7 +97,9 @@ def _run(command: Callable[[argparse.Namespace], int], args: argparse.Namespace)
         else:
             message = _with_flags(str(exc))
         print(f"tsfmpc {args.command}: error: {message}", file=sys.stderr)
-        if not isinstance(exc, (ValueError, TypeError, OSError, RuntimeError)):
+        # ImportError: an optional extra not installed (its message says which)
+        expected = (ValueError, TypeError, OSError, RuntimeError, ImportError)
+        if not isinstance(exc, expected):
             print("  (an unexpected error: --debug shows where)", file=sys.stderr)
         # a value the library refused, or a missing or misplaced file, is a usage
         # error; anything else (a diverged run, a full disk) a failed run
