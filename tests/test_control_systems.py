@@ -13,6 +13,7 @@ from tsfmpc.control_systems import (
     linearized_error_dynamics,
     unicycle_system,
 )
+from tsfmpc.montecarlo import poses_from_errors
 
 Q0 = [0.1, -0.1, 1.0]
 
@@ -86,12 +87,9 @@ def test_linearization_agrees_with_python_controls_own() -> None:
     controller = tsfmpc.TSFMPC(h=0.2)
     t = 1.3
     sample = ref(t)
-    x_r, y_r, th_r = sample.q
 
     def rate(_t, e, d, _params):
-        th = th_r - e[2]
-        c, s = np.cos(th), np.sin(th)
-        q = np.array([x_r - (c * e[0] - s * e[1]), y_r - (s * e[0] + c * e[1]), th])
+        q = poses_from_errors(sample.q, e)
         u = controller(t, q, sample) + d
         return tsfmpc.error_dynamics(e, u, sample.v, sample.omega)
 

@@ -25,6 +25,7 @@ from ._ops import SCALAR
 from ._optional import import_optional
 from ._typing import FloatArray
 from .models import error_dynamics, unicycle
+from .montecarlo import poses_from_errors
 from .protocols import Controller, Reference, capabilities_of
 from .simulation.plant import PlantMismatch
 
@@ -242,10 +243,7 @@ def linearized_error_dynamics(
     zero = np.zeros(3)
 
     def with_disturbance(e: FloatArray, d: FloatArray) -> FloatArray:
-        x_r, y_r, th_r = (float(c) for c in ref.q)
-        th = th_r - e[2]
-        c, s = np.cos(th), np.sin(th)
-        q = np.array([x_r - (c * e[0] - s * e[1]), y_r - (s * e[0] + c * e[1]), th])
+        q = poses_from_errors(ref.q, e)
         u = np.asarray(controller(float(ref.t), q, ref), dtype=np.float64) + d
         return error_dynamics(e, u, ref.v, ref.omega)
 
