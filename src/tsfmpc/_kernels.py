@@ -78,8 +78,10 @@ def taylor_input(
     return v, omega
 
 
-def arc(x: Any, y: Any, th: Any, v: Any, w: Any, tau: float, ops: Ops) -> Any:
-    """Return the pose after `tau` s at constant ``(v, w)`` (the exact arc)."""
+def arc(x: Any, y: Any, th: Any, v: Any, w: Any, tau: Any, ops: Ops) -> Any:
+    """Return the pose after `tau` s (a float, or an array with ``ARRAY``) at
+    constant ``(v, w)``: the exact arc.
+    """
     half = 0.5 * w * tau
     if ops is SCALAR:
         sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-4 else math.sin(half) / half

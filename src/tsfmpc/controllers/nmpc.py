@@ -44,6 +44,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from .._kernels import arc
+from .._ops import ARRAY
 from .._optional import import_optional
 from .._typing import FloatArray
 from .._validation import as_components, check_positive, check_positive_int
@@ -514,15 +516,8 @@ def _arc(
 ) -> tuple[FloatArray, FloatArray]:
     """Return the reference extrapolated at constant ``(v_r, omega_r)`` (an arc)."""
     tau = ts * np.arange(n + 1)
-    theta = q_r[2] + w_r * tau
-    if abs(w_r) > 1e-9:
-        x = q_r[0] + v_r / w_r * (np.sin(theta) - np.sin(q_r[2]))
-        y = q_r[1] - v_r / w_r * (np.cos(theta) - np.cos(q_r[2]))
-    else:
-        x = q_r[0] + v_r * tau * np.cos(q_r[2])
-        y = q_r[1] + v_r * tau * np.sin(q_r[2])
-    inputs = np.tile([v_r, w_r], (n, 1))
-    return np.stack((x, y, theta), -1), inputs
+    poses = np.stack(arc(q_r[0], q_r[1], q_r[2], v_r, w_r, tau, ARRAY), -1)
+    return poses, np.tile([v_r, w_r], (n, 1))
 
 
 def _rk4_map(ca: Any, dt: float, steps: int) -> Any:
