@@ -79,8 +79,9 @@ def taylor_input(
 
 
 def arc(x: Any, y: Any, th: Any, v: Any, w: Any, tau: Any, ops: Ops) -> Any:
-    """Return the pose after `tau` s (a float, or an array with ``ARRAY``) at
-    constant ``(v, w)``: the exact arc.
+    """Return the pose after `tau` s at constant ``(v, w)`` (the exact arc).
+
+    `tau` is a float, or (with ``ARRAY``) an array of durations.
     """
     half = 0.5 * w * tau
     if ops is SCALAR:
