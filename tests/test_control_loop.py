@@ -305,3 +305,106 @@ def test_a_glitch_stops_once_and_a_relocalisation_is_followed() -> None:
     poses = [q, q + [3.0, 0, 0], q + [6.0, 0, 0], q + [6.01, 0, 0]]
     statuses = [again.step(k * TS, p).status for k, p in enumerate(poses)]
     assert statuses == ["OK", "JUMP", "JUMP", "OK"]
+
+
+def _fed(loop, steps):
+    """Return the statuses of `steps`: (stamp, now or None) at a fixed pose."""
+    q = loop.reference(0.0).q
+    return [str(loop.step(stamp, q, now=now).status) for stamp, now in steps]
+
+
+@pytest.mark.parametrize("with_clock", [True, False])
+def test_a_pose_stamped_ahead_of_the_clock_is_invalid_and_forgotten(with_clock):
+    # the red team's reproducer: stamp 5 s while the clock is at 0.04 s; the
+    # loop used to accept it and then hold its command (48 m/s) forever
+    loop = ControlLoop(tsfmpc.TaylorMPC(h=0.1), tsfmpc.circle(), t0=0.0)
+    clock = (lambda t: t) if with_clock else (lambda t: None)
+    steps = [(k * TS, clock(k * TS)) for k in range(3)]
+    steps += [(5.0, clock(0.04))]
+    steps += [(k * TS, clock(k * TS)) for k in range(3, 8)]
+    statuses = _fed(loop, steps)
+    assert statuses[:3] == ["OK"] * 3
+    assert statuses[3] == "INVALID"
+    assert "ahead" in loop.last_error
+    assert statuses[4:] == ["OK"] * 5  # tracked again at once
+    assert np.all(np.abs(loop.log.command) < 2.0)
+
+
+def test_a_pose_within_timeout_ahead_of_the_clock_is_clock_skew():
+    loop = ControlLoop(tsfmpc.TaylorMPC(h=0.1), tsfmpc.circle(), t0=0.0)
+    assert _fed(loop, [(0.0, 0.0), (0.03, 0.02), (0.2, 0.04)]) == [
+        "OK",
+        "OK",
+        "INVALID",
+    ]
+
+
+def test_without_a_clock_a_gap_is_followed_after_one_refusal():
+    # no `now`: a jump of the stamps is refused once; a second stamp continuing
+    # it (a gap in the poses, a restart) is followed
+    loop = ControlLoop(tsfmpc.TaylorMPC(h=0.1), tsfmpc.circle(), t0=0.0)
+    steps = [(0.0, None), (0.02, None), (3.0, None), (3.02, None), (3.04, None)]
+    assert _fed(loop, steps) == ["OK", "OK", "INVALID", "OK", "OK"]
+    # and a time base that went back (a replayed bag): held once, then followed
+    back = ControlLoop(tsfmpc.TaylorMPC(h=0.1), tsfmpc.circle(), t0=0.0)
+    steps = [(2.0, None), (2.02, None), (0.0, None), (0.02, None), (0.04, None)]
+    assert _fed(back, steps) == ["OK", "OK", "OUT_OF_ORDER", "OK", "OK"]
+
+
+def test_a_clock_glitch_ahead_recovers_within_one_timeout():
+    loop = ControlLoop(tsfmpc.TaylorMPC(h=0.1), tsfmpc.circle(), t0=0.0)
+    steps = [(0.0, 0.0), (0.02, 0.02), (5.0, 5.0)]  # pose and clock both wrong
+    steps += [(k * TS, k * TS) for k in range(2, 9)]
+    statuses = _fed(loop, steps)
+    assert statuses[2] == "OK"  # the clock said so
+    recovered = statuses.index("OK", 3)
+    assert (recovered - 3) * TS <= loop.timeout
+    assert all(s in ("OK", "OUT_OF_ORDER", "STALE") for s in statuses[3:])
+    assert statuses[recovered:] == ["OK"] * (len(statuses) - recovered)
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [10**400, -(10**400), "1.0", object(), 1 + 2j, True, [0.0], np.zeros((3, 1))],
+    ids=repr,
+)
+def test_step_never_raises(bad):
+    loop = ControlLoop(tsfmpc.TaylorMPC(h=0.1), tsfmpc.circle(), t0=0.0)
+    q = loop.reference(0.0).q
+    for args in ((bad, q), (0.0, bad), (0.0, [0.0, bad, 0.0]), (0.0, q, bad)):
+        assert loop.step(*args).status is LoopStatus.INVALID, args
+    assert loop.step(0.02, q).status is LoopStatus.OK
+
+
+def test_without_limits_a_relocalisation_cannot_command_absurd_speeds():
+    # 1e12 m away: the law asks e / h = 1e13 m/s; the default guard bounds it
+    loop = ControlLoop(tsfmpc.TaylorMPC(h=0.1), tsfmpc.circle(), t0=0.0)
+    q = loop.reference(0.0).q
+    far = q + [1e12, 0.0, 0.0]
+    statuses = _fed(loop, [(0.0, None)])
+    statuses += [str(loop.step(k * TS, far).status) for k in (1, 2, 3)]
+    assert statuses == ["OK", "JUMP", "OK", "OK"]
+    limits = tsfmpc.control_loop.DEFAULT_LIMITS
+    assert loop.limits is limits
+    assert np.abs(loop.log.command[:, 0]).max() == pytest.approx(limits.v_max)
+    assert np.abs(loop.log.command[:, 1]).max() <= limits.omega_max
+    assert loop.log.saturated[-1]
+    # ActuatorLimits() (no bound) turns the guard off
+    free = ControlLoop(
+        tsfmpc.TaylorMPC(h=0.1), tsfmpc.circle(), limits=ActuatorLimits(), t0=0.0
+    )
+    free.step(0.0, q + [50.0, 0.0, 0.0])
+    assert abs(free.log.command[0, 0]) > 100.0
+
+
+def test_limits_refuse_non_finite_commands():
+    limits = ActuatorLimits(v_max=1, omega_max=1)
+    for v, w in ((math.inf, 0.0), (0.0, math.nan), (10**400, 0.0)):
+        with pytest.raises(ValueError, match=r"`v`|`omega`"):
+            limits.apply_one(v, w)
+    with pytest.raises(ValueError, match="`u`"):
+        limits.apply(np.array([math.inf, 0.0]))
+    with pytest.raises(TypeError, match="`curvature`"):
+        tsfmpc.TURTLEBOT3_BURGER.speed_bound(None)
+    with pytest.raises(ValueError, match="`curvature`"):
+        tsfmpc.TURTLEBOT3_BURGER.speed_bound(math.nan)

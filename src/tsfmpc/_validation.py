@@ -47,6 +47,10 @@ def as_finite_array(value: npt.ArrayLike, name: str) -> FloatArray:
         )
     try:
         arr = np.asarray(value, dtype=np.float64)
+    except OverflowError:  # a Python int beyond float range
+        raise ValueError(
+            f"`{name}` must be finite (within float range), got {_short(value)}"
+        ) from None
     except (ValueError, TypeError) as exc:
         raise (ValueError if isinstance(exc, ValueError) else TypeError)(
             f"`{name}` must be a (non-ragged) array of numbers, got {_short(value)}"
@@ -91,7 +95,7 @@ def check_finite_float(value: Any, name: str) -> float:
             value = value.item()
         else:
             raise TypeError(f"`{name}` must be a real number, got {value!r}")
-    result = float(value)
+    result = _to_float(value, name)
     if not math.isfinite(result):
         raise ValueError(f"`{name}` must be finite, got {result}")
     return result
@@ -102,7 +106,7 @@ def check_positive(value: Any, name: str) -> float:
     if type(value) is float and 0.0 < value < math.inf:  # fast path, hot loops
         return value
     if isinstance(value, (numbers.Real, np.floating)) and not isinstance(value, bool):
-        result = float(value)
+        result = _to_float(value, name)
         if math.isfinite(result) and result > 0.0:
             return result
         raise ValueError(f"`{name}` must be positive and finite, got {result}")
@@ -173,6 +177,19 @@ def _check_finite(arr: FloatArray, name: str) -> None:
     )
 
 
+def _to_float(value: Any, name: str) -> float:
+    """Return ``float(value)``; a Python int beyond float range is named."""
+    try:
+        return float(value)
+    except OverflowError:
+        raise ValueError(
+            f"`{name}` must be finite (within float range), got {_short(value)}"
+        ) from None
+
+
 def _short(value: object) -> str:
-    text = repr(value)
+    try:
+        text = repr(value)
+    except ValueError:  # an int of more digits than Python prints
+        return f"an {type(value).__name__} too large to print"
     return text if len(text) <= 60 else text[:57] + "..."

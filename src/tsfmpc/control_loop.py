@@ -21,7 +21,10 @@ What happens at a step (``now`` defaults to `stamp`):
 ``JUMP``                   the pose is more than `max_jump` from the last
                            good one: zero (a second pose near the far one is
                            a relocalisation: tracked from there)
-``INVALID``                a non-finite stamp or pose: zero
+``INVALID``                a non-finite or malformed stamp, pose or clock,
+                           or a pose stamped more than `timeout` ahead of
+                           the clock (``now``, or the newest plausible
+                           stamp): zero (it changes nothing else)
 ``FAULT``                  the controller or the reference failed: zero
 ``FINISHED``               past the reference's end: zero
 =========================  =============================================
@@ -32,6 +35,7 @@ from __future__ import annotations
 import collections
 import enum
 import math
+import numbers
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -52,7 +56,15 @@ from .references import point_of
 from .simulation.limits import ActuatorLimits
 from .simulation.result import SimulationResult, describe
 
-__all__ = ["Command", "ControlLoop", "LoopLog", "LoopStatus"]
+__all__ = ["DEFAULT_LIMITS", "Command", "ControlLoop", "LoopLog", "LoopStatus"]
+
+#: The bound of a :class:`ControlLoop` given no `limits`: ``|v| <= 10`` m/s
+#: and ``|omega| <= 10`` rad/s, scaled together (the curvature kept). It is a
+#: guard against absurd commands (a relocalisation far away asks the law for
+#: ``e / h``), not a robot model: 45 and 3.5 times what a TurtleBot3 Burger
+#: drives (:data:`~tsfmpc.TURTLEBOT3_BURGER`). Give your robot's limits;
+#: ``ActuatorLimits()`` (no bound at all) turns the guard off.
+DEFAULT_LIMITS = ActuatorLimits(v_max=10.0, omega_max=10.0)
 
 
 class LoopStatus(str, enum.Enum):
@@ -139,12 +151,17 @@ class ControlLoop:
         A reference with ``t_max`` ends there: the loop then commands zero.
     limits : ActuatorLimits, optional
         Applied to every command (rate limits over the time since the last
-        command; a zero command of a fault is not rate-limited).
+        command; a zero command of a fault is not rate-limited). Default:
+        :data:`DEFAULT_LIMITS`, a guard of 10 m/s and 10 rad/s against absurd
+        commands; the log's ``saturated`` says where a bound acted.
     t0 : float, optional
         The clock value (s) at which the reference's time is 0. Default: the
         stamp of the first new pose.
     timeout : float, optional
-        A pose older than this (``now - stamp``, s) stops the robot.
+        A pose older than this (``now - stamp``, s) stops the robot; a pose
+        stamped more than this ahead of the clock (`now`, or without it the
+        newest plausible stamp) is refused (INVALID): without `now`, poses are
+        expected at least this often.
     max_jump : float or None, optional
         A pose farther than this (m) from the last good one stops the robot
         (a localisation glitch); a second pose consistent with the far one is
@@ -180,7 +197,8 @@ class ControlLoop:
             raise TypeError(f"`reference` must be callable, got {reference!r}")
         if limits is not None and not isinstance(limits, ActuatorLimits):
             raise TypeError(f"`limits` must be an ActuatorLimits, got {limits!r}")
-        self.controller, self.reference, self.limits = controller, reference, limits
+        self.controller, self.reference = controller, reference
+        self.limits = DEFAULT_LIMITS if limits is None else limits
         self.lead = capabilities_of(controller).reference_lead
         self.t0 = None if t0 is None else check_finite_float(t0, "t0")
         self.timeout = check_positive(timeout, "timeout")
@@ -206,6 +224,8 @@ class ControlLoop:
         self._stamp = -math.inf  # the newest pose accepted
         self._pose: tuple[float, float, float] | None = None  # the last good one
         self._candidate: tuple[float, float] | None = None  # a jumped position
+        self._ahead: float | None = None  # a stamp far ahead of the newest
+        self._behind: float | None = None  # a stamp far behind the newest
         self._command = (0.0, 0.0)  # the command returned last
         self._now = -math.inf
 
@@ -234,22 +254,51 @@ class ControlLoop:
             ``(v, omega, status)``; never raises on what it is given.
         """
         try:
-            stamp = float(stamp)
-            now = stamp if now is None else float(now)
-            x, y, th = (float(c) for c in pose)  # type: ignore[union-attr, arg-type]
-        except (TypeError, ValueError):
+            stamp = _number(stamp)
+            clock = None if now is None else _number(now)
+            if isinstance(pose, (str, bytes)):
+                raise TypeError("a pose is 3 numbers, not a string")
+            x, y, th = (_number(c) for c in pose)  # type: ignore[union-attr]
+        except Exception as error:  # anything at all (10**400, a str, an object)
+            self.last_error = f"unreadable stamp, pose or now: {error}"
             return self._stop(math.nan, math.nan, (math.nan,) * 3, LoopStatus.INVALID)
-        if not math.isfinite(stamp + now + x + y + th):
-            return self._stop(now, stamp, (x, y, th), LoopStatus.INVALID)
+        if clock is None:
+            # no clock given: the newest plausible stamp stands for it
+            clock = stamp if stamp > self._stamp else self._stamp
+            guessed = True
+        else:
+            guessed = False
+        if not math.isfinite(stamp + clock + x + y + th):
+            self.last_error = "a non-finite stamp, pose or now"
+            return self._stop(clock, stamp, (x, y, th), LoopStatus.INVALID)
+        ahead = self._ahead_of_clock(stamp, clock, guessed)
+        if ahead:
+            self.last_error = ahead
+            return self._stop(clock, stamp, (x, y, th), LoopStatus.INVALID)
+        if guessed and stamp < self._stamp - self.timeout:
+            # far behind the newest stamp: one is a late pose (held); a second
+            # continuing it is a clock that went back (a restart): follow it
+            behind, self._behind = self._behind, stamp
+            if behind is not None and behind < stamp <= behind + self.timeout:
+                self._stamp, self._behind = -math.inf, None
+                clock = self._now = stamp
+        now = clock
         if stamp <= self._stamp or now < self._now:
             # nothing new (the same or an older stamp, or a clock that went
             # back): hold the last command while the last pose is fresh
             code = _HELD if stamp == self._stamp else _OUT_OF_ORDER
+            if now < self._now:
+                # a clock that went back is the clock from now on; a pose
+                # stamped well after it was stamped ahead of it: forgotten
+                self._now = now
+                if self._stamp > now + self.timeout:
+                    self._stamp = -math.inf
             if now - self._stamp > self.timeout:
                 return self._stop(now, stamp, (x, y, th), LoopStatus.STALE)
             v, w = self._command
             self._keep(now, stamp, x, y, th, v, w, code, False)
             return Command(v, w, _CODES[code])
+        self._behind = None
         if self.t0 is None:
             self.t0 = stamp  # the first new pose is at the reference's time 0
         self._stamp, last = stamp, self._pose
@@ -281,14 +330,42 @@ class ControlLoop:
         if not math.isfinite(v + w):
             self.last_error = f"the controller returned ({v}, {w})"
             return self._stop(now, stamp, (x, y, th), LoopStatus.FAULT)
-        hit = False
-        if self.limits is not None:
-            elapsed = now - self._now if math.isfinite(self._now) else None
-            previous = self._command if elapsed is not None else None
-            v, w, hit = self.limits.apply_one(v, w, previous, elapsed)
+        elapsed = now - self._now if math.isfinite(self._now) else None
+        previous = self._command if elapsed is not None else None
+        v, w, hit = self.limits.apply_one(v, w, previous, elapsed)
         self._command, self._now = (v, w), now
         self._keep(now, stamp, x, y, th, v, w, _OK, hit)
         return Command(v, w, LoopStatus.OK)
+
+    def _ahead_of_clock(self, stamp: float, clock: float, guessed: bool) -> str:
+        """Return why `stamp` is ahead of the clock, or '' if it is not.
+
+        Stamps may lead the clock by up to `timeout` (clocks of two machines
+        differ a little). Without a clock, the newest plausible stamp stands
+        for it: a stamp more than `timeout` after it is refused once, and a
+        second stamp continuing the first (later, within `timeout`) is taken
+        as the clock having moved on (a gap in the poses, a restart).
+        """
+        if not guessed:
+            if stamp > clock + self.timeout:
+                return (
+                    f"the pose is stamped {stamp - clock:.6g} s ahead of the clock "
+                    f"(`now` = {clock}), more than `timeout` = {self.timeout}"
+                )
+            return ""
+        newest = self._stamp
+        if stamp <= newest + self.timeout or not math.isfinite(newest):
+            self._ahead = None
+            return ""
+        candidate, self._ahead = self._ahead, stamp
+        if candidate is not None and candidate < stamp <= candidate + self.timeout:
+            self._ahead = None
+            return ""
+        return (
+            f"the pose is stamped {stamp - newest:.6g} s ahead of the newest plausible "
+            f"stamp {newest}, more than `timeout` = {self.timeout} (no `now` "
+            "given); a second pose continuing it is followed"
+        )
 
     def _call_controller(
         self, t: float, pose: tuple[float, float, float], ref: ReferencePoint
@@ -308,8 +385,8 @@ class ControlLoop:
     ) -> Command:
         """Command zero (not rate-limited: a stop is a stop) and log it."""
         self._command = (0.0, 0.0)
-        if math.isfinite(now):
-            self._now = now
+        if math.isfinite(now) and status is not LoopStatus.INVALID:
+            self._now = now  # (an invalid step's clock is no evidence)
         self._keep(now, stamp, *pose, 0.0, 0.0, _CODE[status], False)
         return Command(0.0, 0.0, status)
 
@@ -377,3 +454,14 @@ class ControlLoop:
                 "version": __version__,
             },
         )
+
+
+def _number(value: Any) -> float:
+    """Return a real number as a float (a str, a bool or a complex raises)."""
+    if isinstance(value, float):
+        return float(value)
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise TypeError(f"not a real number: {type(value).__name__}")
+    return float(value)  # an int beyond float range raises OverflowError

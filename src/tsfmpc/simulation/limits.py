@@ -10,13 +10,19 @@ argument no longer holds; convergence is then measured, not promised.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
 
 from .._typing import FloatArray
-from .._validation import check_positive
+from .._validation import (
+    as_components,
+    as_finite_array,
+    check_finite_float,
+    check_positive,
+)
 
 __all__ = ["TURTLEBOT3_BURGER", "ActuatorLimits"]
 
@@ -113,7 +119,17 @@ class ActuatorLimits:
             The command after the limits.
         saturated : bool or ndarray of bool, shape (...)
             True where any limit changed the command.
+
+        Raises
+        ------
+        ValueError
+            If `u` or `previous` is not finite or not of shape (..., 2).
         """
+        u = as_components(u, "u", 2, ("v", "omega"))
+        if previous is not None:
+            previous = as_components(previous, "previous", 2, ("v", "omega"))
+        if period is not None and not 0.0 <= period < np.inf:
+            raise ValueError(f"`period` must be >= 0 and finite, got {period}")
         v, w = u[..., 0], u[..., 1]
         if self.mode == "scale":
             factor = np.ones_like(v)
@@ -169,9 +185,19 @@ class ActuatorLimits:
             The limited command.
         saturated : bool
             True when any limit changed it.
+
+        Raises
+        ------
+        ValueError
+            If a number given is not finite (or `period` is negative).
         """
-        if period is not None and not period >= 0.0:
-            raise ValueError(f"`period` must be >= 0, got {period}")
+        if not (type(v) is float and type(omega) is float and v - v == omega - omega):
+            # not two finite floats (x - x is 0.0 only for finite x): checked
+            v, omega = check_finite_float(v, "v"), check_finite_float(omega, "omega")
+        if period is not None and not 0.0 <= period < math.inf:
+            raise ValueError(f"`period` must be >= 0 and finite, got {period}")
+        if previous is not None and not math.isfinite(previous[0] + previous[1]):
+            raise ValueError(f"`previous` must be finite, got {previous}")
         v0, w0 = v, omega
         if self.mode == "scale":
             factor = 1.0
@@ -215,13 +241,18 @@ class ActuatorLimits:
         ndarray
             The speed bound, same shape as `curvature`.
 
+        Raises
+        ------
+        TypeError, ValueError
+            If `curvature` is not numbers or not finite.
+
         Examples
         --------
         >>> from tsfmpc import TURTLEBOT3_BURGER
         >>> TURTLEBOT3_BURGER.speed_bound([0.0, 10.0]).round(4)
         array([0.22  , 0.1222])
         """
-        kappa = np.abs(np.asarray(curvature, dtype=np.float64))
+        kappa = np.abs(as_finite_array(curvature, "curvature"))
         bound = np.full(kappa.shape, np.inf)
         if self.v_max is not None:
             bound = np.minimum(bound, self.v_max)
