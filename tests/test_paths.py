@@ -38,8 +38,9 @@ def test_u_turn_reference_keeps_every_limit(headroom: float) -> None:
     lim = TURTLEBOT3_BURGER
     scale = 1.0 - headroom
     wheel = np.abs(_wheels(s, lim)).max() / lim.wheel_radius
-    # the curvature is sampled at 7 points per 2 cm grid interval; between
-    # them it can exceed the sampled maximum by O(h^2 kappa''): 1e-6 relative
+    # the curvature is bounded above on every interval; the Hermite map's
+    # speed ratio is sampled at 17 points per interval: between them it can
+    # exceed the sampled maximum by O(h^2 rho''), 1e-6 relative is ample
     assert wheel <= scale * lim.wheel_speed_max * (1 + 1e-6)
     assert np.abs(s.omega).max() <= scale * lim.omega_max * (1 + 1e-6)
     assert s.v.max() <= scale * lim.v_max * (1 + 1e-9)
@@ -153,3 +154,78 @@ def test_end_of_path_is_enforced() -> None:
         ref(ref.t_max + 1.0)
     with pytest.raises(ValueError, match="t_max"):
         ref.evaluate_one(ref.t_max + 1.0)
+
+
+def _worst_ratio(ref, limits: ActuatorLimits, headroom: float) -> float:
+    """Return max |v|, |omega|, |wheel| over their bounds (64 points an interval)."""
+    fractions = np.linspace(0.0, 1.0, 64)
+    t = (ref.grid_t[:-1, None] + np.diff(ref.grid_t)[:, None] * fractions).ravel()
+    s = ref(np.minimum(t, ref.t_max))
+    scale = 1.0 - headroom
+    wheel = np.abs(_wheels(s, limits)).max() / limits.wheel_radius
+    return max(
+        np.abs(s.v).max() / (scale * limits.v_max),
+        np.abs(s.omega).max() / (scale * limits.omega_max),
+        wheel / (scale * limits.wheel_speed_max),
+    )
+
+
+def _feasible_or_cusp(points, **kwargs):
+    """Return the path, or None where it is refused as a cusp."""
+    try:
+        return feasible_path(points, TURTLEBOT3_BURGER, accel_max=0.5, **kwargs)
+    except ValueError as exc:
+        if "cusp" not in str(exc):
+            raise
+        return None
+
+
+@pytest.mark.parametrize(
+    ("points", "kwargs"),
+    [
+        # the red team's: |omega| up to 152 rad/s against 2.84 (a near-cusp)
+        ([[0, 0], [1, 0], [2, 0.001], [1, 0]], {}),
+        # the exact cusp: v = 0.239 against 0.147 at this spacing
+        ([[0, 0], [1, 0], [2, 0], [1, 0]], {"headroom": 0.33, "spacing": 0.0756}),
+        # tight turns that are drivable, a coarse and a fine grid
+        ([[0, 0], [1, 0], [2, 0.05], [1, 0.1]], {}),
+        ([[0, 0], [1, 0], [1.1, 0.3], [0, 0.3]], {"headroom": 0.0}),
+        ([[0, 0], [1, 0], [2, 0.2], [1, 0.05]], {"spacing": 0.3}),
+    ],
+)
+def test_every_limit_holds_densely_or_the_path_is_refused(points, kwargs) -> None:
+    ref = _feasible_or_cusp(points, **kwargs)
+    if ref is None:
+        return
+    # 64 points per interval (about 9x denser than the bound's samples);
+    # the 1e-6 of test_u_turn_reference_keeps_every_limit
+    worst = _worst_ratio(ref, TURTLEBOT3_BURGER, kwargs.get("headroom", 0.1))
+    assert worst <= 1.0 + 1e-6
+
+
+def test_random_waypoints_keep_every_limit_densely() -> None:
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        points = np.cumsum(rng.normal(size=(int(rng.integers(3, 8)), 2)), axis=0)
+        headroom = float(rng.uniform(0.0, 0.5))
+        spacing = float(rng.choice([0.01, 0.05, 0.5]))
+        ref = _feasible_or_cusp(points, headroom=headroom, spacing=spacing)
+        if ref is not None:
+            assert _worst_ratio(ref, TURTLEBOT3_BURGER, headroom) <= 1.0 + 1e-6
+
+
+def test_exact_cusps_are_refused() -> None:
+    for points in (
+        [[0, 0], [1, 0], [2, 0], [1, 0]],
+        [[0, 0], [1, 0], [2, 0.001], [1, 0]],
+    ):
+        with pytest.raises(ValueError, match="cusp"):
+            feasible_path(points, TURTLEBOT3_BURGER, accel_max=0.5)
+
+
+def test_a_spacing_that_would_exhaust_memory_is_refused_up_front() -> None:
+    with pytest.raises(ValueError, match=r"`spacing` = 1e-07 m makes 3\.14e\+07"):
+        feasible_path(U_TURN, TURTLEBOT3_BURGER, accel_max=0.5, spacing=1e-7)
+    many = np.stack((np.arange(30_000.0), np.zeros(30_000)), -1)
+    with pytest.raises(ValueError, match="waypoints"):
+        feasible_path(many, TURTLEBOT3_BURGER, accel_max=0.5)

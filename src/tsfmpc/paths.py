@@ -6,10 +6,13 @@ bounds nothing: through a U-turn it can ask for a turn rate no robot has.
 
 1. the geometry: a cubic spline through the waypoints in the chord-length
    parameter ``u``, sampled on a fine grid; its arc length ``s(u)`` by
-   Gauss-Legendre quadrature, its curvature ``kappa`` on every grid interval;
+   Gauss-Legendre quadrature, an upper bound of its curvature ``kappa`` on
+   every grid interval that no narrow peak escapes (``_curvature_bound``);
 2. the speed bound at each grid node, from the largest curvature of the
    intervals beside it (:meth:`~tsfmpc.ActuatorLimits.speed_bound`: ``v_max``,
-   ``omega_max / |kappa|``, the wheel speeds), less a headroom for feedback;
+   ``omega_max / |kappa|``, the wheel speeds), less a headroom for feedback,
+   divided by the largest ratio of the reference's speed to the profile's
+   on the interval (the map ``s -> u`` below is interpolated);
 3. a forward pass (``v_{j+1}^2 <= v_j^2 + 2 a ds``) from the start speed and a
    backward pass to the end speed for the acceleration bound ``a``;
 4. the time law: constant acceleration over each interval.
@@ -24,7 +27,6 @@ ends (a robot that starts and stops at rest).
 from __future__ import annotations
 
 import bisect
-import itertools
 import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -53,6 +55,13 @@ _GAUSS_W = _GAUSS_W - 0.5  # the weights on [0, 1] are half those on [-1, 1]
 
 #: A path tangent slower than this (per unit chord length) is a cusp.
 _CUSP = 1e-3
+
+#: The most grid intervals :func:`feasible_path` builds (each costs about
+#: 1.5 kB: the quadrature samples and the float path's row).
+_MAX_INTERVALS = 200_000
+
+#: Points per grid interval at which the Hermite map's speed ratio is taken.
+_RHO_POINTS = np.linspace(0.0, 1.0, 17)
 
 
 @dataclass(frozen=True, eq=False)
@@ -262,7 +271,7 @@ def feasible_path(
         rest).
     spacing : float, optional
         Grid spacing along the path in m (at least 8 intervals per waypoint
-        segment); the curvature is sampled at 7 points per interval.
+        segment, at most 200,000 intervals in all).
 
     Returns
     -------
@@ -273,15 +282,17 @@ def feasible_path(
     ------
     ValueError
         If an argument is out of its domain, the limits do not bound the
-        speed, or the path reverses on itself (a cusp: the robot would have
-        to stop and turn on the spot there; split the path at that point).
+        speed, the grid would exceed 200,000 intervals (checked before any
+        is built), or the path reverses on itself (a cusp: the robot would
+        have to stop and turn on the spot there; split the path at that
+        point).
 
     Examples
     --------
     >>> from tsfmpc import TURTLEBOT3_BURGER
     >>> ref = feasible_path([[0, 0], [1, 0], [1, 1]], TURTLEBOT3_BURGER, accel_max=0.5)
     >>> round(ref.length, 3), ref.evaluate_one(0.0).v, round(ref.t_max, 2)
-    (2.061, 0.0, 11.67)
+    (2.061, 0.0, 11.68)
     """
     pts = as_components(points, "points", 2, ("x", "y"))
     if pts.ndim != 2 or pts.shape[0] < 2:
@@ -315,31 +326,39 @@ def feasible_path(
             f"at index {k} and {k + 1}"
         )
     knots = np.concatenate(([0.0], np.cumsum(chords)))
+    counts = np.maximum(8.0, np.ceil(chords / step))
+    if not float(counts.sum()) <= _MAX_INTERVALS:
+        room = _MAX_INTERVALS - 8 * len(chords)
+        hint = (
+            f"a `spacing` >= {float(knots[-1]) / room:.3g} m"
+            if room > 0
+            else f"at most {_MAX_INTERVALS // 8 + 1} waypoints"
+        )
+        raise ValueError(
+            f"`spacing` = {step:g} m makes {float(counts.sum()):.3g} grid intervals "
+            f"along these {len(pts)} waypoints (at most {_MAX_INTERVALS:,}, about "
+            f"{_MAX_INTERVALS * 1.5e-3:.0f} MB): use {hint}"
+        )
     spline = CubicSpline(knots, pts, bc_type="natural", axis=0)
     geometry = PiecewiseCubic(spline.x, spline.c)
     u = np.concatenate(
         [
-            np.linspace(a, b, max(8, math.ceil((b - a) / step)), endpoint=False)
-            for a, b in itertools.pairwise(knots)
+            np.linspace(a, b, int(n), endpoint=False)
+            for a, b, n in zip(knots[:-1], knots[1:], counts, strict=True)
         ]
         + [knots[-1:]]
     )
     du = np.diff(u)
     inner = u[:-1, None] + du[:, None] * _GAUSS_X  # (m, 5) quadrature points
     samples = np.concatenate((u[:-1, None], inner, u[1:, None]), axis=1)
-    _, _, dx, dy, ddx, ddy = geometry(samples, ARRAY)
+    _, _, dx, dy, _, _ = geometry(samples, ARRAY)
     speed_u = np.hypot(dx, dy)
-    if float(speed_u.min()) < _CUSP:
-        where = float(samples.flat[int(np.argmin(speed_u))])
-        x, y = (float(c) for c in geometry(where, SCALAR)[:2])
-        raise ValueError(
-            f"the path through `points` reverses on itself near ({x:.3g}, {y:.3g}) "
-            "(a cusp): a robot would stop and turn on the spot there; split the "
-            "path at that waypoint"
-        )
     ds = (speed_u[:, 1:-1] * _GAUSS_W).sum(axis=1) * du
-    kappa = np.abs(dx * ddy - dy * ddx) / speed_u**3
-    bound_interval = limits.speed_bound(kappa.max(axis=1)) * (1.0 - margin)
+    kappa = _curvature_bound(geometry, samples, speed_u)
+    # the map s -> u is a cubic Hermite interpolant: the reference's speed is
+    # the profile's times rho = |r'(u(s))| du/ds, 1 at the grid nodes
+    rho = _speed_ratio(geometry, u, ds, speed_u[:, 0], speed_u[:, -1])
+    bound_interval = limits.speed_bound(kappa) * (1.0 - margin) / np.maximum(rho, 1.0)
     bound = np.minimum(
         np.concatenate((bound_interval[:1], bound_interval)),
         np.concatenate((bound_interval, bound_interval[-1:])),
@@ -372,6 +391,108 @@ def feasible_path(
             "spacing": step,
         },
     )
+
+
+def _curvature_bound(
+    geometry: PiecewiseCubic, samples: FloatArray, speed: FloatArray
+) -> FloatArray:
+    """Return an upper bound of ``|kappa|`` on each grid interval.
+
+    On an interval the spline's cross product ``x'y'' - y'x''`` is a
+    quadratic (its maximum magnitude is exact: the ends and the vertex) and
+    ``|r''|`` is largest at an end (it is linear); the tangent's length
+    between two samples ``a < b`` is at least ``(|r'(a)| + |r'(b)| -
+    max|r''| (b - a)) / 2``. Where that lower bound is weak, the exact
+    minimum of ``|r'|`` (the roots of the cubic ``r' . r''``) replaces it.
+    So no peak of the curvature between samples is missed, however narrow.
+
+    Raises
+    ------
+    ValueError
+        Where the tangent vanishes (a cusp).
+    """
+    w0, w1 = samples[:, 0], samples[:, -1]
+    segment = np.clip(
+        np.searchsorted(geometry.breaks, w0, side="right") - 1,
+        0,
+        len(geometry.table) - 1,
+    )
+    start = geometry.breaks[segment]
+    a, b, c, _, d, e, f, _ = geometry.table[segment].T
+    # cross(w) = A w^2 + B w + C in the segment's local parameter w
+    big_a, big_b, big_c = (
+        6.0 * (b * d - a * e),
+        6.0 * (c * d - a * f),
+        2.0 * (c * e - b * f),
+    )
+    lo, hi = w0 - start, w1 - start
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vertex = np.clip(np.where(big_a != 0.0, -big_b / (2.0 * big_a), lo), lo, hi)
+    cross = np.max(
+        [np.abs((big_a * x + big_b) * x + big_c) for x in (lo, hi, vertex)], axis=0
+    )
+    second = np.maximum(
+        np.hypot(6.0 * a * lo + 2.0 * b, 6.0 * d * lo + 2.0 * e),
+        np.hypot(6.0 * a * hi + 2.0 * b, 6.0 * d * hi + 2.0 * e),
+    )
+    gaps = np.diff(samples, axis=1)
+    lower = 0.5 * (speed[:, :-1] + speed[:, 1:] - second[:, None] * gaps).min(axis=1)
+    for j in np.flatnonzero(lower < 0.5 * speed.min(axis=1)):
+        # the exact minimum of |r'| on this interval: where r' . r'' = 0
+        px, py = (
+            np.array([3 * a[j], 2 * b[j], c[j]]),
+            np.array([3 * d[j], 2 * e[j], f[j]]),
+        )
+        slope = np.polyadd(
+            np.polymul(px, np.polyder(px)), np.polymul(py, np.polyder(py))
+        )
+        roots: Any = np.roots(np.trim_zeros(slope, "f")) if np.any(slope) else []
+        inside = [
+            float(r.real)
+            for r in roots
+            if abs(r.imag) < 1e-12 and lo[j] <= r.real <= hi[j]
+        ]
+        at = np.array([lo[j], hi[j], *inside])
+        lower[j] = float(np.hypot(np.polyval(px, at), np.polyval(py, at)).min())
+    if float(lower.min()) < _CUSP:
+        k = int(np.argmin(lower))
+        x, y = (float(v) for v in geometry(float(0.5 * (w0[k] + w1[k])), SCALAR)[:2])
+        raise ValueError(
+            f"the path through `points` reverses on itself near ({x:.3g}, {y:.3g}) "
+            "(a cusp): a robot would stop and turn on the spot there; split the "
+            "path at that waypoint"
+        )
+    kappa: FloatArray = cross / lower**3
+    return kappa
+
+
+def _speed_ratio(
+    geometry: PiecewiseCubic,
+    u: FloatArray,
+    ds: FloatArray,
+    speed_start: FloatArray,
+    speed_end: FloatArray,
+) -> FloatArray:
+    """Return the largest ``|r'(u(s))| du/ds`` on each interval (17 points).
+
+    In chunks, so that the samples never take more memory than the grid.
+    """
+    rho = np.empty(len(ds))
+    chunk = 10_000
+    for first in range(0, len(ds), chunk):
+        j = slice(first, first + chunk)
+        sigma = _RHO_POINTS[None, :]
+        uu, du_ds = _hermite(
+            sigma,
+            ds[j, None],
+            u[:-1][j, None],
+            1.0 / speed_start[j, None],
+            u[1:][j, None],
+            1.0 / speed_end[j, None],
+        )
+        _, _, dx, dy, _, _ = geometry(uu, ARRAY)
+        rho[j] = (np.hypot(dx, dy) * du_ds).max(axis=1)
+    return rho
 
 
 def _accelerate(
