@@ -33,8 +33,10 @@ from ._atomic import atomic_file, sha256_of, write_text
 from ._typing import FloatArray
 from ._validation import as_components, check_positive, check_positive_int
 from ._version import __version__
+from ._workload import check_step_count, record_stride
 from .protocols import Controller, Reference
 from .simulation import ActuatorLimits, PlantMismatch, simulate
+from .simulation.settings import MAX_STEPS
 
 __all__ = [
     "StudyTable",
@@ -499,8 +501,12 @@ def monte_carlo(
         raise ValueError("`initial_errors` must hold at least one robot, got none")
     size = check_positive_int(chunk_size, "chunk_size")
     tolerance = check_positive(tolerance, "tolerance")
-    check_positive(t_final, "t_final")
-    check_positive(dt, "dt")
+    check_step_count(
+        check_positive(t_final, "t_final"),
+        check_positive(dt, "dt"),
+        "t_final",
+        MAX_STEPS,
+    )
     if plant is not None and any(np.ndim(g) for g in asdict(plant).values()):
         raise ValueError(
             "`plant` must have one gain for every robot of a study (per-robot gains "
@@ -611,9 +617,7 @@ def _chunk_job(job: tuple[Any, ...]) -> dict[str, FloatArray]:
     """Metrics of one chunk's robots ``q0[1:]``; ``q0[0]`` is the nominal robot."""
     controller, reference, q0, seeds, sim, tolerance = job
     n_steps = round(sim["t_final"] / sim["dt"])
-    # about 200 records per run: the largest divisor of the steps up to n / 200
-    wanted = max(1, n_steps // 200)
-    every = next(d for d in range(wanted, 0, -1) if n_steps % d == 0)
+    every = record_stride(n_steps, 200)  # about 200 records per run
     res = simulate(
         controller,
         reference,

@@ -43,6 +43,7 @@ from ._validation import (
     check_finite_float,
     check_positive,
 )
+from ._workload import past_end
 from .protocols import ReferencePoint, ReferenceSample
 from .references import PiecewiseCubic
 from .simulation.limits import ActuatorLimits
@@ -153,7 +154,7 @@ class PathReference:
         """
         t = as_finite_array(t, "t")
         self._check_end(float(t.max()) if t.size else 0.0)
-        tc = np.maximum(t, 0.0)
+        tc = np.clip(t, 0.0, self.t_max)  # (round-off past the end is the end)
         j = np.clip(
             np.searchsorted(self.grid_t, tc, side="right") - 1, 0, len(self._accel) - 1
         )
@@ -183,7 +184,7 @@ class PathReference:
             if not math.isfinite(t):
                 as_finite_array(t, "t")
             self._check_end(t)
-            t = 0.0
+            t = 0.0 if t < 0.0 else self.t_max  # (round-off past the end)
         row = self._rows[max(bisect.bisect_right(self._times, t) - 1, 0)]
         t_j, v_j, a, ds, u0, m0, u1, m1, b, c3, c2, c1, c0, e3, e2, e1, e0 = row
         tau = t - t_j
@@ -211,7 +212,7 @@ class PathReference:
         )
 
     def _check_end(self, latest: float) -> None:
-        if latest > self.t_max:
+        if past_end(latest, self.t_max):
             raise ValueError(
                 f"`t` must be <= t_max = {self.t_max} for reference "
                 f"{self.name!r}, got {latest}"

@@ -32,6 +32,7 @@ from ._validation import (
     check_finite_float,
     check_positive,
 )
+from ._workload import past_end
 from .protocols import ReferencePoint, ReferenceSample
 
 __all__ = [
@@ -152,7 +153,7 @@ class ReferenceTrajectory:
         if self.kernel is None:  # a user curve: its own (array) functions
             return point_of(self(t))
         t = float(t)
-        if not math.isfinite(t) or (self.t_max is not None and t > self.t_max):
+        if not math.isfinite(t) or (self.t_max is not None and past_end(t, self.t_max)):
             return point_of(self(t))  # raises the array path's message
         try:
             x, y, dx, dy, ddx, ddy = self.kernel(t, SCALAR)
@@ -165,7 +166,7 @@ class ReferenceTrajectory:
         return ReferencePoint(x, y, math.atan2(dy, dx), speed, omega)
 
     def _evaluate(self, t: FloatArray) -> ReferenceSample:
-        if self.t_max is not None and t.size and float(t.max()) > self.t_max:
+        if self.t_max is not None and t.size and past_end(float(t.max()), self.t_max):
             raise ValueError(
                 f"`t` must be <= t_max = {self.t_max} for reference "
                 f"{self.name!r}, got {float(t.max())}"

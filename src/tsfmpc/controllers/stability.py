@@ -21,6 +21,7 @@ from .._kernels import arc, error_components, taylor_input
 from .._ops import SCALAR
 from .._typing import FloatArray
 from .._validation import check_finite_float, check_positive
+from .._workload import check_count
 from ..protocols import ReferenceSample, capabilities_of
 from .midsample import midsample
 
@@ -143,10 +144,7 @@ def max_stable_ratio(
     w = check_finite_float(omega_h, "omega_h")
     if not 0.0 <= w <= 1e3:
         raise ValueError(f"`omega_h` must be in [0, 1000], got {w}")
-    if isinstance(passes, bool) or not isinstance(passes, (int, np.integer)):
-        raise TypeError(f"`passes` must be an int >= 0, got {passes!r}")
-    if passes < 0:
-        raise ValueError(f"`passes` must be an int >= 0, got {passes}")
+    passes = check_count(passes, "passes", 0, 100, "as TaylorMPC's `MAX_PASSES`")
     gains = (check_positive(k_v, "k_v"), check_positive(k_omega, "k_omega"))
     for name, gain in zip(("k_v", "k_omega"), gains, strict=True):
         if not 1e-3 <= gain <= 1e3:
