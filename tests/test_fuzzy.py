@@ -168,7 +168,19 @@ def test_membership_functions_analytic():
 
 def test_nan_propagates_through_the_t_norm():
     """Guard: min/max (not fmin/fmax) so NaN is never masked (RELIABILITY F3)."""
-    assert np.isnan(trapezoidal(np.nan, 0, 1, 2, 3) + np.minimum(np.nan, 0.5))
+    assert np.isnan(np.minimum(np.nan, 0.5))  # the t-norm the engine uses
+    # the public functions refuse NaN (outside [a, d] it was a silent 0)
+    for membership in (
+        lambda: trapezoidal(np.nan, 0, 1, 2, 3),
+        lambda: triangular([0.5, np.inf], 0, 1, 2),
+        lambda: gaussian(np.nan, 0.0, 1.0),
+    ):
+        with pytest.raises(ValueError, match="`x` must be finite"):
+            membership()
+    with pytest.raises(ValueError, match="`sigma`"):
+        gaussian(0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="a <= b <= c"):
+        triangular(0.0, 1.0, 0.0, 2.0)
     with pytest.raises(ValueError, match="`x` must be finite"):
         classic_5x5().evaluate([np.nan, 0.0])
 

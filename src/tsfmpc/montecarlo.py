@@ -31,7 +31,12 @@ import numpy.typing as npt
 
 from ._atomic import atomic_file, sha256_of, write_text
 from ._typing import FloatArray
-from ._validation import as_components, check_positive, check_positive_int
+from ._validation import (
+    as_components,
+    check_positive,
+    check_positive_int,
+    finite_output,
+)
 from ._version import __version__
 from ._workload import check_step_count, record_stride
 from .protocols import Controller, Reference
@@ -155,6 +160,7 @@ def random_initial_errors(
     return np.asarray((2.0 * gen.random((n, 3)) - 1.0) * b, dtype=np.float64)
 
 
+@finite_output
 def poses_from_errors(
     reference_pose: npt.ArrayLike, errors: npt.ArrayLike
 ) -> FloatArray:
@@ -174,6 +180,11 @@ def poses_from_errors(
     -------
     ndarray, shape (..., 3)
         Poses.
+
+    Raises
+    ------
+    ValueError
+        If an argument is not finite or the poses overflow floating point.
     """
     ref = as_components(reference_pose, "reference_pose", 3, ("x_r", "y_r", "theta_r"))
     e = as_components(errors, "errors", 3, ("e_x", "e_y", "e_theta"))

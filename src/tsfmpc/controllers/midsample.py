@@ -28,7 +28,12 @@ import numpy.typing as npt
 from .._kernels import arc, split
 from .._ops import ARRAY, Ops
 from .._typing import FloatArray
-from .._validation import as_components, check_positive, check_positive_int
+from .._validation import (
+    as_components,
+    check_finite_float,
+    check_positive,
+    check_positive_int,
+)
 from ..models import POSE
 from ..protocols import Capabilities, Controller, ReferenceSample, capabilities_of
 
@@ -163,15 +168,33 @@ class MidSample:
         -------
         ndarray, shape (2,) or (N, 2)
             Input ``(v, omega)`` to hold over ``[t, t + period)``.
+
+        Raises
+        ------
+        TypeError, ValueError
+            If an argument is of the wrong kind or not finite, or the input
+            overflows floating point (a pose beyond a physical scale).
         """
         q = as_components(q, "q", 3, POSE)
-        t_mid = float(t) + 0.5 * self.period
+        if not isinstance(ref, ReferenceSample):
+            raise TypeError(
+                "`ref` must be a ReferenceSample (the reference at t + period / 2), "
+                f"got {type(ref).__name__}"
+            )
+        t_mid = check_finite_float(t, "t") + 0.5 * self.period
 
         def law(x: Any, y: Any, th: Any) -> tuple[Any, Any]:
             u = np.asarray(self.controller(t_mid, np.stack((x, y, th), -1), ref))
             return u[..., 0], u[..., 1]
 
-        v, w = midsample(
-            law, *split(q), ref.v, ref.omega, 0.5 * self.period, self.passes, ARRAY
-        )
-        return np.stack(np.broadcast_arrays(v, w), -1)
+        with np.errstate(all="ignore"):  # an overflow is reported below
+            v, w = midsample(
+                law, *split(q), ref.v, ref.omega, 0.5 * self.period, self.passes, ARRAY
+            )
+            u = np.stack(np.broadcast_arrays(v, w), -1)
+        if not np.isfinite(u).all():
+            raise ValueError(
+                f"{self!r} gives a non-finite input for this `q` and `ref`: the "
+                "pose or the reference is beyond a physical scale"
+            )
+        return u

@@ -38,7 +38,12 @@ import numpy as np
 import numpy.typing as npt
 
 from .._typing import BoolArray, FloatArray
-from .._validation import as_finite_array, check_finite_float, check_positive_int
+from .._validation import (
+    as_finite_array,
+    check_finite_float,
+    check_positive,
+    check_positive_int,
+)
 from ._centroid import (
     Chain,
     breakpoint_centroid,
@@ -76,8 +81,14 @@ def triangular(x: npt.ArrayLike, a: float, b: float, c: float) -> FloatArray:
     -------
     ndarray
         Memberships in [0, 1], same shape as `x`.
+
+    Raises
+    ------
+    TypeError, ValueError
+        If `x` or a parameter is not finite numbers, or ``a <= b <= c`` fails.
     """
-    return trapezoidal(x, a, b, b, c)
+    a, b, c = _ordered((a, b, c), "a, b, c")
+    return _trapezoid(as_finite_array(x, "x"), a, b, b, c)
 
 
 def trapezoidal(x: npt.ArrayLike, a: float, b: float, c: float, d: float) -> FloatArray:
@@ -95,8 +106,19 @@ def trapezoidal(x: npt.ArrayLike, a: float, b: float, c: float, d: float) -> Flo
     -------
     ndarray
         Memberships in [0, 1], same shape as `x`.
+
+    Raises
+    ------
+    TypeError, ValueError
+        If `x` or a parameter is not finite numbers, or ``a <= b <= c <= d``
+        fails.
     """
-    x = np.asarray(x, dtype=np.float64)
+    a, b, c, d = _ordered((a, b, c, d), "a, b, c, d")
+    return _trapezoid(as_finite_array(x, "x"), a, b, c, d)
+
+
+def _trapezoid(x: FloatArray, a: float, b: float, c: float, d: float) -> FloatArray:
+    """Return the trapezoid of validated arguments."""
     # np.minimum/maximum propagate NaN (fmin/fmax would hide it)
     rise = np.ones_like(x) if b == a else (x - a) / (b - a)
     fall = np.ones_like(x) if d == c else (d - x) / (d - c)
@@ -120,16 +142,43 @@ def gaussian(x: npt.ArrayLike, mean: float, sigma: float) -> FloatArray:
     Returns
     -------
     ndarray
-        Memberships in (0, 1], same shape as `x`.
+        Memberships in [0, 1], same shape as `x` (0 where it underflows).
+
+    Raises
+    ------
+    TypeError, ValueError
+        If `x` or a parameter is not finite numbers, or `sigma` is not positive.
     """
-    x = np.asarray(x, dtype=np.float64)
-    return np.asarray(np.exp(-0.5 * ((x - mean) / sigma) ** 2))
+    centre = check_finite_float(mean, "mean")
+    return _gauss(as_finite_array(x, "x"), centre, check_positive(sigma, "sigma"))
+
+
+def _gauss(x: FloatArray, mean: float, sigma: float) -> FloatArray:
+    """Return the Gaussian of validated arguments (0 where it underflows)."""
+    with np.errstate(over="ignore", under="ignore"):
+        return np.asarray(np.exp(-0.5 * ((x - mean) / sigma) ** 2))
+
+
+def _triangle(x: FloatArray, a: float, b: float, c: float) -> FloatArray:
+    return _trapezoid(x, a, b, b, c)
+
+
+def _ordered(params: tuple[Any, ...], names: str) -> tuple[float, ...]:
+    """Return the parameters as finite floats, refusing a decreasing pair."""
+    p = tuple(
+        check_finite_float(v, n) for v, n in zip(params, names.split(", "), strict=True)
+    )
+    if any(p[i] > p[i + 1] for i in range(len(p) - 1)):
+        raise ValueError(
+            f"`{names}` must satisfy {' <= '.join(names.split(', '))}, got {p}"
+        )
+    return p
 
 
 _KINDS = {
-    "triangular": (triangular, 3),
-    "trapezoidal": (trapezoidal, 4),
-    "gaussian": (gaussian, 2),
+    "triangular": (_triangle, 3),
+    "trapezoidal": (_trapezoid, 4),
+    "gaussian": (_gauss, 2),
 }
 
 
@@ -176,8 +225,9 @@ class MembershipFunction:
         object.__setattr__(self, "params", p)
 
     def __call__(self, x: npt.ArrayLike) -> FloatArray:
-        """Return the membership of `x` (array, same shape)."""
-        return _KINDS[self.kind][0](x, *self.params)  # type: ignore[operator, no-any-return]
+        """Return the membership of `x` (array, same shape; finite numbers)."""
+        kernel = _KINDS[self.kind][0]
+        return kernel(as_finite_array(x, "x"), *self.params)  # type: ignore[operator, no-any-return]
 
     @property
     def trapezoid(self) -> tuple[float, float, float, float] | None:

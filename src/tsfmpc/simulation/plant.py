@@ -10,7 +10,12 @@ import numpy as np
 
 from .._ops import Ops
 from .._typing import FloatArray
-from .._validation import as_finite_array, check_finite_float, check_positive
+from .._validation import (
+    as_finite_array,
+    check_finite_float,
+    check_positive,
+    finite_output,
+)
 
 __all__ = ["Dynamics", "PlantMismatch", "rk4_step", "unicycle_rk4"]
 
@@ -111,6 +116,7 @@ class PlantMismatch:
         )
 
 
+@finite_output
 def rk4_step(
     f: Dynamics, t: float, q: FloatArray, u: FloatArray, dt: float
 ) -> FloatArray:
@@ -134,12 +140,20 @@ def rk4_step(
     ndarray, shape (..., n)
         State at ``t + dt``; the local error is ``O(dt^5)``.
 
+    Raises
+    ------
+    ValueError
+        If `dt` is not finite, or the step overflows floating point.
+
     Examples
     --------
     >>> from tsfmpc import unicycle
     >>> rk4_step(unicycle, 0.0, np.zeros(3), np.array([1.0, 0.0]), 0.5)
     array([0.5, 0. , 0. ])
     """
+    if not callable(f):
+        raise TypeError(f"`f` must be callable as f(t, q, u), got {f!r}")
+    dt = check_finite_float(dt, "dt")
     k1 = f(t, q, u)
     k2 = f(t + 0.5 * dt, q + 0.5 * dt * k1, u)
     k3 = f(t + 0.5 * dt, q + 0.5 * dt * k2, u)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import enum
 import json
+import zipfile
 from dataclasses import dataclass, field
 from dataclasses import fields as dataclass_fields
 from pathlib import Path
@@ -226,28 +227,51 @@ class SimulationResult:
         -------
         Path
             The file written.
+
+        Raises
+        ------
+        ValueError, TypeError
+            If the result is not one that :meth:`load` would read back (the
+            same checks: shapes, float64, finite rows of every robot marked a
+            success, JSON metadata); nothing is written then.
         """
         path = Path(path)
         if path.suffix.lower() != ".npz":
             path = path.with_suffix(path.suffix + ".npz")
-        batch = np.ndim(self.success) == 1
-        info = {
-            "format": self.FORMAT,
-            "success": np.asarray(self.success).tolist(),
-            "status": (
-                [Status(s).value for s in self.status]
-                if batch
-                else Status(self.status).value
-            ),
-            "message": self.message,
-            "failures": [
-                {"robot": f.robot, "t": f.t, "reason": f.reason} for f in self.failures
-            ],
-            "metadata": self.metadata,
+        where = "the result to save"
+        arrays: dict[str, Any] = {
+            name: np.asarray(getattr(self, name)) for name in self._ARRAYS
         }
-        arrays = {name: getattr(self, name) for name in self._ARRAYS}
+        _check_record(where, arrays)
+        batch = arrays["q"].ndim == 3
+        try:
+            info = {
+                "format": self.FORMAT,
+                "success": np.asarray(self.success).tolist(),
+                "status": (
+                    [Status(s).value for s in self.status]
+                    if batch
+                    else Status(self.status).value
+                ),
+                "message": self.message,
+                "failures": [
+                    {"robot": f.robot, "t": f.t, "reason": f.reason}
+                    for f in self.failures
+                ],
+                "metadata": self.metadata,
+            }
+            text = json.dumps(info, allow_nan=False)
+            success, _ = _outcome(
+                json.loads(text), len(arrays["q"][0]) if batch else None
+            )
+        except (TypeError, ValueError, AttributeError) as exc:
+            raise ValueError(
+                f"{where}: `success`, `status`, `failures` and `metadata` must be "
+                f"what SimulationResult.load reads (JSON data): {exc}"
+            ) from None
+        _check_finite_rows(where, arrays, success)
         with atomic_file(path) as f:
-            np.savez(f, info=np.array(json.dumps(info)), **arrays)
+            np.savez(f, info=np.array(text), **arrays)
         return path
 
     @classmethod
@@ -267,22 +291,30 @@ class SimulationResult:
         Raises
         ------
         ValueError
-            If the file is not a saved result (another kind of file, a newer
-            format, arrays whose shapes or types do not fit together, or
-            malformed metadata); the message says which.
+            If the file is not a saved result (another kind of file, an empty
+            or truncated one, a newer format, arrays whose shapes or types do
+            not fit together, non-finite rows of a robot marked a success, or
+            malformed metadata); the message says which. Nothing in a file is
+            ever unpickled.
         """
         path = Path(path)
         try:
-            with np.load(path, allow_pickle=False) as data:
-                info = json.loads(str(data["info"]))
-                arrays = {name: data[name] for name in cls._ARRAYS}
-        except FileNotFoundError:
+            # opened here so that it is closed whatever numpy makes of it
+            with path.open("rb") as handle:
+                data = np.load(handle, allow_pickle=False)
+                if not isinstance(data, np.lib.npyio.NpzFile):
+                    raise ValueError("it is a single array (.npy), not an .npz archive")
+                with data:
+                    info = json.loads(str(data["info"]))
+                    arrays = {name: data[name] for name in cls._ARRAYS}
+        except (FileNotFoundError, IsADirectoryError, PermissionError):
             raise
-        except (OSError, ValueError, KeyError) as exc:
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
             raise ValueError(
                 f"{path} is not a saved SimulationResult (.npz written by "
-                f"SimulationResult.save): {exc}"
+                f"SimulationResult.save): {_why_unreadable(path, exc)}"
             ) from None
+
         if not isinstance(info, dict):
             raise ValueError(f"{path}: its `info` record is not a JSON object")
         fmt = str(info.get("format", "tsfmpc.SimulationResult/1"))
@@ -307,6 +339,7 @@ class SimulationResult:
                 raise TypeError("`message` must be a str and `metadata` a dict")
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"{path}: malformed result record: {exc}") from None
+        _check_finite_rows(str(path), arrays, success)
         return cls(
             **arrays,
             success=success,
@@ -343,8 +376,51 @@ class SimulationError(RuntimeError):
         self.result = result
 
 
-def _check_record(path: Path, arrays: dict[str, Any]) -> None:
+def _why_unreadable(path: Path, exc: BaseException) -> str:
+    """Say why numpy could not read `path`, never suggesting to unpickle it."""
+    size = path.stat().st_size if path.is_file() else None
+    if size == 0:
+        return "the file is empty"
+    if isinstance(exc, (zipfile.BadZipFile, EOFError)):
+        return f"the archive is truncated or damaged ({size} bytes)"
+    text = str(exc)
+    if "pickle" in text or "allow_pickle" in text:
+        return (
+            "it is not an .npz archive of plain arrays (it would need unpickling "
+            "Python objects, which tsfmpc never does: it cannot be trusted)"
+        )
+    if isinstance(exc, KeyError):
+        return f"it lacks the record {text}"
+    return text
+
+
+def _check_finite_rows(where: str, arrays: dict[str, Any], success: Any) -> None:
+    """Raise if a shared array or a successful robot's rows are not finite.
+
+    A robot stopped by a failure has NaN rows after its stop; one marked a
+    success has none.
+    """
+    for name in ("t", "q_ref", "v_ref", "omega_ref"):
+        if not np.isfinite(arrays[name]).all():
+            raise ValueError(f"{where}: `{name}` must be finite")
+    if np.any(np.diff(arrays["t"]) <= 0.0):
+        raise ValueError(f"{where}: `t` must be strictly increasing")
+    ok = np.atleast_1d(np.asarray(success, dtype=bool))
+    for name in ("q", "e", "u", "q_measured"):
+        rows = arrays[name]
+        finite = np.isfinite(rows).all(axis=-1)  # (n, ...) per time and robot
+        finite = finite.reshape(len(rows), -1).all(axis=0) if len(rows) else ok
+        bad = np.flatnonzero(ok & ~finite)
+        if bad.size:
+            raise ValueError(
+                f"{where}: robot {int(bad[0])} is marked a success but its `{name}` "
+                "holds NaN or inf (a stopped robot must have success False)"
+            )
+
+
+def _check_record(where: Any, arrays: dict[str, Any]) -> None:
     """Raise unless the arrays are float64 with shapes that fit one run."""
+    path = where
     for name, arr in arrays.items():
         if arr.dtype != np.float64:
             raise ValueError(f"{path}: `{name}` must be float64, got {arr.dtype}")
