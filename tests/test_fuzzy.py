@@ -179,7 +179,7 @@ def test_nan_propagates_through_the_t_norm():
             membership()
     with pytest.raises(ValueError, match="`sigma`"):
         gaussian(0.0, 0.0, 0.0)
-    with pytest.raises(ValueError, match="a <= b <= c"):
+    with pytest.raises(ValueError, match="`a`, `b`, `c` must satisfy a <= b <= c"):
         triangular(0.0, 1.0, 0.0, 2.0)
     with pytest.raises(ValueError, match="`x` must be finite"):
         classic_5x5().evaluate([np.nan, 0.0])

@@ -187,6 +187,8 @@ def poses_from_errors(
         If an argument is not finite or the poses overflow floating point.
     """
     ref = as_components(reference_pose, "reference_pose", 3, ("x_r", "y_r", "theta_r"))
+    if ref.shape != (3,):
+        raise ValueError(f"`reference_pose` must have shape (3,), got {ref.shape}")
     e = as_components(errors, "errors", 3, ("e_x", "e_y", "e_theta"))
     th = ref[2] - e[..., 2]
     c, s = np.cos(th), np.sin(th)

@@ -19,6 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._kernels import split
+from .._kinds import check_sample
 from .._ops import ARRAY, SCALAR, Ops
 from .._typing import FloatArray
 from .._validation import as_components, check_positive, check_positive_int
@@ -146,12 +147,18 @@ class KernelController:
             Input ``(v, omega)``.
         """
         q = as_components(q, "q", 3, POSE)
-        if q.ndim == 1 and ref.q.ndim == 1:
+        try:
+            single = q.ndim == 1 and ref.q.ndim == 1
+        except AttributeError:
+            check_sample(ref, q.shape)  # names `ref`
+            raise
+        if single:
             # One robot: plain floats through math are ~10x faster than numpy.
             x, y, th = q.tolist()
             x_r, y_r, th_r = ref.q.tolist()
             point = ReferencePoint(x_r, y_r, th_r, float(ref.v), float(ref.omega))
             return np.array(self.evaluate_one(t, (x, y, th), point))
+        check_sample(ref, q.shape)
         with np.errstate(all="ignore"):
             v, w = self._evaluate(split(q), split(ref.q), ref.v, ref.omega, ARRAY)
             u = np.stack(np.broadcast_arrays(v, w), -1)

@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._kernels import arc, split
+from .._kinds import check_sample
 from .._ops import ARRAY, Ops
 from .._typing import FloatArray
 from .._validation import (
@@ -176,11 +177,7 @@ class MidSample:
             overflows floating point (a pose beyond a physical scale).
         """
         q = as_components(q, "q", 3, POSE)
-        if not isinstance(ref, ReferenceSample):
-            raise TypeError(
-                "`ref` must be a ReferenceSample (the reference at t + period / 2), "
-                f"got {type(ref).__name__}"
-            )
+        check_sample(ref, q.shape)
         t_mid = check_finite_float(t, "t") + 0.5 * self.period
 
         def law(x: Any, y: Any, th: Any) -> tuple[Any, Any]:

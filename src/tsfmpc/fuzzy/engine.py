@@ -169,8 +169,10 @@ def _ordered(params: tuple[Any, ...], names: str) -> tuple[float, ...]:
         check_finite_float(v, n) for v, n in zip(params, names.split(", "), strict=True)
     )
     if any(p[i] > p[i + 1] for i in range(len(p) - 1)):
+        labels = names.split(", ")
         raise ValueError(
-            f"`{names}` must satisfy {' <= '.join(names.split(', '))}, got {p}"
+            f"{', '.join(f'`{n}`' for n in labels)} must satisfy "
+            f"{' <= '.join(labels)}, got {p}"
         )
     return p
 

@@ -256,7 +256,7 @@ class ActuatorLimits:
         bound = np.full(kappa.shape, np.inf)
         if self.v_max is not None:
             bound = np.minimum(bound, self.v_max)
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", over="ignore"):  # inf: no bound there
             if self.omega_max is not None:
                 bound = np.minimum(bound, self.omega_max / kappa)
         if self.wheel_speed_max is not None:

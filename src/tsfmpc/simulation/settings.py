@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from .._kinds import check_arity
 from .._typing import FloatArray
 from .._validation import (
     as_components,
@@ -106,6 +107,8 @@ def make_settings(
             f"`reference` must be callable as reference(t), got {reference!r}"
         )
     q0 = as_components(q0, "q0", 3, POSE)
+    check_arity(controller, "controller", (0.0, q0, None), "controller(t, q, ref)")
+    check_arity(reference, "reference", (0.0,), "reference(t)")
     if q0.ndim > 2 or (q0.ndim == 2 and len(q0) == 0):
         raise ValueError(
             f"`q0` must have shape (3,) or (N, 3) with N >= 1, got {q0.shape}"
