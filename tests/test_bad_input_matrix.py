@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 import tsfmpc as T
+import tsfmpc.fuzzy
 import tsfmpc.montecarlo
 import tsfmpc.paper
 from tsfmpc.fuzzy import Mamdani, MembershipFunction, Rule, Variable
@@ -647,6 +648,77 @@ FILES = [
     ),
 ]
 RAISED += FILES
+#: the reliability round's reproducers (tests/test_control_loop.py, test_paths.py,
+#: test_workload.py and test_result_io.py hold the full tests)
+RELIABILITY = [
+    (
+        "limits-apply-one-inf",
+        lambda: T.ActuatorLimits(v_max=1, omega_max=1).apply_one(np.inf, 0.0),
+        ValueError,
+        "`v` must be finite",
+    ),
+    (
+        "speed-bound-none",
+        lambda: T.TURTLEBOT3_BURGER.speed_bound(None),
+        TypeError,
+        "`curvature`",
+    ),
+    (
+        "feasible-path-near-cusp",
+        lambda: T.feasible_path(
+            [[0, 0], [1, 0], [2, 0.001], [1, 0]], T.TURTLEBOT3_BURGER, accel_max=0.5
+        ),
+        ValueError,
+        "cusp",
+    ),
+    (
+        "feasible-path-spacing-1e-7",
+        lambda: T.feasible_path(
+            [[0, 0], [1, 0], [1, 1]], T.TURTLEBOT3_BURGER, accel_max=0.5, spacing=1e-7
+        ),
+        ValueError,
+        "`spacing`",
+    ),
+    ("mc-dt-1e-300", lambda: MC(dt=1e-300), ValueError, "steps is beyond"),
+    ("mc-t-final-1e300", lambda: MC(t_final=1e300), ValueError, "steps is beyond"),
+    (
+        "max-stable-ratio-passes-1e7",
+        lambda: T.max_stable_ratio(3.5, passes=10**7),
+        ValueError,
+        "`passes`",
+    ),
+    (
+        "huge-int-h",
+        lambda: T.TaylorMPC(h=10**400),
+        ValueError,
+        "`h` must be finite",
+    ),
+    (
+        "reference-as-controller",
+        lambda: T.simulate(REF, REF, (0.0, 2.0, 0.7), t_final=0.1, dt=0.01),
+        TypeError,
+        "`controller` must be callable as controller",
+    ),
+    (
+        "trajectory-as-sample",
+        lambda: LAW(0.0, np.zeros((4, 3)), REF),
+        TypeError,
+        "`ref` must be a ReferenceSample",
+    ),
+    (
+        "batch-4-poses-5-samples",
+        lambda: LAW(0.0, np.zeros((4, 3)), REF(np.zeros(5))),
+        ValueError,
+        "one per robot",
+    ),
+    (
+        "membership-nan",
+        lambda: tsfmpc.fuzzy.triangular(np.nan, 0.0, 1.0, 2.0),
+        ValueError,
+        "`x` must be finite",
+    ),
+]
+RAISED += RELIABILITY
 
 
 def _compensator_parts():

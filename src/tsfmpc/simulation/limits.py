@@ -139,9 +139,7 @@ class ActuatorLimits:
                         factor, bound / np.maximum(np.abs(value), bound)
                     )
             if self.wheel_speed_max is not None:
-                fastest = self._fastest_wheel(v, w)
-                cap = self.wheel_speed_max
-                factor = np.minimum(factor, cap / np.maximum(fastest, cap))
+                factor = np.minimum(factor, self._wheel_factor(v, w))
             v, w = v * factor, w * factor
         else:
             if self.v_max is not None:
@@ -149,7 +147,8 @@ class ActuatorLimits:
             if self.omega_max is not None:
                 w = np.clip(w, -self.omega_max, self.omega_max)
             if self.wheel_speed_max is not None:
-                v, w = self._clip_wheels(v, w)
+                with np.errstate(over="ignore"):  # an overflowing wheel is beyond
+                    v, w = self._clip_wheels(v, w)
         if self.accel_max is not None and previous is not None and period is not None:
             dv, dw = self.accel_max[0] * period, self.accel_max[1] * period
             v = previous[..., 0] + np.clip(v - previous[..., 0], -dv, dv)
@@ -206,9 +205,7 @@ class ActuatorLimits:
             if self.omega_max is not None and abs(omega) > self.omega_max:
                 factor = min(factor, self.omega_max / abs(omega))
             if self.wheel_speed_max is not None:
-                fastest = float(self._fastest_wheel(v, omega))
-                if fastest > self.wheel_speed_max:
-                    factor = min(factor, self.wheel_speed_max / fastest)
+                factor = min(factor, float(self._wheel_factor(v, omega)))
             v, omega = v * factor, omega * factor
         else:
             if self.v_max is not None:
@@ -272,9 +269,19 @@ class ActuatorLimits:
             cast(float, self.wheel_speed_max),
         )
 
-    def _fastest_wheel(self, v: Any, w: Any) -> Any:
-        r, half, _ = self._wheels()
-        return (np.abs(v) + half * np.abs(w)) / r
+    def _wheel_factor(self, v: Any, w: Any) -> Any:
+        """Return ``min(1, cap / fastest wheel)``, without overflow for any `v, w`.
+
+        The fastest wheel is ``m g`` with ``m = max(|v|, |w|)`` and ``g`` its
+        speed per unit ``m`` (at most ``(1 + track / 2) / r``), so the factor
+        ``cap / g / m`` is finite wherever the command is.
+        """
+        r, half, cap = self._wheels()
+        m = np.maximum(np.abs(v), np.abs(w))
+        safe = np.where(m > 0.0, m, 1.0)
+        g = (np.abs(v) / safe + half * (np.abs(w) / safe)) / r
+        with np.errstate(divide="ignore", over="ignore"):  # g * m = inf: beyond
+            return np.where(g * safe > cap, cap / np.maximum(g, 1e-300) / safe, 1.0)
 
     def _clip_wheels(self, v: Any, w: Any) -> tuple[Any, Any]:
         r, half, cap = self._wheels()
