@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from tsfmpc.cli.controllers import CONTROLLERS
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "examples").glob("*.py"))
 
@@ -33,7 +35,7 @@ def test_readme_usage_runs_as_written():
     assert "(1001, 100, 3)" in out
 
 
-@pytest.mark.parametrize("controller", ["tsmpc", "tsfmpc", "kanayama", "lqr"])
+@pytest.mark.parametrize("controller", list(CONTROLLERS))  # every name the CLI has
 def test_cli_simulate_every_controller(controller, tmp_path, capsys):
     from tsfmpc.cli import main
 

@@ -142,6 +142,6 @@ def test_importing_the_library_does_not_import_pyplot_or_choose_a_backend():
     switching = [
         name
         for name, p in ((p.relative_to(SRC).as_posix(), p) for p in sources)
-        if name != "cli.py" and "matplotlib.use(" in p.read_text()
+        if name != "cli/common.py" and "matplotlib.use(" in p.read_text()
     ]
     assert not switching, f"matplotlib.use( in {switching}"

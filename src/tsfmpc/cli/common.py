@@ -1,0 +1,210 @@
+"""What every subcommand shares: the parser, number types, checks, exit codes."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "USAGE",
+    "Command",
+    "HelpFormatter",
+    "Parser",
+    "UsageError",
+    "check_file",
+    "check_folder",
+    "check_writable",
+    "cores",
+    "draw_into_files",
+    "finite",
+    "integer",
+    "nonnegative",
+    "nonnegative_int",
+    "nonzero",
+    "one_line_warning",
+    "positive",
+    "positive_int",
+    "with_flags",
+]
+
+
+@dataclass(frozen=True)
+class Command:
+    """A subcommand: its name, one-line help, arguments and what it runs.
+
+    Parameters
+    ----------
+    name : str
+        ``tsfmpc NAME``.
+    help : str
+        The line ``tsfmpc --help`` lists.
+    add_arguments : callable
+        ``add_arguments(parser)`` declares the subcommand's arguments.
+    run : callable
+        ``run(args) -> int``, the exit code.
+    epilog : callable, optional
+        ``epilog()``: text after the subcommand's help (a list of choices).
+    resumes : bool, optional
+        Whether an interrupted run resumes from what it finished.
+    """
+
+    name: str
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+    epilog: Callable[[], str] | None = None
+    resumes: bool = False
+
+
+class UsageError(Exception):
+    """A flag combination or output path refused before any work (exit 2)."""
+
+
+#: The library's exceptions that mean a value or file the user gave was refused.
+USAGE = (
+    ValueError,
+    TypeError,
+    FileNotFoundError,
+    FileExistsError,
+    IsADirectoryError,
+    NotADirectoryError,
+)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors (exit 2) and the help's defaults."""
+
+    def error(self, message: str) -> Any:
+        """Exit 2 with one line that points to this command's help."""
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+class HelpFormatter(
+    argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter
+):
+    """Help with the examples as written and every option's default."""
+
+
+#: The library's parameter names as the command line spells them, so that a
+#: message from the library names the flag to change.
+FLAGS = {
+    "`t_final`": "`--t-final`",
+    "`dt`": "`--dt`",
+    "`control_period`": "`--control-period`",
+    "`h`": "`--h`",
+    "`measurement_noise`": "`--noise`",
+    "`q0`": "`--q0`",
+    "`k_v`": "`--kv`",
+    "`k_omega`": "`--komega`",
+    "`t_start`": "`--t-start`",
+    "`seed`": "`--seed`",
+    "`n`": "`--n`",
+}
+
+
+def with_flags(message: str) -> str:
+    """Return `message` with the library's parameter names spelled as flags."""
+    for name, flag in FLAGS.items():
+        message = message.replace(name, flag)
+    return message
+
+
+def one_line_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: Any = None,
+    line: str | None = None,
+) -> None:
+    """Print a warning as one line (replaces :func:`warnings.showwarning`)."""
+    print(f"tsfmpc: warning: {message}", file=sys.stderr)
+
+
+def _number(kind: Callable[[str], Any], test: Callable[[Any], bool], what: str) -> Any:
+    """Return an argparse type: `kind` of the text, refused unless `test`."""
+
+    def convert(text: str) -> Any:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if not test(value):
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text}")
+        return value
+
+    return convert
+
+
+integer = _number(int, lambda v: True, "an integer")
+positive_int = _number(int, lambda v: v >= 1, "a positive integer")
+nonnegative_int = _number(int, lambda v: v >= 0, "an integer >= 0")
+positive = _number(float, lambda v: math.isfinite(v) and v > 0, "a number > 0 (finite)")
+nonnegative = _number(
+    float, lambda v: math.isfinite(v) and v >= 0, "a number >= 0 and finite"
+)
+finite = _number(float, math.isfinite, "a finite number")
+nonzero = _number(
+    float,
+    lambda v: math.isfinite(v) and v != 0,
+    "a finite nonzero number (negative: a wiring fault)",
+)
+
+
+def check_folder(path: Path, flag: str) -> None:
+    """Refuse up front an output folder that cannot be created or written."""
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"`{flag}` {path} exists and is not a folder")
+    check_writable(path, flag)
+
+
+def check_file(path: Path, flag: str, suffixes: tuple[str, ...]) -> None:
+    """Refuse up front an output file of the wrong kind or in an unwritable place."""
+    if path.suffix.lower() not in suffixes:
+        raise UsageError(
+            f"`{flag}` must end in {' or '.join(suffixes)}, got {path.name!r}"
+        )
+    if path.is_dir():
+        raise UsageError(f"`{flag}` {path} is a folder, not a file")
+    check_writable(path.parent, flag)
+
+
+def check_writable(folder: Path, flag: str) -> None:
+    """Create and remove a file in the nearest existing folder of `folder`."""
+    existing = folder.absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise UsageError(f"`{flag}` {folder}: {existing} is not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".tsfmpc-probe.", dir=existing)
+    except OSError as exc:
+        raise UsageError(
+            f"`{flag}` {folder}: cannot write in {existing} ({exc.strerror})"
+        ) from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def draw_into_files() -> None:
+    """Choose matplotlib's non-interactive backend: the command line only saves.
+
+    Called before pyplot is imported, by the commands that save figures; the
+    library itself never chooses a backend.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+
+
+def cores() -> int:
+    """Return the cores this process may run on (affinity), not all the machine's."""
+    n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 0
+    return n or os.cpu_count() or 1

@@ -1,0 +1,61 @@
+"""``tsfmpc evaluate BAG``: how a recorded ROS 2 run tracked its path."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from .common import Command, check_folder, draw_into_files
+from .rosbag import add_bag_arguments, bag_limits, bag_report
+
+__all__ = ["COMMAND"]
+
+
+def add_arguments(evaluate: argparse.ArgumentParser) -> None:
+    """Declare the arguments of ``tsfmpc evaluate``."""
+    add_bag_arguments(evaluate)
+    evaluate.add_argument(
+        "--out", type=Path, default=None, help="folder for metrics.json and figures"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``tsfmpc evaluate``; return the exit code."""
+    from .._atomic import save_figure, write_text
+    from ..bags import evaluate_bag
+
+    if args.out is not None:
+        check_folder(args.out, "--out")
+    result = evaluate_bag(
+        args.bag,
+        path_topic=args.path_topic,
+        odom_topic=args.odom_topic,
+        cmd_topic=args.cmd_topic,
+        path_index=args.path_index,
+        limits=bag_limits(args),
+        accel_max=args.accel_max,
+    )
+    report = bag_report(result, args.t_start)
+    print(json.dumps(report, indent=2))
+    if args.out is not None:
+        draw_into_files()
+        from .. import plotting
+
+        args.out.mkdir(parents=True, exist_ok=True)
+        for name, ax in (
+            ("path", plotting.plot_path(result)),
+            ("errors", plotting.plot_errors(result)[0]),
+            ("inputs", plotting.plot_inputs(result)[0]),
+        ):
+            save_figure(ax.figure, args.out / f"{name}.png", dpi=110)
+        write_text(args.out / "metrics.json", json.dumps(report, indent=2) + "\n")
+    return 0
+
+
+COMMAND = Command(
+    name="evaluate",
+    help="report how a recorded ROS 2 run tracked its path (rosbags extra)",
+    add_arguments=add_arguments,
+    run=run,
+)

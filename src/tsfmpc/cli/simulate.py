@@ -1,0 +1,178 @@
+"""``tsfmpc simulate``: one reference, one controller, its metrics and figures."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from .common import (
+    Command,
+    UsageError,
+    check_file,
+    check_folder,
+    draw_into_files,
+    finite,
+    nonnegative,
+    nonnegative_int,
+    nonzero,
+    positive,
+)
+from .controllers import CONTROLLERS, build, describe
+
+__all__ = ["COMMAND"]
+
+
+def add_arguments(sim: argparse.ArgumentParser) -> None:
+    """Declare the arguments of ``tsfmpc simulate``."""
+    sim.add_argument(
+        "--reference",
+        choices=("figure_eight", "limacon", "circle", "line"),
+        default="figure_eight",
+        help="the reference trajectory",
+    )
+    sim.add_argument(
+        "--controller",
+        choices=tuple(CONTROLLERS),
+        default="tsmpc",
+        help="the paper's law, with fuzzy compensation, or a baseline",
+    )
+    sim.add_argument(
+        "--h",
+        type=positive,
+        default=None,
+        help="prediction time [s] (tsmpc, tsfmpc, lookahead; default 0.1)",
+    )
+    sim.add_argument(
+        "--q0",
+        type=finite,
+        nargs=3,
+        default=(0.0, 2.0, round(math.pi / 4, 4)),
+        metavar=("X", "Y", "THETA"),
+        help="initial pose [m m rad]",
+    )
+    sim.add_argument("--t-final", type=positive, default=20.0, help="duration [s]")
+    sim.add_argument("--dt", type=positive, default=1e-3, help="RK4 step [s]")
+    sim.add_argument(
+        "--control-period",
+        type=positive,
+        default=None,
+        help="input held over this period [s], a multiple of --dt (default: --dt)",
+    )
+    sim.add_argument(
+        "--noise",
+        type=nonnegative,
+        default=0.0,
+        help="pose noise std [m, m and rad]",
+    )
+    sim.add_argument("--seed", type=nonnegative_int, default=0, help="of the noise")
+    sim.add_argument(
+        "--kv", type=nonzero, default=1.0, help="plant speed gain [-] (1: exact)"
+    )
+    sim.add_argument(
+        "--komega",
+        type=nonzero,
+        default=1.0,
+        help="plant turn-rate gain [-] (1: exact)",
+    )
+    sim.add_argument(
+        "--t-start",
+        type=nonnegative,
+        default=None,
+        help="metrics window start [s] (default: half of --t-final)",
+    )
+    sim.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="folder for result.npz, metrics.json and the figures",
+    )
+    sim.add_argument(
+        "--animate",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="write an animation (.gif; .mp4 where ffmpeg is installed)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``tsfmpc simulate``; return the exit code."""
+    from .. import references
+    from .._atomic import save_figure, write_text
+    from ..metrics import summarize
+    from ..simulation import PlantMismatch, simulate
+
+    ctrl = build(args.controller, args.h, None)
+    if args.t_start is not None and args.t_start >= args.t_final:
+        raise UsageError(
+            f"`--t-start` must be below `--t-final` = {args.t_final:g} s, "
+            f"got {args.t_start:g}"
+        )
+    if args.out is not None:
+        check_folder(args.out, "--out")
+    if args.animate is not None:
+        check_file(args.animate, "--animate", (".gif", ".mp4"))
+        if args.animate.suffix.lower() == ".mp4":
+            from matplotlib.animation import FFMpegWriter
+
+            if not FFMpegWriter.isAvailable():
+                raise UsageError("`--animate` .mp4 needs ffmpeg; give a .gif name")
+    ref = getattr(references, args.reference)()
+    res = simulate(
+        ctrl,
+        ref,
+        args.q0,
+        t_final=args.t_final,
+        dt=args.dt,
+        control_period=args.control_period,
+        measurement_noise=args.noise,
+        rng=args.seed,
+        plant=PlantMismatch(args.kv, args.komega),
+    )
+    t_start = args.t_final / 2 if args.t_start is None else args.t_start
+    m = summarize(res, t_start=t_start)
+    report = {
+        "t_start_s": t_start,
+        "rmse_position_m": m.rmse_position,
+        "max_position_error_m": m.max_position_error,
+        "rmse_e_x_m": float(m.rmse_e[0]),
+        "rmse_e_y_m": float(m.rmse_e[1]),
+        "rmse_e_theta_rad": float(m.rmse_e[2]),
+        "control_energy": m.control_energy,
+        "control_energy_unit": "(m/s)^2 s + (rad/s)^2 s: int (v^2 + omega^2) dt",
+    }
+    print(json.dumps(report, indent=2))
+    if args.out is not None or args.animate is not None:
+        draw_into_files()
+        from .. import plotting
+    name = f"{args.controller} on {args.reference}"
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        res.save(args.out / "result.npz")
+        path = plotting.plot_path(res)
+        path.set_title(f"{name}: path")
+        errors = plotting.plot_errors(res)
+        errors[0].set_title(f"{name}: tracking errors")
+        inputs = plotting.plot_inputs(res)
+        inputs[0].set_title(f"{name}: inputs")
+        for file, ax in (("path", path), ("errors", errors[0]), ("inputs", inputs[0])):
+            figure: Any = ax.figure
+            save_figure(figure, args.out / f"{file}.png", dpi=110)
+        write_text(args.out / "metrics.json", json.dumps(report, indent=2) + "\n")
+    if args.animate is not None:
+        args.animate.parent.mkdir(parents=True, exist_ok=True)
+        plotting.animate(res, args.animate, title=name)
+        print(f"wrote {args.animate}")
+    return 0
+
+
+COMMAND = Command(
+    name="simulate",
+    help="simulate one reference and print metrics",
+    add_arguments=add_arguments,
+    run=run,
+    epilog=describe,
+)
