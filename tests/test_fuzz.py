@@ -463,8 +463,19 @@ def run_target(name: str, examples: int, seed: int) -> Counter[str]:
     return counts
 
 
-#: examples in the suite where 500 would cost CI more than a few seconds
-SUITE_EXAMPLES = {"monte_carlo": 100, "simulate_objects": 200, "control_loop": 200}
+#: examples in the suite where 500 would cost CI more than a few seconds (the
+#: red team's classes: the campaign of the script runs them at length)
+SUITE_EXAMPLES = {
+    "monte_carlo": 100,
+    "simulate_objects": 150,
+    "control_loop": 150,
+    "controller_objects": 200,
+    "feasible_path": 200,
+    "limits": 200,
+    "membership": 200,
+    "rk4_step": 200,
+    "poses_from_errors": 200,
+}
 
 
 @pytest.mark.parametrize("name", sorted(TARGETS))

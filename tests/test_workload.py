@@ -104,3 +104,18 @@ def test_a_path_run_to_its_end_on_a_rounded_grid() -> None:
     assert path.evaluate_one(late) == path.evaluate_one(path.t_max)
     with pytest.raises(ValueError, match="t_max"):
         path.evaluate_one(path.t_max + 1e-9)
+
+
+def test_track_bag_runs_a_3_8_s_path_to_its_end(tmp_path) -> None:
+    # the red team's `tsfmpc track BAG` case, end to end through the bags
+    pytest.importorskip("rosbags")
+    from tsfmpc.bags import StampedPoses, track_bag, write_bag
+
+    t = np.linspace(0.0, 3.8, 20)
+    poses = np.stack((0.2 * t, 0.05 * np.sin(t), np.zeros_like(t)), -1)
+    poses[:, 2] = np.arctan2(np.gradient(poses[:, 1]), np.gradient(poses[:, 0]))
+    stamps = np.round(t * 1e9).astype(np.int64)
+    write_bag(tmp_path / "in", path=StampedPoses(stamps, poses, "odom"))
+    result = track_bag(tmp_path / "in", tmp_path / "out", tsfmpc.TaylorMPC(h=0.2))
+    assert result.t[-1] == 190 * 0.02  # 3.8000000000000003: the path's end
+    assert result.success

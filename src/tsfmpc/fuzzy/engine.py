@@ -119,9 +119,11 @@ def trapezoidal(x: npt.ArrayLike, a: float, b: float, c: float, d: float) -> Flo
 
 def _trapezoid(x: FloatArray, a: float, b: float, c: float, d: float) -> FloatArray:
     """Return the trapezoid of validated arguments."""
-    # np.minimum/maximum propagate NaN (fmin/fmax would hide it)
-    rise = np.ones_like(x) if b == a else (x - a) / (b - a)
-    fall = np.ones_like(x) if d == c else (d - x) / (d - c)
+    # np.minimum/maximum propagate NaN (fmin/fmax would hide it); a slope
+    # overflows only outside [a, d], where the membership is 0 anyway
+    with np.errstate(over="ignore"):
+        rise = np.ones_like(x) if b == a else (x - a) / (b - a)
+        fall = np.ones_like(x) if d == c else (d - x) / (d - c)
     inside = (x >= a) & (x <= d)
     mu = np.minimum(np.minimum(rise, fall), 1.0)
     return np.where(inside, np.maximum(mu, 0.0), 0.0)
