@@ -205,7 +205,11 @@ class ActuatorLimits:
             if self.omega_max is not None and abs(omega) > self.omega_max:
                 factor = min(factor, self.omega_max / abs(omega))
             if self.wheel_speed_max is not None:
-                factor = min(factor, float(self._wheel_factor(v, omega)))
+                r, half, cap = self._wheels()
+                m = max(abs(v), abs(omega))  # as _wheel_factor, on floats
+                g = (abs(v) / m + half * (abs(omega) / m)) / r if m > 0.0 else 0.0
+                if g * m > cap:
+                    factor = min(factor, cap / g / m)
             v, omega = v * factor, omega * factor
         else:
             if self.v_max is not None:
