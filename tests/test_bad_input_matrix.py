@@ -712,6 +712,12 @@ RELIABILITY = [
         "one per robot",
     ),
     (
+        "wilson-trials-1e400",
+        lambda: T.montecarlo.wilson_interval(3, 10**400),
+        ValueError,
+        "`trials` must be an int in",
+    ),
+    (
         "membership-nan",
         lambda: tsfmpc.fuzzy.triangular(np.nan, 0.0, 1.0, 2.0),
         ValueError,

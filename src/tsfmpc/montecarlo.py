@@ -38,7 +38,7 @@ from ._validation import (
     finite_output,
 )
 from ._version import __version__
-from ._workload import check_step_count, record_stride
+from ._workload import check_count, check_step_count, record_stride
 from .protocols import Controller, Reference
 from .simulation import ActuatorLimits, PlantMismatch, simulate
 from .simulation.settings import MAX_STEPS
@@ -75,7 +75,7 @@ def wilson_interval(
     >>> [round(v, 4) for v in wilson_interval(8, 10)]
     [0.4902, 0.9433]
     """
-    n = check_positive_int(trials, "trials")
+    n = check_count(trials, "trials", 1, 2**53, "exact in floating point")
     if isinstance(successes, bool) or not isinstance(successes, (int, np.integer)):
         raise TypeError(f"`successes` must be an int, got {successes!r}")
     k = int(successes)

@@ -199,16 +199,17 @@ def simulate(
             q_rec[stop // every + 1 :, f.robot] = np.nan
             u_rec[-(-stop // every) :, f.robot] = np.nan
             seen_rec[-(-stop // every) :, f.robot] = np.nan
-    e = np.stack(
-        np.broadcast_arrays(
-            *error_components(
-                *split(q_rec),
-                *split(q_ref[:, None, :] if settings.batch else q_ref),
-                ARRAY,
-            )
-        ),
-        -1,
-    )
+    with np.errstate(over="ignore", invalid="ignore"):  # a pose stopped far out
+        e = np.stack(
+            np.broadcast_arrays(
+                *error_components(
+                    *split(q_rec),
+                    *split(q_ref[:, None, :] if settings.batch else q_ref),
+                    ARRAY,
+                )
+            ),
+            -1,
+        )
     saturated = loop.saturated / max(loop.commands, 1)
     metadata = {
         "version": __version__,
