@@ -22,6 +22,7 @@ MODULES = [
             "plotting",
             "plotting.studies",
             "plotting.paper",
+            "physics",
         )
     ),
 ]

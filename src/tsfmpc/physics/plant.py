@@ -287,17 +287,27 @@ class PhysicsPlant:
         rollout = import_optional("mujoco.rollout", "mujoco", "tsfmpc.physics")
         wheels = wheel_speeds(u, self.robot)  # (n, 2): left, right
         n_side = len(self.robot.left_wheels)
-        control = np.repeat(wheels, n_side, axis=1)[:, None, :]
+        # the set points held over the period (rollout takes one per step)
+        control = np.ascontiguousarray(
+            np.broadcast_to(
+                np.repeat(wheels, n_side, axis=1)[:, None, :],
+                (len(index), n_steps, self.robot.n_wheels),
+            )
+        )
         models = [self._models[i] for i in index]
-        state, _ = rollout.rollout(
+        trajectory = np.empty((len(index), n_steps, self._state.shape[1]))
+        rollout.rollout(
             models,
             self._datas,
-            self._state[index],
+            np.ascontiguousarray(self._state[index]),
             control,
             nstep=n_steps,
+            skip_checks=True,  # the shapes are built here
+            state=trajectory,
+            sensordata=np.empty((len(index), n_steps, 0)),
             persistent_pool=len(self._datas) > 1,
         )
-        final = state[:, -1, :]
+        final = trajectory[:, -1, :]
         layout = self._layout
         expected = self._t + n_steps * self.dt
         qpos = final[:, layout.qpos]

@@ -116,6 +116,11 @@ class Robot:
         return self.left_wheels + self.right_wheels
 
     @property
+    def n_wheels(self) -> int:
+        """How many wheels (and velocity actuators) the robot has."""
+        return len(self.wheels)
+
+    @property
     def tick(self) -> float:
         """One encoder pulse, rad."""
         return 2.0 * math.pi / self.encoder_ticks

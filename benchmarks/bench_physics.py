@@ -1,0 +1,148 @@
+"""Speed and accuracy of the MuJoCo physics plant.
+
+Run: ``python benchmarks/bench_physics.py [--quick]``. Prints
+
+1. physics robot-steps per second of a TurtleBot3 batch held over a 20 ms
+   control period, for 1 and 1,000 robots, through ``mujoco.rollout`` (the
+   plant's way: one model per robot, a thread pool) and through a Python loop
+   of ``mj_step`` over one ``MjData`` per robot (the alternative);
+2. the wall time of a 1,000-robot, 20 s TurtleBot3 closed loop (TaylorMPC at
+   50 Hz on ``circle(radius=0.5, speed=0.15)``, the robots from offsets of
+   std 5 cm, 5 cm, 0.05 rad, friction and payload varied by +-20 % and +-30 %);
+3. TurtleBot3 on ``circle(radius=0.5, speed=0.15)`` at 50 Hz for 40 s, every
+   controller: the steady RMSE on the true pose (second half) with the
+   controller fed the true pose, and fed the wheel odometry, and the drift of
+   the odometry against the truth at the end.
+
+Timings are of a machine shared with other work unless said otherwise; the
+robot-steps ratio of rollout over the loop, measured in the same run, is the
+figure that transfers.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import mujoco
+import numpy as np
+
+import tsfmpc
+from tsfmpc import physics
+
+PERIOD = 0.02
+
+
+def rollout_rate(n: int, periods: int) -> float:
+    """Robot-steps per second of the plant (rollout), n robots."""
+    plant = physics.turtlebot3_plant()
+    plant.reset(np.zeros((n, 3)) + [0.0, 0.0, 0.1])
+    u = np.tile([0.15, 0.3], (n, 1))
+    steps = plant.steps_per_period(PERIOD)
+    start = time.perf_counter()
+    for _ in range(periods):
+        plant.step(u, PERIOD)
+    return n * periods * steps / (time.perf_counter() - start)
+
+
+def loop_rate(n: int, periods: int) -> float:
+    """Robot-steps per second of a Python loop of mj_step, n robots."""
+    models = [physics.load_model(physics.TURTLEBOT3) for _ in range(min(n, 1))] * n
+    datas = [mujoco.MjData(m) for m in models]
+    ctrl = physics.TURTLEBOT3.wheel_speeds([0.15, 0.3])
+    steps = round(PERIOD / models[0].opt.timestep)
+    start = time.perf_counter()
+    for _ in range(periods):
+        for model, data in zip(models, datas, strict=True):
+            data.ctrl[:] = ctrl
+            mujoco.mj_step(model, data, steps)
+    return n * periods * steps / (time.perf_counter() - start)
+
+
+def closed_loop(plant, controller, reference, q0, t_final, *, feedback="truth"):
+    """Drive `plant` with `controller` at PERIOD; the true poses, shape (n+1, N, 3)."""
+    plant.reset(q0)
+    poses = [plant.pose]
+    for k in range(round(t_final / PERIOD)):
+        t = k * PERIOD
+        seen = plant.pose if feedback == "truth" else plant.odometry
+        plant.step(np.atleast_2d(controller(t, seen, reference(t))), PERIOD)
+        poses.append(plant.pose)
+    return np.array(poses)
+
+
+def steady_rmse(poses, reference, t_final):
+    t = np.arange(len(poses)) * PERIOD
+    late = t >= 0.5 * t_final
+    gap = poses[late, :, :2] - reference(t[late]).q[:, None, :2]
+    return np.sqrt(np.mean(np.sum(gap**2, axis=-1), axis=0))
+
+
+def study_time(n: int, t_final: float) -> tuple[float, float]:
+    """Wall time of an n-robot closed loop, and its median steady RMSE."""
+    rng = np.random.default_rng(2022)
+    reference = tsfmpc.circle(radius=0.5, speed=0.15)
+    plant = physics.turtlebot3_plant(
+        friction=rng.uniform(0.8, 1.2, n), mass_scale=rng.uniform(0.7, 1.3, n)
+    )
+    q0 = reference(0.0).q + rng.normal(scale=[0.05, 0.05, 0.05], size=(n, 3))
+    start = time.perf_counter()
+    poses = closed_loop(plant, tsfmpc.TaylorMPC(h=0.2), reference, q0, t_final)
+    wall = time.perf_counter() - start
+    ok = plant.status == physics.OK
+    return wall, float(np.median(steady_rmse(poses, reference, t_final)[ok]))
+
+
+CONTROLLERS = {
+    "TaylorMPC(h=0.2)": lambda: tsfmpc.TaylorMPC(h=0.2),
+    "TS-FMPC(h=0.2)": lambda: tsfmpc.TSFMPC(h=0.2),
+    "Lookahead(h=0.2)": lambda: tsfmpc.LookaheadTaylorMPC(h=0.2),
+    "Kanayama": tsfmpc.Kanayama,
+    "LQR": tsfmpc.LQRTracker,
+}
+
+
+def circle_accuracy(t_final: float) -> None:
+    reference = tsfmpc.circle(radius=0.5, speed=0.15)
+    q0 = reference(0.0).q[None, :]
+    print(
+        f"TurtleBot3, circle(radius=0.5, speed=0.15), 50 Hz, {t_final:.0f} s, "
+        "steady RMSE on the true pose (second half):"
+    )
+    print(
+        f"  {'controller':18s} {'fed truth':>11s} {'fed odometry':>13s} "
+        f"{'odometry drift':>15s}"
+    )
+    for name, make in CONTROLLERS.items():
+        truth = closed_loop(physics.turtlebot3_plant(), make(), reference, q0, t_final)
+        plant = physics.turtlebot3_plant()
+        odo = closed_loop(plant, make(), reference, q0, t_final, feedback="odometry")
+        drift = float(np.hypot(*(plant.odometry[0, :2] - plant.pose[0, :2])))
+        print(
+            f"  {name:18s} {1e3 * steady_rmse(truth, reference, t_final)[0]:8.3f} mm"
+            f" {1e3 * steady_rmse(odo, reference, t_final)[0]:10.3f} mm"
+            f" {1e3 * drift:12.3f} mm"
+        )
+
+
+def main(quick: bool = False) -> None:
+    periods = 5 if quick else 25
+    print("Physics steps of a TurtleBot3 batch (2 ms steps, 20 ms period):")
+    for n in (1, 1000):
+        fast = rollout_rate(n, periods if n > 1 else 20 * periods)
+        slow = loop_rate(n, periods if n > 1 else 20 * periods)
+        print(
+            f"  {n:5d} robots: rollout {fast:9.3g} robot-steps/s, Python loop of "
+            f"mj_step {slow:9.3g} ({fast / slow:.2f}x)"
+        )
+    n, t_final = (100, 2.0) if quick else (1000, 20.0)
+    wall, rmse = study_time(n, t_final)
+    print(
+        f"{n}-robot TurtleBot3 closed loop, {t_final:.0f} s at 50 Hz: {wall:.1f} s "
+        f"wall (median steady RMSE {1e3 * rmse:.2f} mm)"
+    )
+    circle_accuracy(10.0 if quick else 40.0)
+
+
+if __name__ == "__main__":
+    main(quick="--quick" in sys.argv)
