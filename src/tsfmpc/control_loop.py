@@ -47,6 +47,7 @@ from .protocols import (
     Reference,
     ReferencePoint,
     capabilities_of,
+    reset_controller,
 )
 from .references import point_of
 from .simulation.limits import ActuatorLimits
@@ -208,6 +209,7 @@ class ControlLoop:
         self._candidate: tuple[float, float] | None = None  # a jumped position
         self._command = (0.0, 0.0)  # the command returned last
         self._now = -math.inf
+        reset_controller(controller, reference)  # a stateful one starts clean
 
     def __repr__(self) -> str:
         """Show the controller and the reference."""

@@ -14,6 +14,7 @@ saved as CSV and loaded again.
 
 from __future__ import annotations
 
+import copy
 import csv
 import hashlib
 import json
@@ -22,7 +23,7 @@ import os
 import pickle
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, as_completed
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -33,8 +34,10 @@ from ._atomic import atomic_file, sha256_of, write_text
 from ._typing import FloatArray
 from ._validation import as_components, check_positive, check_positive_int
 from ._version import __version__
-from .protocols import Controller, Reference
-from .simulation import ActuatorLimits, PlantMismatch, simulate
+from .protocols import Controller, Reference, Resets
+from .simulation import ActuatorLimits, PlantMismatch
+from .simulation.run import simulate_options
+from .simulation.settings import Options, check_callables, run_length
 
 __all__ = [
     "StudyTable",
@@ -455,7 +458,9 @@ def monte_carlo(
     initial_errors : array_like, shape (N, 3)
         Robot-frame errors ``(e_x, e_y, e_theta)`` at ``t = 0``.
     t_final, dt, control_period, measurement_noise, plant, limits
-        As for :func:`~tsfmpc.simulate`.
+        As for :func:`~tsfmpc.simulate`, validated once into
+        :class:`~tsfmpc.simulation.settings.Options` that every chunk receives
+        (each chunk is one batched simulation and resets the controller).
     seed : int, optional
         Seeds the noise: robot ``r`` draws from child ``r`` of
         ``SeedSequence(seed)`` (``spawn_key=(r,)``), the nominal robot of
@@ -499,9 +504,18 @@ def monte_carlo(
         raise ValueError("`initial_errors` must hold at least one robot, got none")
     size = check_positive_int(chunk_size, "chunk_size")
     tolerance = check_positive(tolerance, "tolerance")
-    check_positive(t_final, "t_final")
-    check_positive(dt, "dt")
-    if plant is not None and any(np.ndim(g) for g in asdict(plant).values()):
+    check_callables(controller, reference)
+    options = Options(
+        t_final=t_final,
+        dt=dt,
+        control_period=control_period,
+        measurement_noise=measurement_noise,
+        plant=plant,
+        limits=limits,
+    )
+    run_length(options, reference)  # a t_final that is no multiple of dt
+    mismatch = getattr(options.plant, "mismatch", None)
+    if mismatch is not None and any(np.ndim(g) for g in asdict(mismatch).values()):
         raise ValueError(
             "`plant` must have one gain for every robot of a study (per-robot gains "
             "are a batch of `simulate`, not of `monte_carlo`)"
@@ -512,14 +526,6 @@ def monte_carlo(
         raise ValueError(f"`labels` must not name the table's own columns, got {clash}")
     starts = range(0, len(e0), size)
     root = int(seed)
-    sim = {
-        "t_final": t_final,
-        "dt": dt,
-        "control_period": control_period,
-        "measurement_noise": measurement_noise,
-        "plant": plant,
-        "limits": limits,
-    }
     q_start = np.asarray(reference(0.0).q)
     jobs = [
         (
@@ -532,7 +538,7 @@ def monte_carlo(
                 np.random.SeedSequence(root, spawn_key=(r,))
                 for r in range(i, min(i + size, len(e0)))
             ],
-            sim,
+            options,
             tolerance,
         )
         for i in starts
@@ -540,7 +546,7 @@ def monte_carlo(
     store = None
     if checkpoint is not None:
         try:  # everything that makes the chunks what they are
-            recipe = pickle.dumps((controller, reference, sim, tolerance, size))
+            recipe = pickle.dumps((controller, reference, options, tolerance, size))
         except (pickle.PicklingError, TypeError, AttributeError) as exc:
             raise TypeError(
                 "`checkpoint` needs a controller and reference that pickle (the "
@@ -587,7 +593,7 @@ def monte_carlo(
         "t_final": t_final,
         "dt": dt,
         "control_period": control_period,
-        "measurement_noise": np.asarray(measurement_noise).tolist(),
+        "measurement_noise": options.measurement_noise.tolist(),
         "labels": labels or {},
     }
     return StudyTable(columns, metadata)
@@ -609,19 +615,20 @@ _METRIC_COLUMNS = (
 
 def _chunk_job(job: tuple[Any, ...]) -> dict[str, FloatArray]:
     """Metrics of one chunk's robots ``q0[1:]``; ``q0[0]`` is the nominal robot."""
-    controller, reference, q0, seeds, sim, tolerance = job
-    n_steps = round(sim["t_final"] / sim["dt"])
+    controller, reference, q0, seeds, options, tolerance = job
+    if isinstance(controller, Resets):  # its own copy: chunks may share a thread
+        controller = copy.deepcopy(controller)
+    _, n_steps = run_length(options, reference)
     # about 200 records per run: the largest divisor of the steps up to n / 200
     wanted = max(1, n_steps // 200)
     every = next(d for d in range(wanted, 0, -1) if n_steps % d == 0)
-    res = simulate(
+    res = simulate_options(
         controller,
         reference,
         q0,
+        replace(options, record_every=every),
         rng=seeds,  # one stream per robot: the table does not depend on chunking
-        record_every=every,
         ignore_errors=True,
-        **sim,
     )
     # a diverged robot is stopped and its rows are NaN: every metric below is
     # then NaN or False for it, and `diverged` says why

@@ -20,9 +20,16 @@ know, by implementing either or both of two methods (the protocols
     the largest control period (s) at which it is known to be stable on this
     reference, or None when no bound is known.
 
+A controller that keeps state (a warm start, its own random stream) or reads
+the whole reference (a path follower) implements ``reset(reference)``
+(:class:`Resets`): :func:`~tsfmpc.simulate`, each chunk of
+:func:`~tsfmpc.monte_carlo` and :class:`~tsfmpc.ControlLoop` call it once,
+with the reference object, before the first command.
+
 :func:`~tsfmpc.simulate` reads a controller only through
-:func:`capabilities_of` and :func:`stable_period_of`; a plain function gets
-the defaults of :class:`Capabilities` and no stability check.
+:func:`capabilities_of`, :func:`stable_period_of` and :func:`reset_controller`;
+a plain function gets the defaults of :class:`Capabilities`, no stability
+check and no reset.
 """
 
 from __future__ import annotations
@@ -51,7 +58,9 @@ __all__ = [
     "Reference",
     "ReferencePoint",
     "ReferenceSample",
+    "Resets",
     "capabilities_of",
+    "reset_controller",
     "stable_period_of",
 ]
 
@@ -252,6 +261,29 @@ class DeclaresStabilityBound(Protocol):
     def largest_stable_period(self, reference: ReferenceSample) -> float | None:
         """Return the largest stable control period (s) on `reference`, or None."""
         ...
+
+
+@runtime_checkable
+class Resets(Protocol):
+    """A controller that starts every run clean, from the reference it tracks."""
+
+    def reset(self, reference: Reference, /) -> None:
+        """Forget any state of a previous run; read `reference` if needed."""
+        ...
+
+
+def reset_controller(controller: object, reference: object) -> None:
+    """Call ``controller.reset(reference)`` if the controller has one.
+
+    Parameters
+    ----------
+    controller : callable
+        Any controller.
+    reference : callable
+        The reference object of the run (not a sample of it).
+    """
+    if isinstance(controller, Resets):
+        controller.reset(reference)  # type: ignore[arg-type]
 
 
 def capabilities_of(controller: object) -> Capabilities:

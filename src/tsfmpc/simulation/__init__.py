@@ -4,14 +4,22 @@
 * :mod:`~tsfmpc.simulation.settings`: the arguments, validated once;
 * :mod:`~tsfmpc.simulation.result`: :class:`SimulationResult` (per robot),
   its status, failures and persistence;
-* :mod:`~tsfmpc.simulation.plant`: :class:`PlantMismatch` and the held-input
-  RK4 step;
+* :mod:`~tsfmpc.simulation.plant`: the plant protocol (:class:`Plant`,
+  :class:`PlantRun`, :class:`PlantState`), the default :class:`KinematicPlant`
+  with its :class:`PlantMismatch`, and the held-input RK4 step;
 * :mod:`~tsfmpc.simulation.limits`: :class:`ActuatorLimits`;
 * :mod:`~tsfmpc.simulation.diagnostics`: the warnings and their thresholds.
 """
 
 from .limits import TURTLEBOT3_BURGER, ActuatorLimits
-from .plant import PlantMismatch, rk4_step
+from .plant import (
+    KinematicPlant,
+    Plant,
+    PlantMismatch,
+    PlantRun,
+    PlantState,
+    rk4_step,
+)
 from .result import Failure, SimulationError, SimulationResult, Status
 from .run import simulate
 
@@ -19,7 +27,11 @@ __all__ = [
     "TURTLEBOT3_BURGER",
     "ActuatorLimits",
     "Failure",
+    "KinematicPlant",
+    "Plant",
     "PlantMismatch",
+    "PlantRun",
+    "PlantState",
     "SimulationError",
     "SimulationResult",
     "Status",

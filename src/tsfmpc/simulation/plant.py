@@ -1,20 +1,95 @@
-"""The simulated robot: its actuation mismatch and the held-input RK4 step."""
+"""The simulated robot: the plant protocol and the kinematic plant.
+
+A **plant** is what :func:`~tsfmpc.simulate` drives: a batch of N robots that
+starts from poses ``q0 (N, 3)`` and advances under commands ``u (N, 2)`` held
+over whole steps of the simulator's ``dt``. It is two small objects
+(:class:`Plant`, :class:`PlantRun`): the plant is the configuration and may be
+shared, :meth:`Plant.start` makes one run's state, so that runs (a
+Monte Carlo chunk, a worker thread) never share state. After each advance the
+run reports a :class:`PlantState`: the true pose, optionally the wheel
+odometry, and per robot either nothing (running) or a named failure (tipped
+over, left the floor...), which ``simulate`` records as that robot's failure
+instead of raising.
+
+:class:`KinematicPlant` is the default: the unicycle with a linear actuation
+mismatch (:class:`PlantMismatch`), integrated by RK4 with the command held, in
+closed form. A physics engine's plant implements the same two methods (the
+simulator imports none).
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
+import numpy.typing as npt
 
-from .._ops import Ops
+from .._ops import ARRAY, SCALAR, Ops
 from .._typing import FloatArray
 from .._validation import as_finite_array, check_finite_float, check_positive
 
-__all__ = ["Dynamics", "PlantMismatch", "rk4_step", "unicycle_rk4"]
+__all__ = [
+    "Dynamics",
+    "KinematicPlant",
+    "KinematicRun",
+    "Plant",
+    "PlantMismatch",
+    "PlantRun",
+    "PlantState",
+    "rk4_step",
+    "unicycle_rk4",
+]
 
 Dynamics = Callable[[float, FloatArray, FloatArray], FloatArray]
+
+
+class PlantState(NamedTuple):
+    """What a plant reports after starting or advancing.
+
+    Attributes
+    ----------
+    q : ndarray, shape (N, 3)
+        True pose ``(x, y, theta)`` of every robot, m, m, rad.
+    odometry : ndarray, shape (N, 3), or None
+        The pose the robots' wheel odometry reports (None: the plant has no
+        odometry; ``simulate(feedback="odometry")`` then refuses it).
+    status : sequence of (str or None), length N, or None
+        Per robot: None while it runs, else the name of its failure ("tipped
+        over"); a robot keeps failing once failed. None for the whole
+        sequence: every robot runs.
+    """
+
+    q: FloatArray
+    odometry: FloatArray | None = None
+    status: Sequence[str | None] | None = None
+
+
+@runtime_checkable
+class PlantRun(Protocol):
+    """One run of a plant: the state of N robots, advanced in place."""
+
+    def advance(self, u: FloatArray, steps: int, /) -> PlantState:
+        """Hold the commands `u` (N, 2) over `steps` steps of ``dt``; report.
+
+        Advancing ``a`` steps then ``b`` under the same command must equal
+        advancing ``a + b`` (the simulator splits a held command where it
+        records).
+        """
+        ...
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """A plant :func:`~tsfmpc.simulate` can drive (see :mod:`.plant`)."""
+
+    def start(self, q0: FloatArray, dt: float, /) -> tuple[PlantRun, PlantState]:
+        """Start N robots at `q0` (N, 3) on a grid of `dt` s; return the run.
+
+        The state returned is the one at ``t = 0`` (its ``q`` is `q0`).
+        """
+        ...
 
 
 @dataclass(frozen=True)
@@ -172,3 +247,132 @@ def unicycle_rk4(
     x = x + g * (cos_th + 4.0 * ops.cos(th_mid) + cos_end)
     y = y + g * (sin_th + 4.0 * ops.sin(th_mid) + sin_end)
     return x, y, th_end, cos_end, sin_end
+
+
+@dataclass(frozen=True)
+class KinematicPlant:
+    """The unicycle with a linear actuation mismatch: the default plant.
+
+    Each robot's pose follows ``x' = v_act cos theta``, ``y' = v_act sin
+    theta``, ``theta' = omega_act`` with ``(v_act, omega_act)`` the command
+    through `mismatch`, integrated by RK4 with the command held over each step
+    of ``dt`` (in closed form, :func:`unicycle_rk4`).
+
+    Parameters
+    ----------
+    mismatch : PlantMismatch, optional
+        The actuation mismatch (default: none, the ideal model).
+    odometry : bool, optional
+        Also report wheel odometry: the nominal unicycle integrated (the same
+        RK4) under the commanded input, from the same start. With a mismatch
+        it drifts from the true pose as a real robot's encoders do when the
+        wheels are not what the controller assumes; without one it equals
+        the true pose.
+    """
+
+    mismatch: PlantMismatch = field(default_factory=lambda: PlantMismatch())
+    odometry: bool = False
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.mismatch, PlantMismatch):
+            raise TypeError(
+                f"`mismatch` must be a PlantMismatch, got {self.mismatch!r}"
+            )
+        if not isinstance(self.odometry, bool):
+            raise TypeError(f"`odometry` must be a bool, got {self.odometry!r}")
+
+    def start(self, q0: npt.ArrayLike, dt: float, /) -> tuple[KinematicRun, PlantState]:
+        """Start robots at `q0` ``(N, 3)`` (or one robot, ``(3,)``); see `Plant`.
+
+        Parameters
+        ----------
+        q0 : array_like, shape (N, 3) or (3,)
+            Initial poses, m, m, rad (finite: validated by the caller).
+        dt : float
+            The RK4 step in s.
+
+        Returns
+        -------
+        tuple of KinematicRun and PlantState
+            The run and its state at ``t = 0``.
+        """
+        run = KinematicRun(self, np.asarray(q0, dtype=np.float64), float(dt))
+        return run, run.state()
+
+
+class KinematicRun:
+    """A run of :class:`KinematicPlant`, on components.
+
+    Besides the :class:`PlantRun` method (arrays), it offers the simulator's
+    hot path on components: floats for one robot (``q0 (3,)``), ``(N,)``
+    arrays for a batch, which the simulator's loop reads and writes directly
+    (``x, y, th``; :meth:`command`, :meth:`step`, :meth:`park`).
+    """
+
+    def __init__(self, plant: KinematicPlant, q0: FloatArray, dt: float) -> None:
+        self.single = q0.ndim == 1
+        self.ops: Ops = SCALAR if self.single else ARRAY
+        self.dt = dt
+        self.mismatch = plant.mismatch
+        self.x, self.y, self.th = self._components(q0)
+        self.cos, self.sin = self.ops.cos(self.th), self.ops.sin(self.th)
+        self.v: Any = 0.0  # the applied input (through the mismatch)
+        self.w: Any = 0.0
+        self.with_odometry = plant.odometry
+        if plant.odometry:
+            self.odo = [*self._components(q0), self.cos, self.sin]
+            self.odo_u: tuple[Any, Any] = (0.0, 0.0)
+
+    def _components(self, q: FloatArray) -> list[Any]:
+        if self.single:
+            return list(q.tolist())
+        return [q[:, i].copy() for i in range(3)]
+
+    def command(self, v: Any, w: Any) -> None:
+        """Hold the commanded ``(v, omega)`` (components) from now on."""
+        p = self.mismatch
+        self.v = p.k_v * v + p.v_per_omega * w
+        self.w = p.k_omega * w + p.omega_per_v * v
+        if self.with_odometry:
+            self.odo_u = (v, w)
+
+    def step(self) -> None:
+        """Advance one RK4 step of ``dt`` under the held command."""
+        self.x, self.y, self.th, self.cos, self.sin = unicycle_rk4(
+            self.x, self.y, self.th, self.cos, self.sin, self.v, self.w, self.dt,
+            self.ops,
+        )  # fmt: skip
+        if self.with_odometry:
+            x, y, th, c, s = self.odo
+            v, w = self.odo_u
+            self.odo = list(unicycle_rk4(x, y, th, c, s, v, w, self.dt, self.ops))
+
+    def park(self, robots: Any, x: float, y: float, th: float) -> None:
+        """Put the stopped `robots` (a mask) at a finite pose, at rest."""
+        self.x[robots], self.y[robots], self.th[robots] = x, y, th
+        self.cos, self.sin = np.cos(self.th), np.sin(self.th)
+
+    def odometry_components(self) -> tuple[Any, Any, Any] | None:
+        """Return the odometry's ``(x, y, theta)``, or None without odometry."""
+        if not self.with_odometry:
+            return None
+        x, y, th = self.odo[:3]
+        return x, y, th
+
+    def state(self) -> PlantState:
+        """Return the current state as arrays (``(N, 3)``, or ``(3,)`` alone)."""
+        q = np.stack(np.broadcast_arrays(self.x, self.y, self.th), -1)
+        odo = self.odometry_components()
+        return PlantState(q, None if odo is None else np.stack(odo, -1))
+
+    def advance(self, u: FloatArray, steps: int, /) -> PlantState:
+        """Hold `u` (N, 2) over `steps` steps; see :class:`PlantRun`."""
+        u = np.asarray(u, dtype=np.float64)
+        if self.single:
+            v, w = u.reshape(2).tolist()
+            self.command(v, w)
+        else:
+            self.command(u[:, 0], u[:, 1])
+        for _ in range(steps):
+            self.step()
+        return self.state()

@@ -25,6 +25,8 @@ class Status(str, enum.Enum):
 
     SUCCESS = "SUCCESS"
     DIVERGED = "DIVERGED"
+    #: The plant reported the robot failed (tipped over, left the floor...).
+    PLANT_FAILED = "PLANT_FAILED"
 
     def __str__(self) -> str:
         """Return the value, so that numpy compares arrays of statuses elementwise."""
@@ -80,13 +82,17 @@ class SimulationResult:
     success : bool or ndarray of bool, shape (N,)
         Per robot: False when it was stopped (with ``ignore_errors=True``).
     status : Status or ndarray of Status, shape (N,)
-        Per robot: ``SUCCESS`` or ``DIVERGED``.
+        Per robot: ``SUCCESS``, ``DIVERGED`` (non-finite or beyond the
+        divergence bound) or ``PLANT_FAILED`` (the plant reported a failure,
+        named in its :class:`Failure`).
     message : str
         What happened, naming the failed robots with time and reason.
     failures : tuple of Failure
         One entry per stopped robot, in robot order.
     metadata : dict
         Parameters, seed and library version (JSON-serializable).
+    q_odometry : ndarray, shape (n+1, ..., 3), or None
+        The pose the plant's wheel odometry reported, when it reports one.
     """
 
     t: FloatArray
@@ -102,6 +108,7 @@ class SimulationResult:
     message: str = ""
     failures: tuple[Failure, ...] = ()
     metadata: dict[str, Any] = field(default_factory=dict)
+    q_odometry: FloatArray | None = None
 
     _ARRAYS = ("t", "q", "q_ref", "v_ref", "omega_ref", "e", "u", "q_measured")
     #: Written into every file; :meth:`load` refuses other formats.
@@ -158,6 +165,7 @@ class SimulationResult:
                 if f.robot in renumber
             ),
             metadata=self.metadata,
+            q_odometry=None if self.q_odometry is None else self.q_odometry[:, index],
         )
 
     @classmethod
@@ -246,6 +254,8 @@ class SimulationResult:
             "metadata": self.metadata,
         }
         arrays = {name: getattr(self, name) for name in self._ARRAYS}
+        if self.q_odometry is not None:
+            arrays["q_odometry"] = self.q_odometry
         with atomic_file(path) as f:
             np.savez(f, info=np.array(json.dumps(info)), **arrays)
         return path
@@ -276,6 +286,7 @@ class SimulationResult:
             with np.load(path, allow_pickle=False) as data:
                 info = json.loads(str(data["info"]))
                 arrays = {name: data[name] for name in cls._ARRAYS}
+                odometry = data["q_odometry"] if "q_odometry" in data.files else None
         except FileNotFoundError:
             raise
         except (OSError, ValueError, KeyError) as exc:
@@ -295,6 +306,13 @@ class SimulationResult:
                 f"reads up to {cls.FORMAT}: upgrade tsfmpc"
             )
         _check_record(path, arrays)
+        if odometry is not None and (
+            odometry.dtype != np.float64 or odometry.shape != arrays["q"].shape
+        ):
+            raise ValueError(
+                f"{path}: `q_odometry` must be float64 of shape {arrays['q'].shape}, "
+                f"got {odometry.dtype} {odometry.shape}"
+            )
         batch = arrays["q"].ndim == 3
         try:
             success, status = _outcome(info, len(arrays["q"][0]) if batch else None)
@@ -314,6 +332,7 @@ class SimulationResult:
             message=message,
             failures=failures,
             metadata=metadata,
+            q_odometry=odometry,
         )
 
     @property

@@ -1,8 +1,9 @@
-"""The closed-loop run: RK4 with the control held over each sample.
+"""The closed-loop run: a plant driven with the control held over each sample.
 
 The controller is evaluated only at sample instants ``t_k = k * control_period``
-and its output is held (zero-order hold) over the RK4 steps of ``dt`` in
-between, as on a real robot. Discontinuities of a law (the ``sgn(omega_ref)``
+and its output is held (zero-order hold) over the steps of ``dt`` in
+between, as on a real robot; the plant (:mod:`.plant`: the kinematic one by
+default) advances under it. Discontinuities of a law (the ``sgn(omega_ref)``
 switch) therefore fall on sample boundaries and never inside an RK4 step, which
 keeps the integrator's fourth order. The simulator imports no controller: it
 reads what a controller declares through :mod:`tsfmpc.protocols`.
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import collections
 import math
+from collections.abc import Sequence
 from dataclasses import asdict
 from typing import Any
 
@@ -19,10 +21,18 @@ import numpy as np
 import numpy.typing as npt
 
 from .._kernels import error_components, split
-from .._ops import ARRAY, SCALAR, Ops
+from .._ops import ARRAY
 from .._typing import FloatArray
 from .._version import __version__
-from ..protocols import Controller, Reference, ReferenceSample, stable_period_of
+from ..protocols import (
+    Controller,
+    ControlsOne,
+    Reference,
+    ReferencePoint,
+    ReferenceSample,
+    reset_controller,
+    stable_period_of,
+)
 from .diagnostics import (
     warn_beyond_stable_period,
     warn_saturation,
@@ -30,7 +40,7 @@ from .diagnostics import (
     warn_straight_segments,
 )
 from .limits import ActuatorLimits
-from .plant import PlantMismatch, unicycle_rk4
+from .plant import KinematicPlant, KinematicRun, Plant, PlantMismatch, PlantState
 from .result import (
     Failure,
     SimulationError,
@@ -39,9 +49,9 @@ from .result import (
     describe,
     status_array,
 )
-from .settings import Settings, make_settings
+from .settings import Options, Settings, check_callables, make_settings
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "simulate_options"]
 
 
 def simulate(
@@ -49,11 +59,12 @@ def simulate(
     reference: Reference,
     q0: npt.ArrayLike,
     *,
-    t_final: float,
+    t_final: float | None = None,
     dt: float,
     control_period: float | None = None,
     measurement_noise: npt.ArrayLike = 0.0,
-    plant: PlantMismatch | None = None,
+    plant: PlantMismatch | Plant | None = None,
+    feedback: str = "truth",
     measurement_delay: int = 0,
     limits: ActuatorLimits | None = None,
     rng: Any = None,
@@ -62,15 +73,18 @@ def simulate(
     ignore_errors: bool = False,
     memory_limit: float | None = None,
 ) -> SimulationResult:
-    """Simulate a unicycle tracking `reference` under `controller`.
+    """Simulate a batch of robots tracking `reference` under `controller`.
 
-    The pose is integrated by RK4 with step `dt`; the controller is called as
+    The plant (by default the unicycle, integrated by RK4 with step `dt`)
+    advances under the command; the controller is called as
     ``controller(t_k, q_measured, reference(t_k + lead))`` every
-    `control_period` (``lead``: the reference lead it declares, 0 by default) and
-    its output is held in between (zero-order hold). For the unicycle with a
-    held input the RK4 stages have a closed form (the heading advances exactly),
-    which the simulator uses; it equals :func:`rk4_step` on
-    :func:`~tsfmpc.models.unicycle` to round-off (tested).
+    `control_period` (``lead``: the reference lead it declares, 0 by default)
+    and its output is held in between (zero-order hold). For the unicycle with
+    a held input the RK4 stages have a closed form (the heading advances
+    exactly), which the kinematic plant uses; it equals :func:`rk4_step` on
+    :func:`~tsfmpc.models.unicycle` to round-off (tested). A controller that
+    has a ``reset(reference)`` method (:class:`~tsfmpc.protocols.Resets`) is
+    reset once before the first command.
 
     Parameters
     ----------
@@ -83,10 +97,14 @@ def simulate(
         ``reference(t) -> ReferenceSample``, vectorized over `t`.
     q0 : array_like, shape (3,) or (N, 3)
         Initial pose of one robot, or of a batch of N robots.
-    t_final : float
-        Duration in s, positive and a multiple of `dt`.
+    t_final : float, optional
+        Duration in s, positive and a multiple of `dt` (otherwise refused,
+        the message naming the two nearest multiples). None (default): the
+        reference's ``t_max`` rounded down to a multiple of `dt`; a reference
+        without ``t_max`` needs `t_final`.
     dt : float
-        RK4 step in s, positive.
+        The step in s, positive: the kinematic plant's RK4 step, the grid of
+        control samples and of the record.
     control_period : float, optional
         Sample period of the controller in s, a multiple of `dt`. Default: the
         controller's declared period, else `dt`. A controller that declares a
@@ -95,8 +113,15 @@ def simulate(
         Standard deviation (m, m, rad; at most 1000) of white Gaussian noise
         added to the pose the controller sees, drawn once per control sample.
         0 disables it.
-    plant : PlantMismatch, optional
-        Actuation of the simulated robot (default: the ideal model).
+    plant : PlantMismatch or Plant, optional
+        The simulated robots: a :class:`~tsfmpc.simulation.plant.Plant` (see
+        :mod:`tsfmpc.simulation.plant`), or a :class:`PlantMismatch` for the
+        kinematic plant with that actuation (default: the ideal unicycle).
+        A robot the plant reports failed (tipped over...) is stopped and
+        recorded with status ``PLANT_FAILED``.
+    feedback : {'truth', 'odometry'}, optional
+        What the controller sees (before noise and delay): the true pose, or
+        the plant's wheel odometry (a plant that reports none is refused).
     measurement_delay : int, optional
         The controller sees the (noisy) pose measured this many control
         samples earlier (the first measurement until there is one that old),
@@ -119,7 +144,7 @@ def simulate(
         sample, counts as divergence.
     ignore_errors : bool, optional
         Return the record with the failed robots flagged instead of raising.
-        Either way a diverged robot is stopped where that is detected (its
+        Either way a failed robot is stopped where that is detected (its
         rows are NaN after it) and the others of the batch run to the end.
     memory_limit : float, optional
         Bytes the run may take (default: half of this machine's memory). The
@@ -130,7 +155,8 @@ def simulate(
     Returns
     -------
     SimulationResult
-        The record (true pose, reference, error, inputs, metadata).
+        The record (true pose, reference, error, inputs, odometry when the
+        plant reports it, metadata).
 
     Raises
     ------
@@ -140,10 +166,10 @@ def simulate(
         Before any work, when the record would exceed `memory_limit`; the
         message gives the estimate and a `record_every` that fits.
     SimulationError
-        A ``RuntimeError``: some robot's state or input became non-finite, or
-        its error exceeded `divergence_bound` (unless `ignore_errors`). The
-        message names the robots with time and reason; ``error.result`` is
-        the whole record.
+        A ``RuntimeError``: some robot's state or input became non-finite, its
+        error exceeded `divergence_bound`, or the plant reported it failed
+        (unless `ignore_errors`). The message names the robots with time and
+        reason; ``error.result`` is the whole record.
 
     Warns
     -----
@@ -156,22 +182,57 @@ def simulate(
         mismatch and measurement delay, which lower it, are not included);
         when actuator limits changed more than 25 % of the commands.
     """
-    settings = make_settings(
-        controller,
-        reference,
-        q0,
+    check_callables(controller, reference)
+    options = Options(
         t_final=t_final,
         dt=dt,
         control_period=control_period,
         measurement_noise=measurement_noise,
         plant=plant,
+        feedback=feedback,
         measurement_delay=measurement_delay,
         limits=limits,
-        rng=rng,
         record_every=record_every,
         divergence_bound=divergence_bound,
         memory_limit=memory_limit,
     )
+    return simulate_options(
+        controller, reference, q0, options, rng=rng, ignore_errors=ignore_errors
+    )
+
+
+def simulate_options(
+    controller: Controller,
+    reference: Reference,
+    q0: npt.ArrayLike,
+    options: Options,
+    *,
+    rng: Any = None,
+    ignore_errors: bool = False,
+) -> SimulationResult:
+    """Run :func:`simulate` with options already validated into `options`.
+
+    Parameters
+    ----------
+    controller : callable
+        As for :func:`simulate`.
+    reference : callable
+        As for :func:`simulate`.
+    q0 : array_like, shape (3,) or (N, 3)
+        As for :func:`simulate`.
+    options : Options
+        The run's options (:class:`~tsfmpc.simulation.settings.Options`).
+    rng : int, SeedSequence, Generator or sequence of seeds, optional
+        As for :func:`simulate`.
+    ignore_errors : bool, optional
+        As for :func:`simulate`.
+
+    Returns
+    -------
+    SimulationResult
+        As for :func:`simulate`.
+    """
+    settings = make_settings(controller, reference, q0, options, rng)
     n_steps, every = settings.n_steps, settings.every
     caps = settings.capabilities
     blocks = _ReferenceBlocks(reference, settings.dt, n_steps, caps.reference_lead)
@@ -181,6 +242,7 @@ def simulate(
     warn_beyond_stable_period(
         stable_period_of(controller, survey), settings.period, survey
     )
+    reset_controller(controller, reference)
     loop = _Loop(controller, settings, blocks, caps.omega_deadband)
     n_done = loop.run()
     failures = tuple(sorted(loop.failures, key=lambda f: f.robot))
@@ -191,12 +253,15 @@ def simulate(
         loop.u[: rows.stop - 1],
         loop.q_measured[: rows.stop - 1],
     )
+    odo_rec = None if loop.q_odometry is None else loop.q_odometry[rows]
     q_ref = loop.q_ref[rows]
     t_rec = np.arange(rows.stop, dtype=np.float64) * (every * settings.dt)
     if settings.batch and failures:
         for f in failures:  # a stopped robot has no record after its stop
             stop = loop.stopped_at[f.robot]
             q_rec[stop // every + 1 :, f.robot] = np.nan
+            if odo_rec is not None:
+                odo_rec[stop // every + 1 :, f.robot] = np.nan
             u_rec[-(-stop // every) :, f.robot] = np.nan
             seen_rec[-(-stop // every) :, f.robot] = np.nan
     e = np.stack(
@@ -210,6 +275,7 @@ def simulate(
         -1,
     )
     saturated = loop.saturated / max(loop.commands, 1)
+    limits = settings.limits
     metadata = {
         "version": __version__,
         "controller": describe(controller),
@@ -219,7 +285,8 @@ def simulate(
         "dt": settings.dt,
         "control_period": settings.period,
         "measurement_noise": settings.sigma.tolist(),
-        "plant": {k: np.asarray(v).tolist() for k, v in asdict(settings.plant).items()},
+        "plant": _describe_plant(settings.plant),
+        "feedback": settings.feedback,
         "measurement_delay": settings.delay,
         "limits": None if limits is None else asdict(limits),
         "saturated_fraction": saturated,
@@ -232,16 +299,14 @@ def simulate(
         "record_every": every,
         "divergence_bound": settings.bound,
     }
-    failed = {f.robot for f in failures}
+    status_of = loop.status_of
     if settings.batch:
         n = len(settings.q0)
-        success: Any = np.array([i not in failed for i in range(n)])
-        status: Any = status_array(
-            [Status.DIVERGED if i in failed else Status.SUCCESS for i in range(n)]
-        )
+        success: Any = np.array([i not in status_of for i in range(n)])
+        status: Any = status_array([status_of.get(i, Status.SUCCESS) for i in range(n)])
     else:
         success = not failures
-        status = Status.DIVERGED if failures else Status.SUCCESS
+        status = status_of.get(0, Status.SUCCESS)
     result = SimulationResult(
         t=t_rec,
         q=q_rec,
@@ -256,6 +321,7 @@ def simulate(
         message=_message(failures, settings, n_steps),
         failures=failures,
         metadata=metadata,
+        q_odometry=odo_rec,
     )
     if failures and not ignore_errors:
         raise SimulationError(result.message, result)
@@ -264,6 +330,14 @@ def simulate(
         warn_straight_segments(result, caps.omega_deadband)
         warn_sign_chatter(loop.sign_flips, settings.t_final)
     return result
+
+
+def _describe_plant(plant: Any) -> Any:
+    """Describe the kinematic plant by its gains (and odometry), others by type."""
+    if isinstance(plant, KinematicPlant):
+        gains = {k: np.asarray(v).tolist() for k, v in asdict(plant.mismatch).items()}
+        return {**gains, "odometry": True} if plant.odometry else gains
+    return describe(plant)
 
 
 def _message(failures: tuple[Failure, ...], settings: Settings, n_steps: int) -> str:
@@ -319,6 +393,12 @@ class _ReferenceBlocks:
             return self._first
         stop = min(start + REFERENCE_BLOCK, self.n_steps + 1)
         t = np.arange(start, stop, dtype=np.float64) * self.dt
+        # a run to t_max (t_final=None) ends at n dt, which round-off may put
+        # an ulp past t_max; a longer run is the reference's to refuse
+        if self.t_max is not None and 0.0 < t[-1] - self.t_max <= 1e-9 * max(
+            1.0, abs(self.t_max)
+        ):
+            t = np.minimum(t, self.t_max)
         true = self._evaluate(t)
         if self.lead == 0.0:
             return true, true
@@ -379,12 +459,87 @@ def _diverged(t: float, what: str) -> str:
     return f"simulation diverged at t={t:.6g} s: {what}"
 
 
+class _ArrayRun:
+    """Any :class:`~.plant.PlantRun`, seen on components as the loop reads them.
+
+    The loop reads ``x, y, th`` (floats for one robot, ``(N,)`` arrays for a
+    batch) and the odometry's; it commands with :meth:`command` and advances
+    with :meth:`advance`, which returns the robots the plant reports failed.
+    """
+
+    def __init__(
+        self, run: Any, state: PlantState, n: int, single: bool, dt: float
+    ) -> None:
+        self.run, self.n, self.single = run, n, single
+        self.u = np.zeros((n, 2))
+        self._read(state)
+
+    def _read(self, state: Any) -> None:
+        if not isinstance(state, PlantState):
+            raise TypeError(f"a plant run must report a PlantState, got {state!r}")
+        self.q = _plant_array(state.q, self.n, "q")
+        odo = state.odometry
+        self.odo = None if odo is None else _plant_array(odo, self.n, "odometry")
+        self.status = state.status
+        if self.status is not None and len(self.status) != self.n:
+            raise ValueError(
+                f"the plant's `status` must hold one entry per robot ({self.n}), "
+                f"got {len(self.status)}"
+            )
+        source = self.q[0] if self.single else self.q.T
+        self.x, self.y, self.th = source.tolist() if self.single else source
+
+    def command(self, v: Any, w: Any) -> None:
+        self.u = np.stack(np.broadcast_arrays(v, w), -1).reshape(self.n, 2)
+
+    def advance(self, steps: int) -> Sequence[str | None] | None:
+        self._read(self.run.advance(self.u, steps))
+        return self.status
+
+    def odometry_components(self) -> tuple[Any, Any, Any] | None:
+        if self.odo is None:
+            return None
+        source = self.odo[0] if self.single else self.odo.T
+        x, y, th = source.tolist() if self.single else source
+        return x, y, th
+
+
+def _plant_array(value: Any, n: int, name: str) -> FloatArray:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != (n, 3):
+        raise ValueError(
+            f"the plant's `{name}` must have shape ({n}, 3), got {arr.shape}"
+        )
+    return arr
+
+
+def _start_plant(settings: Settings) -> Any:
+    """Start the plant on the robots; the loop's view of its run."""
+    plant, q0 = settings.plant, settings.q0
+    if isinstance(plant, KinematicPlant):  # components natively
+        run: Any = plant.start(q0, settings.dt)[0]
+    else:
+        n = len(q0) if settings.batch else 1
+        started = plant.start(q0.reshape(n, 3).copy(), settings.dt)
+        if not (isinstance(started, tuple) and len(started) == 2):
+            raise TypeError(
+                f"`plant.start(q0, dt)` must return (run, state), got {started!r}"
+            )
+        run = _ArrayRun(started[0], started[1], n, not settings.batch, settings.dt)
+    if settings.feedback == "odometry" and run.odometry_components() is None:
+        raise ValueError(
+            "`feedback` = 'odometry' needs a plant that reports odometry, got "
+            f"{plant!r} (KinematicPlant(odometry=True) does)"
+        )
+    return run
+
+
 class _Loop:
     """One simulation loop: the state it advances and what it records.
 
     A robot that fails a check is stopped: its command is zero from then on and
-    its state is parked (finite) at the reference pose, so that the others of
-    the batch run on; ``simulate`` masks its rows afterwards.
+    (kinematic plant) its state is parked (finite) at the reference pose, so
+    that the others of the batch run on; ``simulate`` masks its rows afterwards.
     """
 
     def __init__(
@@ -401,16 +556,23 @@ class _Loop:
             deadband,
         )
         self.saturated = self.commands = 0  # robot-samples limited / commanded
+        self.plant = _start_plant(settings)
         batch = settings.q0.shape[:-1]
         n_rec = settings.n_steps // settings.every
         self.q = np.empty((n_rec + 1, *batch, 3))
         self.u = np.empty((n_rec, *batch, 2))
         self.q_measured = np.empty((n_rec, *batch, 3))
         self.q[0] = settings.q0
+        self.q_odometry: FloatArray | None = None
+        odo = self.plant.odometry_components()
+        if odo is not None:
+            self.q_odometry = np.empty((n_rec + 1, *batch, 3))
+            self._record(self.q_odometry[0], odo)
         self.q_ref = np.empty((n_rec + 1, 3))
         self.v_ref = np.empty(n_rec + 1)
         self.omega_ref = np.empty(n_rec + 1)
         self.failures: list[Failure] = []
+        self.status_of: dict[int, Status] = {}
         n = len(settings.q0) if settings.batch else 1
         self.alive = np.ones(n, dtype=bool)
         self.stopped_at = np.full(n, settings.n_steps)
@@ -418,6 +580,12 @@ class _Loop:
         self.samples = np.zeros(n)
         self.sign_flips = 0  # of sgn(omega_ref) outside the deadband, all steps
         self._last_sign = 0.0
+
+    def _record(self, row: FloatArray, components: tuple[Any, Any, Any]) -> None:
+        if self.s.batch:
+            row[:, 0], row[:, 1], row[:, 2] = components
+        else:
+            row[:] = components
 
     def _take(self, true: ReferenceSample, start: int) -> None:
         """Keep the recorded rows of a reference block and count its sign flips."""
@@ -436,12 +604,17 @@ class _Loop:
             self.sign_flips += int(self._last_sign not in (0.0, nonzero[0]))
             self._last_sign = float(nonzero[-1])
 
-    def _stop(self, robots: Any, k: int, what: Any) -> None:
+    def _stop(
+        self, robots: Any, k: int, what: Any, status: Status = Status.DIVERGED
+    ) -> None:
         """Stop `robots` at step `k`; `what` is a reason, or one per robot."""
         t = float(k * self.s.dt)
         for i in np.flatnonzero(robots).tolist():
             reason = what if isinstance(what, str) else what[i]
-            self.failures.append(Failure(int(i), t, _diverged(t, reason)))
+            if status is Status.DIVERGED:
+                reason = _diverged(t, reason)
+            self.failures.append(Failure(int(i), t, reason))
+            self.status_of[int(i)] = status
             self.stopped_at[i] = k
         self.alive[robots] = False
 
@@ -456,32 +629,44 @@ class _Loop:
             self._stop(bad, k, reasons)
         return bad
 
+    def _stop_failed(self, status: Sequence[str | None], k: int) -> Any:
+        """Stop the running robots the plant reports failed; return them."""
+        named = {i: name for i, name in enumerate(status) if name is not None}
+        bad = np.zeros(len(self.alive), dtype=bool)
+        bad[list(named)] = True
+        bad &= self.alive
+        if bad.any():
+            t = k * self.s.dt
+            reasons = {
+                i: f"the plant failed at t={t:.6g} s: {named[i]}"
+                for i in np.flatnonzero(bad).tolist()
+            }
+            self._stop(bad, k, reasons, Status.PLANT_FAILED)
+        return bad
+
     def run(self) -> int:
         """Run the steps; return the number done (up to the last robot's stop)."""
         s = self.s
         single = not s.batch
-        ops: Ops = SCALAR if single else ARRAY
-        if single:
-            x, y, th = s.q0.tolist()
-        else:
-            x, y, th = (s.q0[:, i].copy() for i in range(3))
-        cos_th, sin_th = ops.cos(th), ops.sin(th)
+        plant = self.plant
+        kinematic = isinstance(plant, KinematicRun)
         block_stop = 0
         sigma = np.broadcast_to(s.sigma, (3,))
         noise = _NoiseStream(s.rng, sigma, s.q0.shape) if s.rng is not None else None
         dt, every, hold, bound = s.dt, s.every, s.hold, s.bound
-        p = s.plant
         shape_u = (*s.q0.shape[:-1], 2)
-        v: Any = 0.0
-        w: Any = 0.0
-        v_applied: Any = 0.0
-        w_applied: Any = 0.0
-        u: FloatArray = np.zeros(2)
+        odometry = s.feedback == "odometry"
+        # one robot and a controller with a float path: the call without arrays
+        fast = single and isinstance(self.controller, ControlsOne) and s.limits is None
+        one: Any = self.controller.evaluate_one if fast else None  # type: ignore[attr-defined]
+        u: Any = np.zeros(2)
         q_seen: Any = None
         history: collections.deque[Any] = collections.deque(maxlen=s.delay + 1)
         limited_before: FloatArray | None = None
         all_alive = True
-        for k in range(s.n_steps):
+        k = 0
+        n_steps = s.n_steps
+        while k < n_steps:
             if k == block_stop:  # the next block of the reference
                 true, seen = self.blocks.block(k)
                 self._take(true, k)
@@ -489,6 +674,7 @@ class _Loop:
                 ref_q = true.q
             if k % hold == 0:
                 i = k - block_start
+                x, y, th = plant.x, plant.y, plant.th
                 x_r, y_r = ref_q[i, 0], ref_q[i, 1]
                 if single:
                     worst = max(abs(x - x_r), abs(y - y_r))
@@ -501,82 +687,118 @@ class _Loop:
                     if bad.any():
                         if not self.alive.any():
                             return k
-                        # park the stopped robots (finite) where the reference is
-                        x[bad], y[bad], th[bad] = x_r, y_r, ref_q[i, 2]
-                        cos_th, sin_th = np.cos(th), np.sin(th)
+                        if kinematic:  # park them (finite) where the reference is
+                            plant.park(bad, x_r, y_r, ref_q[i, 2])
+                            x, y, th = plant.x, plant.y, plant.th
                         all_alive = False
-                q_seen = np.array((x, y, th)) if single else np.stack((x, y, th), -1)
-                if noise is not None:
-                    q_seen = q_seen + noise.next()
-                if s.delay:
-                    # measurements in flight: the controller gets the oldest
-                    history.append(q_seen)
-                    q_seen = history[0]
-                sample = ReferenceSample.trusted(
-                    seen.t[i], seen.q[i], seen.v[i], seen.omega[i]
-                )
-                u = np.asarray(
-                    self.controller(float(true.t[i]), q_seen, sample), dtype=np.float64
-                )
-                if u.shape != shape_u:
-                    raise ValueError(
-                        f"the controller must return u of shape {shape_u}, "
-                        f"got {u.shape}"
+                if odometry:
+                    x, y, th = plant.odometry_components()
+                if fast:
+                    if noise is not None:
+                        n_x, n_y, n_th = noise.next().tolist()
+                        x, y, th = x + n_x, y + n_y, th + n_th
+                    q_seen = (x, y, th)
+                    if s.delay:
+                        history.append(q_seen)
+                        q_seen = history[0]
+                    r_x, r_y, r_th = seen.q[i].tolist()
+                    point = ReferencePoint(
+                        r_x, r_y, r_th, float(seen.v[i]), float(seen.omega[i])
                     )
-                if single:
-                    v, w = u.tolist()
+                    v, w = one(float(true.t[i]), q_seen, point)
+                    u = (v, w)
                     if not (math.isfinite(v) and math.isfinite(w)):
                         self._stop(True, k, _NON_FINITE)
                         return k
+                    plant.command(v, w)
                 else:
-                    finite = np.isfinite(u).all(axis=-1)
-                    if not all_alive or not finite.all():
-                        bad = ~finite & self.alive
-                        if bad.any():
-                            self._stop(bad, k, _NON_FINITE)
-                            if not self.alive.any():
-                                return k
-                        all_alive = False
-                        u = np.where(self.alive[:, None], u, 0.0)
-                if s.limits is not None:
-                    u, hit = s.limits.apply(u, limited_before, hold * dt)
-                    limited_before = u
-                    counted = hit if single else hit[self.alive]
-                    self.saturated += int(np.count_nonzero(counted))
-                    self.hits += np.where(self.alive, hit, False)
-                    self.samples += self.alive
-                    self.commands += int(np.size(counted))
-                if not single:
-                    v, w = u[:, 0], u[:, 1]
-                elif s.limits is not None:
-                    v, w = u.tolist()
-                v_applied = p.k_v * v + p.v_per_omega * w
-                w_applied = p.k_omega * w + p.omega_per_v * v
+                    q_seen = (
+                        np.array((x, y, th)) if single else np.stack((x, y, th), -1)
+                    )
+                    if noise is not None:
+                        q_seen = q_seen + noise.next()
+                    if s.delay:
+                        # measurements in flight: the controller gets the oldest
+                        history.append(q_seen)
+                        q_seen = history[0]
+                    sample = ReferenceSample.trusted(
+                        seen.t[i], seen.q[i], seen.v[i], seen.omega[i]
+                    )
+                    u = np.asarray(
+                        self.controller(float(true.t[i]), q_seen, sample),
+                        dtype=np.float64,
+                    )
+                    if u.shape != shape_u:
+                        raise ValueError(
+                            f"the controller must return u of shape {shape_u}, "
+                            f"got {u.shape}"
+                        )
+                    if single:
+                        v, w = u.tolist()
+                        if not (math.isfinite(v) and math.isfinite(w)):
+                            self._stop(True, k, _NON_FINITE)
+                            return k
+                    else:
+                        finite = np.isfinite(u).all(axis=-1)
+                        if not all_alive or not finite.all():
+                            bad = ~finite & self.alive
+                            if bad.any():
+                                self._stop(bad, k, _NON_FINITE)
+                                if not self.alive.any():
+                                    return k
+                            all_alive = False
+                            u = np.where(self.alive[:, None], u, 0.0)
+                    if s.limits is not None:
+                        u, hit = s.limits.apply(u, limited_before, hold * dt)
+                        limited_before = u
+                        counted = hit if single else hit[self.alive]
+                        self.saturated += int(np.count_nonzero(counted))
+                        self.hits += np.where(self.alive, hit, False)
+                        self.samples += self.alive
+                        self.commands += int(np.size(counted))
+                    if single:
+                        v, w = u.tolist()
+                        plant.command(v, w)
+                    else:
+                        plant.command(u[:, 0], u[:, 1])
             if k % every == 0:
                 self.u[k // every] = u
                 self.q_measured[k // every] = q_seen
-            x, y, th, cos_th, sin_th = unicycle_rk4(
-                x, y, th, cos_th, sin_th, v_applied, w_applied, dt, ops
-            )
-            if (k + 1) % every == 0:
-                row = self.q[(k + 1) // every]
-                if single:
-                    row[:] = (x, y, th)
-                else:
-                    row[:, 0], row[:, 1], row[:, 2] = x, y, th
+            # to the next event: a sample, a record or a block of the reference
+            steps = min(hold - k % hold, every - k % every, block_stop - k)
+            if kinematic:
+                for _ in range(steps):
+                    plant.step()
+                status = None
+            else:
+                status = plant.advance(steps)
+            k += steps
+            if k % every == 0:
+                self._record(self.q[k // every], (plant.x, plant.y, plant.th))
+                if self.q_odometry is not None:
+                    self._record(
+                        self.q_odometry[k // every], plant.odometry_components()
+                    )
+            if status is not None:
+                bad = self._stop_failed(status, k)
+                if bad.any():
+                    if not self.alive.any():
+                        return k
+                    all_alive = False
         # the state at t_final is checked like any sample's; its row is kept
-        if s.n_steps == block_stop:  # t_final starts a block of its own
-            true, _ = self.blocks.block(s.n_steps)
-            self._take(true, s.n_steps)
-            block_start, ref_q = s.n_steps, true.q
-        x_r, y_r = ref_q[s.n_steps - block_start, 0], ref_q[s.n_steps - block_start, 1]
+        if n_steps == block_stop:  # t_final starts a block of its own
+            true, _ = self.blocks.block(n_steps)
+            self._take(true, n_steps)
+            block_start, ref_q = n_steps, true.q
+        x_r, y_r = ref_q[n_steps - block_start, 0], ref_q[n_steps - block_start, 1]
+        x, y = plant.x, plant.y
         if single:
             last = max(abs(x - x_r), abs(y - y_r))
-            if not last <= bound:
-                self._stop(True, s.n_steps, _position(last, bound))
+            if not last <= bound and self.alive[0]:
+                self._stop(True, n_steps, _position(last, bound))
         else:
-            self._stop_far(np.maximum(np.abs(x - x_r), np.abs(y - y_r)), s.n_steps)
-        return s.n_steps
+            self._stop_far(np.maximum(np.abs(x - x_r), np.abs(y - y_r)), n_steps)
+        return n_steps
 
 
 _NON_FINITE = "the controller returned a non-finite input"

@@ -8,6 +8,7 @@ it returns.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from dataclasses import asdict, dataclass
@@ -26,9 +27,18 @@ from .._validation import (
 from ..models import POSE
 from ..protocols import Capabilities, capabilities_of
 from .limits import ActuatorLimits
-from .plant import PlantMismatch
+from .plant import KinematicPlant, Plant, PlantMismatch
 
-__all__ = ["Settings", "estimate_memory", "make_settings", "memory_budget"]
+__all__ = [
+    "FEEDBACK",
+    "Options",
+    "Settings",
+    "check_callables",
+    "estimate_memory",
+    "make_settings",
+    "memory_budget",
+    "run_length",
+]
 
 #: The most steps one run may take (about a day for one robot at 1e5 steps/s).
 MAX_STEPS = 10**10
@@ -52,6 +62,58 @@ def memory_budget() -> int:
         return 8 << 30
 
 
+#: What the controller sees: the true pose, or the plant's wheel odometry.
+FEEDBACK = ("truth", "odometry")
+
+
+@dataclass(frozen=True)
+class Options:
+    """The options of a run, validated (see :func:`~tsfmpc.simulate`).
+
+    Everything that does not depend on the controller, the reference or the
+    robots: :func:`~tsfmpc.simulate` and :func:`~tsfmpc.monte_carlo` build one
+    from their keywords and pass it on, so that each option is declared and
+    checked once. :func:`make_settings` binds it to a run.
+    """
+
+    t_final: float | None
+    dt: float
+    control_period: float | None = None
+    measurement_noise: Any = 0.0
+    plant: Any = None
+    measurement_delay: int = 0
+    limits: ActuatorLimits | None = None
+    record_every: int = 1
+    divergence_bound: float = 1e3
+    feedback: str = "truth"
+    memory_limit: float | None = None
+
+    def __post_init__(self) -> None:
+        put = functools.partial(object.__setattr__, self)
+        put("dt", check_positive(self.dt, "dt"))
+        if self.t_final is not None:
+            put("t_final", check_positive(self.t_final, "t_final"))
+        if self.control_period is not None:
+            put("control_period", check_positive(self.control_period, "control_period"))
+        put("measurement_noise", _noise(self.measurement_noise))
+        put("plant", _plant(self.plant))
+        put("measurement_delay", _delay(self.measurement_delay))
+        if self.limits is not None and not isinstance(self.limits, ActuatorLimits):
+            raise TypeError(f"`limits` must be an ActuatorLimits, got {self.limits!r}")
+        put("record_every", check_positive_int(self.record_every, "record_every"))
+        put(
+            "divergence_bound",
+            check_positive(self.divergence_bound, "divergence_bound"),
+        )
+        if self.feedback not in FEEDBACK:
+            raise ValueError(
+                f"`feedback` must be one of {', '.join(map(repr, FEEDBACK))}; "
+                f"got {self.feedback!r}"
+            )
+        if self.memory_limit is not None:
+            put("memory_limit", check_positive(self.memory_limit, "memory_limit"))
+
+
 @dataclass(frozen=True)
 class Settings:
     """A validated run configuration (see :func:`~tsfmpc.simulate`)."""
@@ -64,13 +126,14 @@ class Settings:
     hold: int
     every: int
     sigma: FloatArray
-    plant: PlantMismatch
+    plant: Any
     delay: int
     limits: ActuatorLimits | None
     rng: np.random.Generator | list[np.random.Generator] | None
     seed: int | None
     bound: float
     capabilities: Capabilities
+    feedback: str
 
     @property
     def batch(self) -> bool:
@@ -78,24 +141,8 @@ class Settings:
         return self.q0.ndim == 2
 
 
-def make_settings(
-    controller: Any,
-    reference: Any,
-    q0: npt.ArrayLike,
-    *,
-    t_final: float,
-    dt: float,
-    control_period: float | None,
-    measurement_noise: npt.ArrayLike,
-    plant: PlantMismatch | None,
-    measurement_delay: int,
-    limits: ActuatorLimits | None,
-    rng: Any,
-    record_every: int,
-    divergence_bound: float,
-    memory_limit: float | None = None,
-) -> Settings:
-    """Validate the arguments of :func:`~tsfmpc.simulate`; see there."""
+def check_callables(controller: Any, reference: Any) -> None:
+    """Refuse a controller or a reference that cannot be called."""
     if not callable(controller):
         raise TypeError(
             "`controller` must be callable as controller(t, q, ref), "
@@ -105,37 +152,75 @@ def make_settings(
         raise TypeError(
             f"`reference` must be callable as reference(t), got {reference!r}"
         )
+
+
+def run_length(options: Options, reference: Any) -> tuple[float, int]:
+    """Return the run's duration (s) and its number of steps of ``dt``.
+
+    An explicit `t_final` must be a multiple of `dt` (else the error names
+    the two nearest that are); None runs to the reference's ``t_max``
+    rounded down to a multiple of `dt` (the reference ends there).
+    """
+    dt = options.dt
+    if options.t_final is not None:
+        return options.t_final, _steps(options.t_final, dt, "t_final")
+    t_max = getattr(reference, "t_max", None)
+    if t_max is None:
+        raise ValueError(
+            "`t_final` must be given for a reference without an end (`t_max`), "
+            f"got None for {reference!r}"
+        )
+    t_max = check_positive(t_max, "reference.t_max")
+    ratio = t_max / dt
+    n = math.floor(ratio + 1e-9 * max(1.0, ratio))  # a multiple up to round-off
+    if n < 1:
+        raise ValueError(
+            f"`t_final` = None runs to the reference's t_max = {t_max:g} s, "
+            f"shorter than one `dt` = {dt:g} s"
+        )
+    _steps(n * dt, dt, "t_final")  # the step limit
+    return n * dt, n
+
+
+def make_settings(
+    controller: Any,
+    reference: Any,
+    q0: npt.ArrayLike,
+    options: Options,
+    rng: Any = None,
+) -> Settings:
+    """Bind validated `options` to a controller, reference, robots and noise."""
+    check_callables(controller, reference)
     q0 = as_components(q0, "q0", 3, POSE)
     if q0.ndim > 2 or (q0.ndim == 2 and len(q0) == 0):
         raise ValueError(
             f"`q0` must have shape (3,) or (N, 3) with N >= 1, got {q0.shape}"
         )
-    dt = check_positive(dt, "dt")
-    t_final = check_positive(t_final, "t_final")
-    n_steps = _steps(t_final, dt, "t_final")
+    dt = options.dt
+    t_final, n_steps = run_length(options, reference)
     capabilities = capabilities_of(controller)
-    period = _control_period(control_period, capabilities.period, dt)
+    period = _control_period(options.control_period, capabilities.period, dt)
     hold = _steps(
         period,
         dt,
-        "control_period" if control_period is not None else "the controller's period",
+        "control_period"
+        if options.control_period is not None
+        else "the controller's period",
     )
     if hold > n_steps:
         raise ValueError(
             f"`control_period` must be <= t_final = {t_final:g} s, got {period:g}"
         )
-    every = check_positive_int(record_every, "record_every")
+    every = options.record_every
     if n_steps % every:
         raise ValueError(
             f"`record_every` must divide the number of steps {n_steps}, got {every}"
         )
-    _check_memory(n_steps, every, len(q0) if q0.ndim == 2 else 1, memory_limit)
-    sigma = _noise(measurement_noise)
+    _check_memory(n_steps, every, len(q0) if q0.ndim == 2 else 1, options.memory_limit)
+    sigma = options.measurement_noise
     noisy = bool(np.any(sigma > 0))
     if noisy and rng is None:
         raise ValueError("`rng` must be given (a seed or Generator) when noise is on")
-    if limits is not None and not isinstance(limits, ActuatorLimits):
-        raise TypeError(f"`limits` must be an ActuatorLimits, got {limits!r}")
     return Settings(
         q0=q0,
         t_final=t_final,
@@ -145,13 +230,14 @@ def make_settings(
         hold=hold,
         every=every,
         sigma=sigma,
-        plant=_plant(plant, q0),
-        delay=_delay(measurement_delay),
-        limits=limits,
+        plant=_bind_plant(options.plant, q0),
+        delay=options.measurement_delay,
+        limits=options.limits,
         rng=_noise_source(rng, q0) if noisy else None,
         seed=int(rng) if isinstance(rng, (int, np.integer)) else None,
-        bound=check_positive(divergence_bound, "divergence_bound"),
+        bound=options.divergence_bound,
         capabilities=capabilities,
+        feedback=options.feedback,
     )
 
 
@@ -166,9 +252,12 @@ def _steps(duration: float, dt: float, name: str) -> int:
     n = round(ratio)
     if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
         label = name if name.startswith("the ") else f"`{name}`"
+        below = max(1, math.floor(ratio))
+        nearest = sorted({below * dt, (below + 1) * dt})
         raise ValueError(
             f"{label} must be a positive multiple of `dt` = {dt}, got {duration} "
-            f"({ratio:.6g} steps)"
+            f"({ratio:.6g} steps): the nearest are "
+            + " and ".join(f"{v:.12g}" for v in nearest)
         )
     return int(n)
 
@@ -178,8 +267,6 @@ def _check_memory(
 ) -> None:
     """Refuse, before any work, a run whose record would not fit the budget."""
     budget = memory_budget() if memory_limit is None else memory_limit
-    if memory_limit is not None:
-        budget = check_positive(memory_limit, "memory_limit")
     need = estimate_memory(n_steps // every + 1, n_robots)
     if need <= budget:
         return
@@ -204,11 +291,13 @@ def _check_memory(
     )
 
 
-def _control_period(requested: Any, declared: float | None, dt: float) -> float:
+def _control_period(
+    requested: float | None, declared: float | None, dt: float
+) -> float:
     """Return the loop's period: the one asked for, the controller's own."""
     if requested is None:
         return dt if declared is None else declared
-    period = check_positive(requested, "control_period")
+    period = requested
     if declared is not None and abs(period - declared) > 1e-9 * declared:
         raise ValueError(
             f"`control_period` = {period!r} s differs from the controller's "
@@ -249,17 +338,30 @@ def _noise_source(
         ) from exc
 
 
-def _plant(plant: PlantMismatch | None, q0: FloatArray) -> PlantMismatch:
+def _plant(plant: Any) -> Any:
+    """Return the plant to drive: the kinematic one for None or a mismatch."""
     if plant is None:
-        return PlantMismatch()
-    if not isinstance(plant, PlantMismatch):
-        raise TypeError(f"`plant` must be a PlantMismatch, got {plant!r}")
-    for name, gain in asdict(plant).items():
-        if np.ndim(gain) and (q0.ndim != 2 or np.shape(gain) != q0.shape[:1]):
-            raise ValueError(
-                f"`plant.{name}` has shape {np.shape(gain)}: per-robot gains need a "
-                f"batch q0 of {np.shape(gain)[0]} robots, got q0 of shape {q0.shape}"
-            )
+        return KinematicPlant()
+    if isinstance(plant, PlantMismatch):
+        return KinematicPlant(plant)
+    if not isinstance(plant, Plant):
+        raise TypeError(
+            "`plant` must be a PlantMismatch or a Plant (an object with "
+            f"start(q0, dt) -> (run, state)), got {plant!r}"
+        )
+    return plant
+
+
+def _bind_plant(plant: Any, q0: FloatArray) -> Any:
+    """Refuse per-robot mismatch gains that do not match the robots."""
+    if isinstance(plant, KinematicPlant):
+        for name, gain in asdict(plant.mismatch).items():
+            if np.ndim(gain) and (q0.ndim != 2 or np.shape(gain) != q0.shape[:1]):
+                raise ValueError(
+                    f"`plant.{name}` has shape {np.shape(gain)}: per-robot gains "
+                    f"need a batch q0 of {np.shape(gain)[0]} robots, got q0 of "
+                    f"shape {q0.shape}"
+                )
     return plant
 
 
