@@ -36,12 +36,12 @@ PERIOD = 0.02
 def rollout_rate(n: int, periods: int) -> float:
     """Robot-steps per second of the plant (rollout), n robots."""
     plant = physics.turtlebot3_plant()
-    plant.reset(np.zeros((n, 3)) + [0.0, 0.0, 0.1])
+    run, _ = plant.start(np.zeros((n, 3)), PERIOD)
     u = np.tile([0.15, 0.3], (n, 1))
-    steps = plant.steps_per_period(PERIOD)
+    steps = plant.steps_per(PERIOD)
     start = time.perf_counter()
     for _ in range(periods):
-        plant.step(u, PERIOD)
+        run.advance(u, 1)
     return n * periods * steps / (time.perf_counter() - start)
 
 
@@ -60,22 +60,25 @@ def loop_rate(n: int, periods: int) -> float:
 
 
 def closed_loop(plant, controller, reference, q0, t_final, *, feedback="truth"):
-    """Drive `plant` with `controller` at PERIOD; the true poses, shape (n+1, N, 3)."""
-    plant.reset(q0)
-    poses = [plant.pose]
-    for k in range(round(t_final / PERIOD)):
-        t = k * PERIOD
-        seen = plant.pose if feedback == "truth" else plant.odometry
-        plant.step(np.atleast_2d(controller(t, seen, reference(t))), PERIOD)
-        poses.append(plant.pose)
-    return np.array(poses)
+    """Simulate at PERIOD on `plant`; the result."""
+    return tsfmpc.simulate(
+        controller,
+        reference,
+        q0,
+        t_final=t_final,
+        dt=PERIOD,
+        control_period=PERIOD,
+        plant=plant,
+        feedback=feedback,
+        ignore_errors=True,
+    )
 
 
-def steady_rmse(poses, reference, t_final):
-    t = np.arange(len(poses)) * PERIOD
-    late = t >= 0.5 * t_final
-    gap = poses[late, :, :2] - reference(t[late]).q[:, None, :2]
-    return np.sqrt(np.mean(np.sum(gap**2, axis=-1), axis=0))
+def steady_rmse(result, t_final):
+    """Per robot: RMSE of the true position over the second half, m."""
+    late = result.t >= 0.5 * t_final
+    e = result.e[late]
+    return np.sqrt(np.mean(e[..., 0] ** 2 + e[..., 1] ** 2, axis=0))
 
 
 def study_time(n: int, t_final: float) -> tuple[float, float]:
@@ -87,10 +90,9 @@ def study_time(n: int, t_final: float) -> tuple[float, float]:
     )
     q0 = reference(0.0).q + rng.normal(scale=[0.05, 0.05, 0.05], size=(n, 3))
     start = time.perf_counter()
-    poses = closed_loop(plant, tsfmpc.TaylorMPC(h=0.2), reference, q0, t_final)
+    res = closed_loop(plant, tsfmpc.TaylorMPC(h=0.2), reference, q0, t_final)
     wall = time.perf_counter() - start
-    ok = plant.status == physics.OK
-    return wall, float(np.median(steady_rmse(poses, reference, t_final)[ok]))
+    return wall, float(np.median(steady_rmse(res, t_final)[res.success]))
 
 
 CONTROLLERS = {
@@ -104,7 +106,7 @@ CONTROLLERS = {
 
 def circle_accuracy(t_final: float) -> None:
     reference = tsfmpc.circle(radius=0.5, speed=0.15)
-    q0 = reference(0.0).q[None, :]
+    q0 = reference(0.0).q
     print(
         f"TurtleBot3, circle(radius=0.5, speed=0.15), 50 Hz, {t_final:.0f} s, "
         "steady RMSE on the true pose (second half):"
@@ -114,13 +116,13 @@ def circle_accuracy(t_final: float) -> None:
         f"{'odometry drift':>15s}"
     )
     for name, make in CONTROLLERS.items():
-        truth = closed_loop(physics.turtlebot3_plant(), make(), reference, q0, t_final)
         plant = physics.turtlebot3_plant()
+        truth = closed_loop(plant, make(), reference, q0, t_final)
         odo = closed_loop(plant, make(), reference, q0, t_final, feedback="odometry")
-        drift = float(np.hypot(*(plant.odometry[0, :2] - plant.pose[0, :2])))
+        drift = float(np.hypot(*(odo.q_odometry[-1, :2] - odo.q[-1, :2])))
         print(
-            f"  {name:18s} {1e3 * steady_rmse(truth, reference, t_final)[0]:8.3f} mm"
-            f" {1e3 * steady_rmse(odo, reference, t_final)[0]:10.3f} mm"
+            f"  {name:18s} {1e3 * steady_rmse(truth, t_final):8.3f} mm"
+            f" {1e3 * steady_rmse(odo, t_final):10.3f} mm"
             f" {1e3 * drift:12.3f} mm"
         )
 

@@ -16,7 +16,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from tsfmpc import physics
+import tsfmpc
+from tsfmpc import montecarlo, physics
 from tsfmpc.physics import JACKAL, TURTLEBOT3, PhysicsPlant
 
 PERIOD = 0.02
@@ -27,16 +28,15 @@ ROBOTS = [TURTLEBOT3, JACKAL]
 
 def steady_rates(robot: physics.Robot, u: tuple[float, float]) -> tuple[float, float]:
     """Speed and turn rate over 1 s after 1 s at a held command."""
-    plant = PhysicsPlant(robot)
-    plant.reset(np.zeros((1, 3)))
+    run, _ = PhysicsPlant(robot).start(np.zeros((1, 3)), PERIOD)
     command = np.array([u])
     for _ in range(50):
-        plant.step(command, PERIOD)
-    start = plant.pose[0]
+        run.advance(command, 1)
+    start = run.pose[0]
     for _ in range(50):
-        plant.step(command, PERIOD)
-    end = plant.pose[0]
-    assert plant.status.tolist() == ["ok"]
+        run.advance(command, 1)
+    end = run.pose[0]
+    assert run.status.tolist() == ["ok"]
     return float(np.hypot(*(end[:2] - start[:2]))), float(end[2] - start[2])
 
 
@@ -51,13 +51,13 @@ def full_command_deviation(robot: physics.Robot) -> tuple[float, float]:
 def step_response(robot: physics.Robot) -> tuple[float, float]:
     """Time to 90 % of full speed from rest (s) and its mean acceleration."""
     v_pub = PUBLISHED[robot.name][0]
-    plant = PhysicsPlant(robot, timestep=None)
-    plant.reset(np.zeros((1, 3)))
-    dt = plant.dt
+    plant = PhysicsPlant(robot)
+    dt = plant.dt  # one physics step at a time
+    run, _ = plant.start(np.zeros((1, 3)), dt)
     x_prev = 0.0
     for k in range(1, round(1.0 / dt) + 1):
-        plant.step(np.array([[v_pub, 0.0]]), dt)
-        x = plant.pose[0, 0]
+        run.advance(np.array([[v_pub, 0.0]]), 1)
+        x = run.pose[0, 0]
         if (x - x_prev) / dt > 0.9 * v_pub:
             return k * dt, 0.9 * v_pub / (k * dt)
         x_prev = x
@@ -178,12 +178,11 @@ def idealised_gap(folder: Path) -> float:
     """Largest distance (m) between the idealised plant and the unicycle, 10 s."""
     t = np.arange(500) * PERIOD
     u = np.stack((0.1 + 0.03 * np.sin(0.7 * t), 0.5 * np.sin(0.5 * t) + 0.2), -1)
-    plant = PhysicsPlant(idealised_turtlebot3(folder))
-    plant.reset(np.zeros((1, 3)))
-    poses = [plant.pose[0]]
+    run, _ = PhysicsPlant(idealised_turtlebot3(folder)).start(np.zeros((1, 3)), PERIOD)
+    poses = [run.pose[0]]
     for k in range(len(u)):
-        plant.step(u[k : k + 1], PERIOD)
-        poses.append(plant.pose[0])
+        run.advance(u[k : k + 1], 1)
+        poses.append(run.pose[0])
     exact = arcs(np.zeros(3), u, PERIOD)
     return float(np.hypot(*(np.array(poses)[:, :2] - exact[:, :2]).T).max())
 
@@ -198,36 +197,33 @@ def test_batch_robot_equals_robot_alone() -> None:
     """A robot's run does not depend on its batch (one model and state each)."""
     q0 = np.array([[0.0, 0.0, 0.0], [1.0, -2.0, 0.5], [0.3, 0.1, -2.0]])
     u = np.array([[0.1, 0.3], [0.2, -0.5], [0.0, 1.0]])
-    batch = physics.turtlebot3_plant(threads=2)
-    batch.reset(q0)
+    batch, _ = physics.turtlebot3_plant(threads=2).start(q0, PERIOD)
     for _ in range(20):
-        batch.step(u, PERIOD)
-    alone = physics.turtlebot3_plant(threads=1)
-    alone.reset(q0[1])
+        batch.advance(u, 1)
+    alone, _ = physics.turtlebot3_plant(threads=1).start(q0[1], PERIOD)
     for _ in range(20):
-        alone.step(u[1:2], PERIOD)
+        alone.advance(u[1:2], 1)
     # same model, same state, same steps: bit for bit
     np.testing.assert_array_equal(batch.pose[1], alone.pose[0])
     np.testing.assert_array_equal(batch.odometry[1], alone.odometry[0])
 
 
 def test_initial_pose_is_where_the_robot_starts() -> None:
-    plant = physics.jackal_plant()
     q0 = np.array([[1.0, 2.0, 3.0], [-1.0, 0.5, -3.1]])
-    plant.reset(q0)
+    run, state = physics.jackal_plant().start(q0, PERIOD)
+    assert state.status is None  # all running
     # settled on its tyres: within the tyres' sinking of the pose asked for
-    np.testing.assert_allclose(plant.pose, q0, atol=1e-3)
-    np.testing.assert_array_equal(plant.odometry, q0)
+    np.testing.assert_allclose(run.pose, q0, atol=1e-3)
+    np.testing.assert_array_equal(run.odometry, q0)
 
 
 def test_odometry_drifts_from_truth_by_encoder_and_slip() -> None:
     """Odometry follows the truth on a diff drive, drifts on a skid-steer turn."""
     for make, bound in ((physics.turtlebot3_plant, 5e-3), (physics.jackal_plant, 1.0)):
-        plant = make()
-        plant.reset(np.zeros((1, 3)))
+        run, _ = make().start(np.zeros((1, 3)), PERIOD)
         for _ in range(100):
-            plant.step(np.array([[0.1, 0.5]]), PERIOD)
-        gap = float(np.hypot(*(plant.odometry[0, :2] - plant.pose[0, :2])))
+            run.advance(np.array([[0.1, 0.5]]), 1)
+        gap = float(np.hypot(*(run.odometry[0, :2] - run.pose[0, :2])))
         assert gap < bound
         assert gap > 0.0  # quantised encoders and slip: never exact
 
@@ -264,11 +260,10 @@ def test_a_robot_that_leaves_the_floor_is_stopped_not_the_batch(
     floating = variant(
         tmp_path, TURTLEBOT3, 'integrator="implicitfast"', 'gravity="0 0 1"'
     )
-    plant = PhysicsPlant(floating)
-    plant.reset(np.zeros((1, 3)))
+    run, _ = PhysicsPlant(floating).start(np.zeros((1, 3)), PERIOD)
     for _ in range(50):
-        plant.step(np.zeros((1, 2)), PERIOD)
-    assert plant.status.tolist() == [physics.LEFT_FLOOR]
+        run.advance(np.zeros((1, 2)), 1)
+    assert run.status.tolist() == [physics.LEFT_FLOOR]
 
 
 def test_a_robot_that_tips_over_is_stopped(tmp_path: Path) -> None:
@@ -279,22 +274,20 @@ def test_a_robot_that_tips_over_is_stopped(tmp_path: Path) -> None:
         '<inertial pos="-0.032 0 0.080"',
         '<inertial pos="-0.032 0 0.5"',
     )
-    plant = PhysicsPlant(top_heavy)
-    plant.reset(np.zeros((1, 3)))
+    run, _ = PhysicsPlant(top_heavy).start(np.zeros((1, 3)), PERIOD)
     for k in range(100):
-        plant.step(np.array([[0.22 if k < 50 else -0.22, 0.0]]), PERIOD)
-    assert plant.status.tolist() == [physics.TIPPED_OVER]
+        run.advance(np.array([[0.22 if k < 50 else -0.22, 0.0]]), 1)
+    assert run.status.tolist() == [physics.TIPPED_OVER]
 
 
 def test_non_finite_command_stops_that_robot_only() -> None:
-    plant = physics.turtlebot3_plant()
-    plant.reset(np.zeros((2, 3)))
-    plant.step(np.array([[np.nan, 0.0], [0.1, 0.0]]), PERIOD)
-    before = plant.pose
-    plant.step(np.array([[0.1, 0.0], [0.1, 0.0]]), PERIOD)
-    assert plant.status.tolist() == [physics.NON_FINITE_COMMAND, physics.OK]
-    np.testing.assert_array_equal(plant.pose[0], before[0])
-    assert plant.pose[1, 0] > before[1, 0]
+    run, _ = physics.turtlebot3_plant().start(np.zeros((2, 3)), PERIOD)
+    run.advance(np.array([[np.nan, 0.0], [0.1, 0.0]]), 1)
+    before = run.pose
+    run.advance(np.array([[0.1, 0.0], [0.1, 0.0]]), 1)
+    assert run.status.tolist() == [physics.NON_FINITE_COMMAND, physics.OK]
+    np.testing.assert_array_equal(run.pose[0], before[0])
+    assert run.pose[1, 0] > before[1, 0]
 
 
 def test_a_state_that_blows_up_is_a_status(tmp_path: Path) -> None:
@@ -312,10 +305,9 @@ def test_a_state_that_blows_up_is_a_status(tmp_path: Path) -> None:
     unstable = variant(
         tmp_path, unstable, 'forcerange="-1.575 1.575"', 'forcerange="-1e30 1e30"'
     )
-    plant = PhysicsPlant(unstable)
-    plant.reset(np.zeros((1, 3)))
-    plant.step(np.array([[0.22, 0.0]]), PERIOD)
-    assert plant.status.tolist() == [physics.NON_FINITE_STATE]
+    run, _ = PhysicsPlant(unstable).start(np.zeros((1, 3)), PERIOD)
+    run.advance(np.array([[0.22, 0.0]]), 1)
+    assert run.status.tolist() == [physics.NON_FINITE_STATE]
 
 
 def test_model_that_does_not_load(tmp_path: Path) -> None:
@@ -335,11 +327,9 @@ def test_model_without_the_robots_wheels(tmp_path: Path) -> None:
         physics.load_model(robot)
 
 
-def test_period_that_is_not_whole_steps() -> None:
-    plant = physics.turtlebot3_plant()
-    plant.reset(np.zeros(3))
-    with pytest.raises(ValueError, match=r"control period \(0.003 s\) must be a whole"):
-        plant.step(np.zeros((1, 2)), 0.003)
+def test_step_that_is_not_whole_physics_steps() -> None:
+    with pytest.raises(ValueError, match=r"step \(0.003 s\) must be a whole number"):
+        physics.turtlebot3_plant().start(np.zeros(3), 0.003)
 
 
 def test_bad_arguments() -> None:
@@ -347,14 +337,82 @@ def test_bad_arguments() -> None:
         physics.turtlebot3_plant(friction=-1.0)
     plant = physics.turtlebot3_plant(mass_scale=[1.0, 1.2])
     with pytest.raises(ValueError, match=r"one value per robot \(3\)"):
-        plant.reset(np.zeros((3, 3)))
-    with pytest.raises(RuntimeError, match="before reset"):
-        physics.turtlebot3_plant().step(np.zeros((1, 2)), PERIOD)
-    plant.reset(np.zeros((2, 3)))
+        plant.start(np.zeros((3, 3)), PERIOD)
+    run, _ = plant.start(np.zeros((2, 3)), PERIOD)
     with pytest.raises(ValueError, match=r"`u` must have shape \(2, 2\)"):
-        plant.step(np.zeros((1, 2)), PERIOD)
+        run.advance(np.zeros((1, 2)), 1)
+    with pytest.raises(ValueError, match="`steps` must be a positive integer"):
+        run.advance(np.zeros((2, 2)), 0)
+    with pytest.raises(ValueError, match="`q0` must have shape"):
+        plant.start(np.zeros((2, 2)), PERIOD)
     with pytest.raises(TypeError, match=r"`robot` must be a tsfmpc\.physics\.Robot"):
         PhysicsPlant("turtlebot3")  # type: ignore[arg-type]
+
+
+# -- through simulate and monte_carlo ----------------------------------------
+@pytest.mark.slow
+def test_simulate_drives_the_physics_plant_on_the_circle() -> None:
+    """TurtleBot3, circle(0.5 m, 0.15 m/s), 50 Hz: the issue's 5 mm target.
+
+    Fed the true pose the law tracks to 0.2 mm (bench_physics prints every
+    controller); fed the odometry it tracks the odometry, which drifts.
+    """
+    ref = tsfmpc.circle(radius=0.5, speed=0.15)
+    runs = {
+        feedback: tsfmpc.simulate(
+            tsfmpc.TaylorMPC(h=0.2),
+            ref,
+            ref(0.0).q,
+            t_final=20.0,
+            dt=PERIOD,
+            control_period=PERIOD,
+            plant=physics.turtlebot3_plant(),
+            feedback=feedback,
+        )
+        for feedback in ("truth", "odometry")
+    }
+    truth = tsfmpc.summarize(runs["truth"], t_start=10.0).rmse_position
+    assert truth < 5e-3
+    res = runs["odometry"]
+    drift = np.hypot(*(res.q_odometry[-1, :2] - res.q[-1, :2]))
+    # the controller sees the odometry: truth is off by about the drift
+    assert 1e-4 < drift < 0.05
+    assert tsfmpc.summarize(res, t_start=10.0).rmse_position > truth
+
+
+def test_a_failed_robot_is_a_failure_of_the_run_not_an_exception(
+    tmp_path: Path,
+) -> None:
+    floating = variant(
+        tmp_path, TURTLEBOT3, 'integrator="implicitfast"', 'gravity="0 0 1"'
+    )
+    ref = tsfmpc.line(speed=0.1)
+    res = tsfmpc.simulate(
+        tsfmpc.TaylorMPC(h=0.2),
+        ref,
+        np.stack([ref(0.0).q] * 2),
+        t_final=1.0,
+        dt=PERIOD,
+        plant=PhysicsPlant(floating),
+        ignore_errors=True,  # else simulate raises SimulationError with them
+    )
+    assert not res.success.any()
+    assert all("left the floor" in f.reason for f in res.failures)
+
+
+def test_monte_carlo_takes_the_physics_plant_unchanged() -> None:
+    errors = np.array([[0.02, 0.0, 0.0], [0.0, -0.02, 0.05]])
+    table = montecarlo.monte_carlo(
+        tsfmpc.TaylorMPC(h=0.2),
+        tsfmpc.circle(radius=0.5, speed=0.15),
+        errors,
+        t_final=2.0,
+        dt=PERIOD,
+        control_period=PERIOD,
+        plant=physics.turtlebot3_plant(),
+    )
+    assert not table.columns["diverged"].any()
+    assert (table.columns["tail_max_error"] < 0.03).all()
 
 
 if __name__ == "__main__":

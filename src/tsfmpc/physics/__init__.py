@@ -22,6 +22,7 @@ from .plant import (
     OK,
     TIPPED_OVER,
     PhysicsPlant,
+    PhysicsRun,
     jackal_plant,
     turtlebot3_plant,
 )
@@ -36,6 +37,7 @@ __all__ = [
     "TIPPED_OVER",
     "TURTLEBOT3",
     "PhysicsPlant",
+    "PhysicsRun",
     "Robot",
     "encoder_ticks",
     "integrate_odometry",

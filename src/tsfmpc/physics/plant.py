@@ -1,24 +1,26 @@
-"""A batch of MuJoCo robots under commands held over a control period.
+"""A batch of MuJoCo robots: a plant :func:`~tsfmpc.simulate` drives.
 
-:class:`PhysicsPlant` is the plant a simulation or a control loop drives: it
-starts N robots at their poses, advances all of them by one control period
-under held commands ``(v, omega)`` (through each robot's driver: its limits and
-wheel mapping, then MuJoCo's motors, contacts and friction), and reports the
-true pose, the wheel odometry its encoders give, and a status per robot. A
-robot that tips over, leaves the floor, or whose state or command is not finite
-is stopped and named in its status; the others carry on.
+:class:`PhysicsPlant` implements :class:`~tsfmpc.simulation.plant.Plant`: it
+starts N robots at their poses and its run (:class:`PhysicsRun`) advances all
+of them under held commands ``(v, omega)`` (through each robot's driver: its
+limits and wheel mapping, then MuJoCo's motors, contacts and friction), and
+reports the true pose, the wheel odometry its encoders give, and per robot
+whether it runs. A robot that tips over, leaves the floor, or whose state or
+command is not finite is stopped and named in its status; the others carry
+on, and :func:`~tsfmpc.simulate` records the stopped ones as failures.
 
-The batch runs through :func:`mujoco.rollout.rollout` (one model per robot, so
-that friction and mass may differ; the rollouts share a thread pool) rather
-than a Python loop over ``mj_step``: ``benchmarks/bench_physics.py`` measures
-both.
+One model per robot (so that friction and mass may differ). A large batch runs
+through :func:`mujoco.rollout.rollout` (MuJoCo's thread pool), a small one
+robot by robot in the calling thread; both give the same numbers bit for bit.
+``benchmarks/bench_physics.py`` measures them against a Python loop of
+``mj_step``.
 """
 
 from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -26,7 +28,13 @@ import numpy.typing as npt
 
 from .._optional import import_optional
 from .._typing import FloatArray
-from .._validation import as_components, as_finite_array, check_positive
+from .._validation import (
+    as_components,
+    as_finite_array,
+    check_positive,
+    check_positive_int,
+)
+from ..simulation.plant import PlantState
 from .odometry import encoder_ticks, integrate_odometry
 from .robot import JACKAL, TURTLEBOT3, Robot, load_model, wheel_speeds
 
@@ -37,11 +45,12 @@ __all__ = [
     "OK",
     "TIPPED_OVER",
     "PhysicsPlant",
+    "PhysicsRun",
     "jackal_plant",
     "turtlebot3_plant",
 ]
 
-#: Statuses of a robot of the batch (``PhysicsPlant.status``).
+#: Statuses of a robot of the batch (``PhysicsRun.status``).
 OK = "ok"
 TIPPED_OVER = "tipped over"
 LEFT_FLOOR = "left the floor"
@@ -51,9 +60,21 @@ NON_FINITE_COMMAND = "non-finite command"
 #: Time the robots settle on their wheels (zero command) before a run, s.
 SETTLE_TIME = 0.2
 
+#: Batches of at least this many running robots go through MuJoCo's rollout
+#: threads; smaller ones are stepped one by one in the calling thread (a
+#: rollout call costs more than it saves for them: bench_physics.py).
+ROLLOUT_FROM = 32
 
+
+@dataclass(frozen=True)
 class PhysicsPlant:
-    """N robots of one kind in MuJoCo, advanced a control period at a time.
+    """N robots of one kind in MuJoCo: a plant :func:`~tsfmpc.simulate` drives.
+
+    It implements :class:`~tsfmpc.simulation.plant.Plant`: :meth:`start` puts
+    N robots at rest at their poses and returns a :class:`PhysicsRun`, which
+    advances them under held commands and reports the true pose, the wheel
+    odometry and a status per robot. The plant itself is configuration only
+    and may be shared (runs do not share state).
 
     Parameters
     ----------
@@ -65,83 +86,198 @@ class PhysicsPlant:
     mass_scale : float or array_like, shape (N,), optional
         Factor on the base's mass and inertia (a payload), per robot.
     timestep : float, optional
-        Physics step in s (the model's own, 2 ms, by default); every control
-        period must be a whole number of steps.
+        Physics step in s (the model's own, 2 ms, by default); the simulator's
+        step must be a whole number of them.
     threads : int, optional
         Threads of the rollout pool; default: the CPUs this process may use.
 
+    Raises
+    ------
+    ValueError
+        If the robot's model does not load, or a factor is not positive.
+
     Notes
     -----
-    A plant is stateful (MuJoCo's state of each robot): :meth:`reset` starts a
-    run, :meth:`step` advances it. The odometry frame is the world frame at
-    the start (odometry starts at `q0`), so truth and odometry are comparable.
+    The odometry frame is the world frame at the start (odometry starts at
+    `q0`), so truth and odometry are comparable. The base driver integrates
+    the encoders at every :meth:`PhysicsRun.advance`: at the control rate when
+    the simulator's step is the control period
+    (``simulate(..., dt=period, control_period=period)``).
 
     Examples
     --------
     >>> plant = turtlebot3_plant()
-    >>> plant.reset(np.zeros((2, 3)))
+    >>> run, state = plant.start(np.zeros((2, 3)), 0.02)
     >>> for _ in range(50):
-    ...     plant.step(np.array([[0.1, 0.0], [0.0, 1.0]]), 0.02)
-    >>> np.abs(plant.pose).round(2)  # 1 s: 0.1 m ahead; a radian on the spot
+    ...     state = run.advance(np.array([[0.1, 0.0], [0.0, 1.0]]), 1)
+    >>> np.abs(state.q).round(2)  # 1 s: 0.1 m ahead; a radian on the spot
     array([[0.1 , 0.  , 0.  ],
            [0.  , 0.  , 0.99]])
-    >>> plant.status.tolist()
+    >>> run.status.tolist()
     ['ok', 'ok']
     """
 
-    def __init__(
-        self,
-        robot: Robot,
-        *,
-        friction: npt.ArrayLike = 1.0,
-        mass_scale: npt.ArrayLike = 1.0,
-        timestep: float | None = None,
-        threads: int | None = None,
-    ) -> None:
-        if not isinstance(robot, Robot):
-            raise TypeError(f"`robot` must be a tsfmpc.physics.Robot, got {robot!r}")
-        self.robot = robot
-        self.friction = _positive_factors(friction, "friction")
-        self.mass_scale = _positive_factors(mass_scale, "mass_scale")
+    robot: Robot
+    _: KW_ONLY
+    friction: npt.ArrayLike = 1.0
+    mass_scale: npt.ArrayLike = 1.0
+    timestep: float | None = None
+    threads: int | None = None
+    _dt: float = field(default=0.0, init=False, repr=False)
+    _layout: Any = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.robot, Robot):
+            raise TypeError(
+                f"`robot` must be a tsfmpc.physics.Robot, got {self.robot!r}"
+            )
+        for name in ("friction", "mass_scale"):
+            object.__setattr__(self, name, _positive_factors(getattr(self, name), name))
+        threads = self.threads
         if threads is not None and (
             isinstance(threads, bool) or not isinstance(threads, int) or threads < 1
         ):
             raise ValueError(f"`threads` must be a positive integer, got {threads!r}")
-        self.threads = threads
-        self.timestep = (
-            None if timestep is None else check_positive(timestep, "timestep")
-        )
+        if self.timestep is not None:
+            object.__setattr__(
+                self, "timestep", check_positive(self.timestep, "timestep")
+            )
         # loaded once here: a model that does not load fails at construction
-        nominal = load_model(robot, timestep=self.timestep)
-        self._dt = float(nominal.opt.timestep)
-        self._layout = _Layout.of(nominal, robot)
-        self._models: list[Any] = []
-        self._datas: list[Any] = []
-        self._state: FloatArray = np.empty((0, 0))
-        self._pose: FloatArray = np.empty((0, 3))
-        self._odometry: FloatArray = np.empty((0, 3))
-        self._ticks: FloatArray = np.empty((0, 2))
-        self._status: npt.NDArray[np.str_] = np.empty(0, dtype="<U20")
-        self._t = 0.0
-
-    def __repr__(self) -> str:
-        return f"PhysicsPlant({self.robot.name!r}, n_robots={self.n_robots})"
-
-    # -- what a run reads -------------------------------------------------
-    @property
-    def n_robots(self) -> int:
-        """The batch size of the current run (0 before :meth:`reset`)."""
-        return len(self._pose)
-
-    @property
-    def t(self) -> float:
-        """Time since :meth:`reset`, s."""
-        return self._t
+        nominal = load_model(self.robot, timestep=self.timestep)
+        object.__setattr__(self, "_dt", float(nominal.opt.timestep))
+        object.__setattr__(self, "_layout", _Layout.of(nominal, self.robot))
 
     @property
     def dt(self) -> float:
         """The physics step, s."""
         return self._dt
+
+    def steps_per(self, dt: float) -> int:
+        """Return how many physics steps make `dt`, or raise.
+
+        Parameters
+        ----------
+        dt : float
+            A step of the simulator (or a control period), s.
+
+        Returns
+        -------
+        int
+            ``dt / timestep``.
+
+        Raises
+        ------
+        ValueError
+            If `dt` is not a positive whole multiple of the physics step.
+        """
+        dt = check_positive(dt, "dt")
+        n_steps = round(dt / self.dt)
+        if n_steps < 1 or abs(n_steps * self.dt - dt) > 1e-9 * max(1.0, dt):
+            raise ValueError(
+                f"the step ({dt} s) must be a whole number of physics steps of "
+                f"{self.robot.name!r} (`timestep` {self.dt} s)"
+            )
+        return int(n_steps)
+
+    def start(self, q0: npt.ArrayLike, dt: float, /) -> tuple[PhysicsRun, PlantState]:
+        """Start N robots at rest at poses `q0`, advanced in steps of `dt`.
+
+        Each robot first settles on its wheels at the origin for
+        :data:`SETTLE_TIME` under a zero command; that state is then moved to
+        its pose.
+
+        Parameters
+        ----------
+        q0 : array_like, shape (N, 3) or (3,)
+            Initial poses (x, y, theta) in m, m, rad.
+        dt : float
+            The step of :meth:`PhysicsRun.advance`, s: a whole number of
+            physics steps.
+
+        Returns
+        -------
+        tuple of PhysicsRun and PlantState
+            The run and its state at ``t = 0``.
+
+        Raises
+        ------
+        ValueError
+            If `q0` is not finite or of the wrong shape, `dt` is not a whole
+            number of physics steps, or `friction` or `mass_scale` do not have
+            N values.
+        """
+        q0 = as_components(q0, "q0", 3, ("x", "y", "theta"))
+        q0 = q0[None, :] if q0.ndim == 1 else q0
+        if q0.ndim != 2:
+            raise ValueError(f"`q0` must have shape (N, 3), got {q0.shape}")
+        run = PhysicsRun(self, q0, self.steps_per(dt))
+        return run, run.state()
+
+    def n_threads(self) -> int:
+        """Return the threads a run uses (`threads`, or the usable CPUs)."""
+        if self.threads is not None:
+            return self.threads
+        try:
+            return max(1, len(os.sched_getaffinity(0)))
+        except AttributeError:  # not on Linux
+            return max(1, os.cpu_count() or 1)
+
+
+class PhysicsRun:
+    """One run of a :class:`PhysicsPlant`: the MuJoCo state of N robots.
+
+    Parameters
+    ----------
+    plant : PhysicsPlant
+        The plant.
+    q0 : ndarray, shape (N, 3)
+        Validated initial poses.
+    steps_per_dt : int
+        Physics steps in one step of :meth:`advance`.
+    """
+
+    def __init__(self, plant: PhysicsPlant, q0: FloatArray, steps_per_dt: int) -> None:
+        n = q0.shape[0]
+        self.plant, self.robot, self.layout = plant, plant.robot, plant._layout
+        self.steps_per_dt = steps_per_dt
+        friction = _per_robot(np.asarray(plant.friction), n, "friction")
+        mass_scale = _per_robot(np.asarray(plant.mass_scale), n, "mass_scale")
+        mujoco = import_optional("mujoco", "mujoco", "tsfmpc.physics")
+        cache: dict[tuple[float, float], tuple[Any, FloatArray]] = {}
+        models, states = [], []
+        for i in range(n):
+            key = (float(friction[i]), float(mass_scale[i]))
+            if key not in cache:
+                model = load_model(
+                    self.robot,
+                    friction=key[0],
+                    mass_scale=key[1],
+                    timestep=plant.timestep,
+                )
+                cache[key] = (model, _settled_state(model, mujoco))
+            model, settled = cache[key]
+            models.append(model)
+            states.append(_moved(settled, q0[i], self.layout))
+        self.models = models
+        self.physics_state: FloatArray = np.array(states)
+        self.datas = [
+            mujoco.MjData(models[0]) for _ in range(min(n, plant.n_threads()))
+        ]
+        self._pose: FloatArray = q0.copy()
+        self._odometry: FloatArray = q0.copy()
+        self._ticks = encoder_ticks(
+            self.physics_state[:, self.layout.wheels], self.robot
+        )
+        self._status: npt.NDArray[np.str_] = np.full(n, OK, dtype="<U20")
+        self.t = 0.0
+
+    def __repr__(self) -> str:
+        return f"PhysicsRun({self.robot.name!r}, n_robots={self.n_robots}, t={self.t})"
+
+    @property
+    def n_robots(self) -> int:
+        """The batch size."""
+        return len(self._pose)
 
     @property
     def pose(self) -> FloatArray:
@@ -162,62 +298,21 @@ class PhysicsPlant:
         """Status of each robot, shape (N,): ``'ok'`` or why it was stopped."""
         return np.array(self._status)
 
-    # -- a run ------------------------------------------------------------
-    def reset(self, q0: npt.ArrayLike) -> None:
-        """Start a run: N robots at rest at poses `q0`.
+    def state(self) -> PlantState:
+        """Return the current state as the simulator reads it.
 
-        Each robot first settles on its wheels at the origin for
-        :data:`SETTLE_TIME` under a zero command; that state is then moved to
-        its pose.
-
-        Parameters
-        ----------
-        q0 : array_like, shape (N, 3) or (3,)
-            Initial poses (x, y, theta) in m, m, rad.
-
-        Raises
-        ------
-        ValueError
-            If `q0` is not finite or of the wrong shape, `friction` or
-            `mass_scale` do not have N values, or the model does not load.
+        Returns
+        -------
+        PlantState
+            True pose, odometry, and per robot None (running) or its status.
         """
-        q0 = as_components(q0, "q0", 3, ("x", "y", "theta"))
-        if q0.ndim == 1:
-            q0 = q0[None, :]
-        if q0.ndim != 2:
-            raise ValueError(f"`q0` must have shape (N, 3), got {q0.shape}")
-        n = q0.shape[0]
-        friction = _per_robot(self.friction, n, "friction")
-        mass_scale = _per_robot(self.mass_scale, n, "mass_scale")
-        mujoco = import_optional("mujoco", "mujoco", "tsfmpc.physics")
-        cache: dict[tuple[float, float], tuple[Any, FloatArray]] = {}
-        models, states = [], []
-        for i in range(n):
-            key = (float(friction[i]), float(mass_scale[i]))
-            if key not in cache:
-                model = load_model(
-                    self.robot,
-                    friction=key[0],
-                    mass_scale=key[1],
-                    timestep=self.timestep,
-                )
-                cache[key] = (model, _settled_state(model, mujoco))
-            model, settled = cache[key]
-            models.append(model)
-            states.append(_moved(settled, q0[i], self._layout))
-        self._models = models
-        self._state = np.array(states)
-        self._datas = [
-            mujoco.MjData(models[0]) for _ in range(min(n, self._n_threads()))
-        ]
-        self._pose = q0.copy()
-        self._odometry = q0.copy()
-        self._ticks = encoder_ticks(self._wheel_angles(self._state), self.robot)
-        self._status = np.full(n, OK, dtype="<U20")
-        self._t = 0.0
+        status = [None if s == OK else str(s) for s in self._status.tolist()]
+        return PlantState(
+            self.pose, self.odometry, None if all(s is None for s in status) else status
+        )
 
-    def step(self, u: npt.ArrayLike, period: float) -> None:
-        """Advance every running robot by `period` under held commands `u`.
+    def advance(self, u: npt.ArrayLike, steps: int, /) -> PlantState:
+        """Advance every running robot by `steps` steps under held commands `u`.
 
         Parameters
         ----------
@@ -226,20 +321,20 @@ class PhysicsPlant:
             robot's driver (its limits, its wheel mapping) to the motors. A
             row that is not finite stops that robot (status
             ``'non-finite command'``).
-        period : float
-            Control period in s, a whole number of physics steps.
+        steps : int
+            Steps of the run's `dt`.
+
+        Returns
+        -------
+        PlantState
+            The state after the steps.
 
         Raises
         ------
         ValueError
-            If `u` has the wrong shape, or `period` is not a whole number of
-            physics steps.
-        RuntimeError
-            If called before :meth:`reset`.
+            If `u` has the wrong shape or `steps` is not a positive integer.
         """
-        if not self._models:
-            raise RuntimeError("PhysicsPlant.step called before reset(q0)")
-        n_steps = self.steps_per_period(period)
+        steps = check_positive_int(steps, "steps")
         u = np.asarray(u, dtype=float)
         if u.shape != (self.n_robots, 2):
             raise ValueError(f"`u` must have shape ({self.n_robots}, 2), got {u.shape}")
@@ -248,68 +343,63 @@ class PhysicsPlant:
         self._status[bad] = NON_FINITE_COMMAND
         running &= ~bad
         index = np.flatnonzero(running)
+        n_steps = steps * self.steps_per_dt
         if index.size:
             self._advance(index, u[index], n_steps)
-        self._t += n_steps * self.dt
-
-    def steps_per_period(self, period: float) -> int:
-        """Return how many physics steps make `period`, or raise.
-
-        Parameters
-        ----------
-        period : float
-            Control period in s.
-
-        Returns
-        -------
-        int
-            ``period / dt``.
-
-        Raises
-        ------
-        ValueError
-            If `period` is not a positive whole multiple of the physics step.
-        """
-        period = check_positive(period, "period")
-        dt = self.dt
-        n_steps = round(period / dt)
-        if n_steps < 1 or abs(n_steps * dt - period) > 1e-9 * max(1.0, period):
-            raise ValueError(
-                f"the control period ({period} s) must be a whole number of "
-                f"physics steps of {self.robot.name!r} (`timestep` {dt} s)"
-            )
-        return int(n_steps)
+        self.t += n_steps * self.plant.dt
+        return self.state()
 
     # -- internals ----------------------------------------------------------
-    def _advance(
-        self, index: npt.NDArray[np.intp], u: FloatArray, n_steps: int
-    ) -> None:
+    def _step_each(
+        self, index: npt.NDArray[np.intp], ctrl: FloatArray, n_steps: int
+    ) -> FloatArray:
+        """Step the robots one after the other in this thread: a small batch."""
+        mujoco = import_optional("mujoco", "mujoco", "tsfmpc.physics")
+        data, spec = self.datas[0], mujoco.mjtState.mjSTATE_FULLPHYSICS
+        final = np.empty((len(index), self.physics_state.shape[1]))
+        for j, i in enumerate(index.tolist()):
+            model = self.models[i]
+            mujoco.mj_setState(model, data, self.physics_state[i], spec)
+            data.qacc_warmstart[:] = 0.0  # as a rollout starts: no carry-over
+            data.ctrl[:] = ctrl[j]
+            mujoco.mj_step(model, data, n_steps)
+            mujoco.mj_getState(model, data, final[j], spec)
+        return final
+
+    def _rollout(
+        self, index: npt.NDArray[np.intp], ctrl: FloatArray, n_steps: int
+    ) -> FloatArray:
+        """Step the robots in MuJoCo's rollout threads: a large batch."""
         rollout = import_optional("mujoco.rollout", "mujoco", "tsfmpc.physics")
-        wheels = wheel_speeds(u, self.robot)  # (n, 2): left, right
-        n_side = len(self.robot.left_wheels)
         # the set points held over the period (rollout takes one per step)
         control = np.ascontiguousarray(
-            np.broadcast_to(
-                np.repeat(wheels, n_side, axis=1)[:, None, :],
-                (len(index), n_steps, self.robot.n_wheels),
-            )
+            np.broadcast_to(ctrl[:, None, :], (len(index), n_steps, ctrl.shape[1]))
         )
-        models = [self._models[i] for i in index]
-        trajectory = np.empty((len(index), n_steps, self._state.shape[1]))
+        trajectory = np.empty((len(index), n_steps, self.physics_state.shape[1]))
         rollout.rollout(
-            models,
-            self._datas,
-            np.ascontiguousarray(self._state[index]),
+            [self.models[i] for i in index],
+            self.datas,
+            np.ascontiguousarray(self.physics_state[index]),
             control,
             nstep=n_steps,
             skip_checks=True,  # the shapes are built here
             state=trajectory,
             sensordata=np.empty((len(index), n_steps, 0)),
-            persistent_pool=len(self._datas) > 1,
+            persistent_pool=len(self.datas) > 1,
         )
-        final = trajectory[:, -1, :]
-        layout = self._layout
-        expected = self._t + n_steps * self.dt
+        return np.asarray(trajectory[:, -1, :])
+
+    def _advance(
+        self, index: npt.NDArray[np.intp], u: FloatArray, n_steps: int
+    ) -> None:
+        wheels = wheel_speeds(u, self.robot)  # (n, 2): left, right
+        ctrl = np.repeat(wheels, len(self.robot.left_wheels), axis=1)
+        if len(index) < ROLLOUT_FROM:
+            final = self._step_each(index, ctrl, n_steps)
+        else:
+            final = self._rollout(index, ctrl, n_steps)
+        layout = self.layout
+        expected = self.t + n_steps * self.plant.dt
         qpos = final[:, layout.qpos]
         # MuJoCo resets a robot whose accelerations blow up (its time starts
         # again): that, or any non-finite number, is a non-finite state
@@ -326,27 +416,16 @@ class PhysicsPlant:
         self._status[index[tipped]] = TIPPED_OVER
         self._status[index[lifted]] = LEFT_FLOOR
         keep = index[finite]
-        self._state[keep] = final[finite]
+        self.physics_state[keep] = final[finite]
         yaw = _yaw(quat[finite])
         previous = self._pose[keep, 2]
         theta = previous + _wrap(yaw - previous)
         self._pose[keep] = np.stack((qpos[finite, 0], qpos[finite, 1], theta), -1)
-        ticks = encoder_ticks(self._wheel_angles(final[finite]), self.robot)
+        ticks = encoder_ticks(final[finite][:, layout.wheels], self.robot)
         self._odometry[keep] = integrate_odometry(
             self._odometry[keep], ticks - self._ticks[keep], self.robot
         )
         self._ticks[keep] = ticks
-
-    def _wheel_angles(self, state: FloatArray) -> FloatArray:
-        return state[:, self._layout.wheels]
-
-    def _n_threads(self) -> int:
-        if self.threads is not None:
-            return self.threads
-        try:
-            return max(1, len(os.sched_getaffinity(0)))
-        except AttributeError:  # not on Linux
-            return max(1, os.cpu_count() or 1)
 
 
 @dataclass(frozen=True)
