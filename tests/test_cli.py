@@ -38,7 +38,11 @@ WRONG = [
     (["simulate", *SHORT, "--animate", "{tmp}/a.png"], 2, "`--animate` must end"),
     (["simulate", *SHORT, "--animate", "{file}/a.gif"], 2, "`--animate`"),
     (["simulate", "--kv", "-1", "--t-final", "2", "--dt", "0.01"], 1, "diverged"),
-    (["simulate", "--bogus"], 2, "unrecognized arguments: --bogus"),
+    (["simulate", "--bogus"], 2, "--bogus (see tsfmpc simulate --help)"),
+    (["simulate", "--t-final", "1e6"], 2, "give `--t-final` "),
+    (["simulate", "--controller", "kanayama", "--h", "1"], 2, "`--h` does not"),
+    (["simulate", "--controller", "pid"], 2, "argument --controller"),
+    (["study", "basin", "--bogus"], 2, "(see tsfmpc study --help)"),
     (["reproduce", "--quick", "--dt", "0.05"], 2, "`--dt` does not apply"),
     (["reproduce", "--quick", "--out", "{file}"], 2, "`--out`"),
     (["reproduce", "--quick", "--out", "/proc/x"], 2, "`--out` /proc/x"),
@@ -61,6 +65,7 @@ WRONG = [
     (["track", "{tmp}/no-bag", "--out", "{tmp}/o", "--rate", "0"], 2, "--rate"),
     (["track", "{tmp}/no-bag", "--out", "{file}"], 2, "pass --overwrite"),
     (["track", "{tmp}/no-bag"], 2, "the following arguments are required: --out"),
+    (["track", "{tmp}/no-bag", "--out", "{tmp}/o", "--controller", "x"], 2, "x'"),
     ([], 2, "usage: tsfmpc"),
 ]
 
@@ -183,3 +188,91 @@ def test_examples_create_their_output_folder(tmp_path):
     namespace = runpy.run_path(str(root / "examples" / "turtlebot3.py"))
     namespace["main"](tmp_path / "not" / "yet")
     assert list((tmp_path / "not" / "yet").glob("*.png"))
+
+
+@pytest.mark.parametrize("command", ["reproduce", "study", "simulate", "track"])
+def test_help_states_each_default_once(command, tmp_path):
+    from tsfmpc.cli import COMMANDS
+
+    assert command in COMMANDS
+    helped = _tsfmpc([command, "--help"], tmp_path)
+    assert helped.returncode == 0
+    # one entry per option: argparse starts each at two spaces and a dash
+    text = " ".join(helped.stdout.split())
+    entries = text.split(" --")[1:]
+    assert entries
+    for entry in entries:
+        assert entry.count("default") <= 1, entry
+    assert "(default: None)" not in text
+    assert "(default: False)" not in text
+
+
+def test_the_registry_serves_both_commands_and_their_help(tmp_path):
+    from tsfmpc.cli.common import UsageError
+    from tsfmpc.cli.controllers import CONTROLLERS, build
+
+    for command in ("simulate", "track"):
+        text = _tsfmpc([command, "--help"], tmp_path).stdout
+        for name, choice in CONTROLLERS.items():
+            assert name in text.split("controllers (--controller):")[1]
+            if choice.h is None:
+                with pytest.raises(UsageError, match=f"does not apply to the {name}"):
+                    build(name, 0.5, None)
+            else:
+                assert build(name, None, 0.02).h == choice.h
+                assert build(name, 0.5, 0.02).h == 0.5
+
+
+def test_the_straight_line_warning_names_the_controller_that_fixes_it(tmp_path):
+    args = ["simulate", "--reference", "line", "--t-final", "10", "--dt", "0.01"]
+    done = _tsfmpc(args, tmp_path)
+    assert done.returncode == 0
+    assert "`--controller lookahead`" in done.stderr
+    fixed = _tsfmpc([*args, "--controller", "lookahead"], tmp_path)
+    assert "warning" not in fixed.stderr
+    assert json.loads(fixed.stdout)["rmse_position_m"] < 0.01  # vs 2 m above
+
+
+#: (arguments, whether Ctrl-C reaches the whole process group, as from a
+#: terminal, or only the command's process, as from `kill -INT`)
+INTERRUPTED = [
+    (["study", "basin", "--quick", "--workers", "2"], True),
+    (["study", "basin", "--quick", "--workers", "2"], False),
+    (["study", "basin", "--quick", "--workers", "1"], True),
+    (["reproduce", "--quick"], True),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("args", "group"), INTERRUPTED)
+def test_ctrl_c_is_one_line_and_exit_130(args, group, tmp_path):
+    """SIGINT sent to a real run, once it has started: no worker traceback."""
+    import signal
+
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tsfmpc", *args, "--out", str(tmp_path / "out")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+        env=env,
+        start_new_session=True,  # its own process group, as a shell's job
+    )
+    try:
+        first = proc.stderr.readline()  # the first progress line: work is running
+        assert first.startswith("[tsfmpc] [1/"), first
+        if group:
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            os.kill(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    said = [line for line in err.splitlines() if line and not line.startswith("[")]
+    assert len(said) == 1, err
+    assert said[0].startswith("tsfmpc: interrupted")
+    with pytest.raises(ProcessLookupError):  # no worker outlives the command
+        os.killpg(proc.pid, 0)

@@ -68,17 +68,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         0 on success (and for ``--help``, ``--version``), 1 for a run that
         failed, 2 for a usage error, 130 when interrupted.
     """
-    parser = _parser()
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as stop:  # --help, --version, or a usage error
-        return 0 if stop.code is None else int(stop.code)
-    if args.command is None:
-        parser.print_help(sys.stderr)
-        return 2
-    with warnings.catch_warnings():
-        warnings.showwarning = one_line_warning  # restored on leaving the block
-        return _run(COMMANDS[args.command], args)
+        parser, commands = _parser()
+        try:
+            args, extra = parser.parse_known_args(argv)
+            if extra:  # the subcommand's usage, not the top level's
+                chosen = commands.get(args.command, parser)
+                chosen.error(f"unrecognized arguments: {' '.join(extra)}")
+        except SystemExit as stop:  # --help, --version, or a usage error
+            return 0 if stop.code is None else int(stop.code)
+        if args.command is None:
+            parser.print_help(sys.stderr)
+            return 2
+        with warnings.catch_warnings():
+            warnings.showwarning = one_line_warning  # restored on leaving the block
+            return _run(COMMANDS[args.command], args)
+    except KeyboardInterrupt:  # before or after the command ran
+        print("\ntsfmpc: interrupted", file=sys.stderr)
+        return 130
 
 
 def _run(command: Command, args: argparse.Namespace) -> int:
@@ -116,7 +123,8 @@ def _run(command: Command, args: argparse.Namespace) -> int:
         return 2 if isinstance(exc, USAGE) else 1
 
 
-def _parser() -> argparse.ArgumentParser:
+def _parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
+    """Return the parser and each subcommand's, by name."""
     common = Parser(add_help=False)
     common.add_argument(
         "--debug",
@@ -135,14 +143,14 @@ def _parser() -> argparse.ArgumentParser:
         "--debug", action="store_true", help="show the traceback of an error"
     )
     sub = parser.add_subparsers(dest="command", parser_class=Parser)
+    commands: dict[str, argparse.ArgumentParser] = {}
     for command in COMMANDS.values():
-        command.add_arguments(
-            sub.add_parser(
-                command.name,
-                help=command.help,
-                epilog=None if command.epilog is None else command.epilog(),
-                formatter_class=HelpFormatter,
-                parents=[common],
-            )
+        commands[command.name] = sub.add_parser(
+            command.name,
+            help=command.help,
+            epilog=None if command.epilog is None else command.epilog(),
+            formatter_class=HelpFormatter,
+            parents=[common],
         )
-    return parser
+        command.add_arguments(commands[command.name])
+    return parser, commands

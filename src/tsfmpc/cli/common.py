@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import multiprocessing
 import os
+import signal
 import sys
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,6 +36,7 @@ __all__ = [
     "positive",
     "positive_int",
     "with_flags",
+    "worker_pool",
 ]
 
 
@@ -89,13 +94,36 @@ class Parser(argparse.ArgumentParser):
 class HelpFormatter(
     argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter
 ):
-    """Help with the examples as written and every option's default."""
+    """Help with the examples as written and every option's default, once.
+
+    argparse's "(default: ...)" is added only where the help does not state
+    the default itself and there is one to state (not None, not a switch's
+    False).
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if "default" in text or action.default is None or action.default is False:
+            return text
+        return super()._get_help_string(action)
 
 
 #: The library's parameter names as the command line spells them, so that a
 #: message from the library names the flag to change.
 FLAGS = {
     "`t_final`": "`--t-final`",
+    "`rate`": "`--rate`",
+    "`accel_max`": "`--accel-max`",
+    "`path_index`": "`--path-index`",
+    "`path_topic`": "`--path-topic`",
+    "`odom_topic`": "`--odom-topic`",
+    "`cmd_topic`": "`--cmd-topic`",
+    "`storage`": "`--storage`",
+    "`limits`": "`--limits`",
+    "`overwrite`": "`--overwrite`",
+    "`bag`": "BAG",
+    "`out`": "`--out`",
+    "LookaheadTaylorMPC": "LookaheadTaylorMPC (`--controller lookahead`)",
     "`dt`": "`--dt`",
     "`control_period`": "`--control-period`",
     "`h`": "`--h`",
@@ -125,7 +153,7 @@ def one_line_warning(
     line: str | None = None,
 ) -> None:
     """Print a warning as one line (replaces :func:`warnings.showwarning`)."""
-    print(f"tsfmpc: warning: {message}", file=sys.stderr)
+    print(f"tsfmpc: warning: {with_flags(str(message))}", file=sys.stderr)
 
 
 def _number(kind: Callable[[str], Any], test: Callable[[Any], bool], what: str) -> Any:
@@ -208,3 +236,39 @@ def cores() -> int:
     """Return the cores this process may run on (affinity), not all the machine's."""
     n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 0
     return n or os.cpu_count() or 1
+
+
+@contextlib.contextmanager
+def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
+    """Yield a process pool whose workers leave Ctrl-C to this process.
+
+    A worker ignores SIGINT (Ctrl-C reaches the whole process group, and a
+    worker's KeyboardInterrupt would print its traceback); when the block
+    ends by an exception (Ctrl-C here), the queued chunks are dropped and the
+    running ones stopped, so the command ends at once in one line.
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes.
+
+    Yields
+    ------
+    concurrent.futures.ProcessPoolExecutor
+    """
+    pool = ProcessPoolExecutor(workers, initializer=ignore_interrupts)
+    try:
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        # the pool's workers are this process's only multiprocessing children
+        for child in multiprocessing.active_children():
+            child.terminate()
+        raise
+    finally:
+        pool.shutdown(wait=True)
+
+
+def ignore_interrupts() -> None:
+    """Ignore SIGINT in this process (a worker's initializer)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -69,23 +69,24 @@ def _lqr(period: float | None) -> Any:
     return LQRTracker(period=period)
 
 
-#: Name -> controller, in the order the help lists them.
+#: Name -> controller, in the order the help lists them. The default ``h`` of
+#: the paper's law and its compensator is the paper's reproduction's (0.1 s,
+#: ``tsfmpc reproduce``); the look-ahead law's is the one the robot examples
+#: run it with at 50 Hz (0.2 s, examples/robot_loop.py and ros2_bag.py).
 CONTROLLERS: dict[str, ControllerChoice] = {
     "tsmpc": ControllerChoice(
         "the paper's Taylor-series law (TaylorMPC)", _taylor, 0.1
     ),
     "tsfmpc": ControllerChoice("with the fuzzy compensator (TSFMPC)", _tsfmpc, 0.1),
     "lookahead": ControllerChoice(
-        "the law on a point 0.2 m ahead (LookaheadTaylorMPC)", _lookahead, 0.1
+        "the law on a point 0.2 m ahead (LookaheadTaylorMPC)", _lookahead, 0.2
     ),
     "kanayama": ControllerChoice("Kanayama's law (a baseline)", _kanayama),
     "lqr": ControllerChoice("LQR on the linearized error (a baseline)", _lqr),
 }
 
 
-def build(
-    name: str, h: float | None, period: float | None, *, default_h: float | None = None
-) -> Any:
+def build(name: str, h: float | None, period: float | None) -> Any:
     """Return the controller `name` with prediction time `h` (``--h``) or its default.
 
     Parameters
@@ -96,8 +97,6 @@ def build(
         ``--h`` as given (None: not given).
     period : float or None
         The control period in s (None: evaluated at the sample's start).
-    default_h : float or None, optional
-        Overrides the registry's default prediction time.
 
     Returns
     -------
@@ -114,13 +113,14 @@ def build(
             raise UsageError(f"`--h` does not apply to the {name} controller")
         return choice.make(period)
     if h is None:
-        h = choice.h if default_h is None else default_h
+        h = choice.h
     return choice.make(h, period)
 
 
 def describe() -> str:
-    """Return the help's list of controllers, one per line."""
+    """Return the help's list of controllers with their default ``--h``."""
     lines = ["controllers (--controller):"]
     for name, choice in CONTROLLERS.items():
-        lines.append(f"  {name:10s} {choice.summary}")
+        h = "no --h" if choice.h is None else f"--h {choice.h:g} s"
+        lines.append(f"  {name:10s} {choice.summary}; {h}")
     return "\n".join(lines)

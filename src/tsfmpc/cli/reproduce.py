@@ -6,7 +6,15 @@ import argparse
 from pathlib import Path
 
 from .._progress import ProgressReporter
-from .common import Command, UsageError, check_folder, cores, draw_into_files, positive
+from .common import (
+    Command,
+    UsageError,
+    check_folder,
+    cores,
+    draw_into_files,
+    positive,
+    worker_pool,
+)
 
 __all__ = ["COMMAND"]
 
@@ -27,7 +35,7 @@ def add_arguments(rep: argparse.ArgumentParser) -> None:
         "--dt",
         type=positive,
         default=None,
-        help="control and integration step [s] (default 0.001; custom run)",
+        help="control and integration step [s] (custom run; default: 0.001)",
     )
     rep.add_argument(
         "--overwrite",
@@ -38,8 +46,6 @@ def add_arguments(rep: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``tsfmpc reproduce``; return the exit code."""
-    from concurrent.futures import ProcessPoolExecutor
-
     from ..paper import DEFAULT_DT, reproduce
 
     if args.quick and args.dt is not None:
@@ -48,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     draw_into_files()
     progress = ProgressReporter(enabled=not args.quiet)
     # the batches of other noise seeds run in a worker beside the main runs
-    with ProcessPoolExecutor(max(1, min(2, cores() - 1))) as pool:
+    with worker_pool(max(1, min(2, cores() - 1))) as pool:
         table = reproduce(
             args.out,
             quick=args.quick,

@@ -37,13 +37,13 @@ def add_arguments(sim: argparse.ArgumentParser) -> None:
         "--controller",
         choices=tuple(CONTROLLERS),
         default="tsmpc",
-        help="the paper's law, with fuzzy compensation, or a baseline",
+        help="the control law (listed below)",
     )
     sim.add_argument(
         "--h",
         type=positive,
         default=None,
-        help="prediction time [s] (tsmpc, tsfmpc, lookahead; default 0.1)",
+        help="prediction time [s] (default: the controller's, listed below)",
     )
     sim.add_argument(
         "--q0",
@@ -121,17 +121,20 @@ def run(args: argparse.Namespace) -> int:
             if not FFMpegWriter.isAvailable():
                 raise UsageError("`--animate` .mp4 needs ffmpeg; give a .gif name")
     ref = getattr(references, args.reference)()
-    res = simulate(
-        ctrl,
-        ref,
-        args.q0,
-        t_final=args.t_final,
-        dt=args.dt,
-        control_period=args.control_period,
-        measurement_noise=args.noise,
-        rng=args.seed,
-        plant=PlantMismatch(args.kv, args.komega),
-    )
+    try:
+        res = simulate(
+            ctrl,
+            ref,
+            args.q0,
+            t_final=args.t_final,
+            dt=args.dt,
+            control_period=args.control_period,
+            measurement_noise=args.noise,
+            rng=args.seed,
+            plant=PlantMismatch(args.kv, args.komega),
+        )
+    except MemoryError:  # refused before any work; said in this command's flags
+        raise UsageError(_too_long(args.t_final, args.dt)) from None
     t_start = args.t_final / 2 if args.t_start is None else args.t_start
     m = summarize(res, t_start=t_start)
     report = {
@@ -167,6 +170,22 @@ def run(args: argparse.Namespace) -> int:
         plotting.animate(res, args.animate, title=name)
         print(f"wrote {args.animate}")
     return 0
+
+
+def _too_long(t_final: float, dt: float) -> str:
+    """Say how long a run at `dt` can be kept in memory, in flag terms."""
+    from ..simulation.settings import estimate_memory, memory_budget
+
+    records = round(t_final / dt) + 1
+    need, budget = estimate_memory(records, 1), memory_budget()
+    per_record = estimate_memory(2, 1) - estimate_memory(1, 1)
+    steps = max(0, (budget - estimate_memory(1, 1)) // per_record)
+    return (
+        f"`--t-final` {t_final:g} s at `--dt` {dt:g} s keeps {records} records, "
+        f"about {need / 2**30:.3g} GiB, more than half this machine's memory "
+        f"({budget / 2**30:.3g} GiB): give `--t-final` {steps * dt:.4g} s or less, "
+        "or a larger `--dt`"
+    )
 
 
 COMMAND = Command(

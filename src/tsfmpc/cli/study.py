@@ -16,6 +16,7 @@ from .common import (
     draw_into_files,
     nonnegative_int,
     positive_int,
+    worker_pool,
 )
 
 __all__ = ["COMMAND"]
@@ -45,7 +46,7 @@ def add_arguments(study: argparse.ArgumentParser) -> None:
         "--seed",
         type=nonnegative_int,
         default=None,
-        help="of the noise and initial errors (default 2022; sampling takes none)",
+        help="of the noise and initial errors (default: 2022; sampling takes none)",
     )
     study.add_argument("--quick", action="store_true", help="short runs (smoke test)")
     study.add_argument(
@@ -74,8 +75,6 @@ def epilog() -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``tsfmpc study``; return the exit code."""
-    from concurrent.futures import ProcessPoolExecutor
-
     from ..studies import STUDIES
 
     study = STUDIES[args.name]
@@ -118,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
         with Client(args.scheduler) as client:  # type: ignore[no-untyped-call]
             study.run(args.out, executor=client.get_executor(), **kwargs)
     elif workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
+        with worker_pool(workers) as pool:
             study.run(args.out, executor=pool, **kwargs)
     else:
         study.run(args.out, **kwargs)

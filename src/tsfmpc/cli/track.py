@@ -22,13 +22,14 @@ def add_arguments(track: argparse.ArgumentParser) -> None:
         "--controller",
         choices=tuple(CONTROLLERS),
         default="tsmpc",
-        help="built with period = 1/rate (the mid-sample law)",
+        help="the control law (listed below), built with period = 1/rate "
+        "(the mid-sample law)",
     )
     track.add_argument(
         "--h",
         type=positive,
         default=None,
-        help="prediction time [s] (tsmpc, tsfmpc, lookahead; default 0.2)",
+        help="prediction time [s] (default: the controller's, listed below)",
     )
     track.add_argument("--rate", type=positive, default=50.0, help="control rate [Hz]")
     track.add_argument(
@@ -48,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
             f"`--out` {str(args.out)!r} exists; pass --overwrite to replace it"
         )
     check_writable(args.out.parent, "--out")
-    ctrl = build(args.controller, args.h, 1.0 / args.rate, default_h=0.2)
+    ctrl = build(args.controller, args.h, 1.0 / args.rate)
     result = track_bag(
         args.bag,
         args.out,

@@ -100,7 +100,7 @@ def warn_straight_segments(result: SimulationResult, deadband: float) -> None:
         warnings.warn(
             f"the reference is straight (omega_r = 0) for {duration:.3g} s while "
             f"|e_y| > {LATERAL_TOLERANCE} m: the paper's law does not remove a "
-            "lateral error there (s = sgn(0) = 0)",
+            "lateral error there (s = sgn(0) = 0); LookaheadTaylorMPC does",
             UserWarning,
             stacklevel=_STACK,
         )
