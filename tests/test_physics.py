@@ -8,6 +8,7 @@ wheel sinking, and the idealised plant's distance from the kinematic unicycle
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import re
 from pathlib import Path
@@ -328,7 +329,7 @@ def test_model_without_the_robots_wheels(tmp_path: Path) -> None:
 
 
 def test_step_that_is_not_whole_physics_steps() -> None:
-    with pytest.raises(ValueError, match=r"step \(0.003 s\) must be a whole number"):
+    with pytest.raises(ValueError, match=r"`dt` \(0.003 s\) must be a whole number"):
         physics.turtlebot3_plant().start(np.zeros(3), 0.003)
 
 
@@ -413,6 +414,34 @@ def test_monte_carlo_takes_the_physics_plant_unchanged() -> None:
     )
     assert not table.columns["diverged"].any()
     assert (table.columns["tail_max_error"] < 0.03).all()
+
+
+# -- the command line -----------------------------------------------------------
+def test_cli_simulate_on_a_physics_robot(tmp_path: Path, capsys) -> None:
+    from tsfmpc.cli import main
+
+    args = ["simulate", "--robot", "jackal", "--reference", "line", "--t-final", "2"]
+    assert main([*args, "--q0", "0", "0.05", "0", "--controller", "lookahead"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["rmse_position_m"] < 0.1  # line() at 1 m/s: within the Jackal's
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--feedback", "odometry"], "needs a robot with wheel encoders"),
+        (["--robot", "jackal", "--kv", "0.9"], "has its own motors"),
+        (
+            ["--robot", "turtlebot3", "--dt", "0.003", "--t-final", "0.3"],
+            "physics steps",
+        ),
+    ],
+)
+def test_cli_simulate_refuses(flags, message, capsys) -> None:
+    from tsfmpc.cli import main
+
+    assert main(["simulate", *flags]) == 2
+    assert message in capsys.readouterr().err
 
 
 if __name__ == "__main__":

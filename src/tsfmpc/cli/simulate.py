@@ -24,6 +24,9 @@ from .controllers import CONTROLLERS, build, describe
 
 __all__ = ["COMMAND"]
 
+#: What ``--robot`` may name: the kinematic plant, or a MuJoCo robot.
+ROBOTS = ("kinematic", "turtlebot3", "jackal")
+
 
 def add_arguments(sim: argparse.ArgumentParser) -> None:
     """Declare the arguments of ``tsfmpc simulate``."""
@@ -54,7 +57,27 @@ def add_arguments(sim: argparse.ArgumentParser) -> None:
         help="initial pose [m m rad]",
     )
     sim.add_argument("--t-final", type=positive, default=20.0, help="duration [s]")
-    sim.add_argument("--dt", type=positive, default=1e-3, help="RK4 step [s]")
+    sim.add_argument(
+        "--robot",
+        choices=ROBOTS,
+        default="kinematic",
+        help="the simulated robot: the unicycle the laws assume, or a MuJoCo "
+        "TurtleBot3 Burger or Jackal-size skid-steer (the mujoco extra)",
+    )
+    sim.add_argument(
+        "--feedback",
+        choices=("truth", "odometry"),
+        default="truth",
+        help="what the controller sees: the true pose or the wheel odometry "
+        "(--robot turtlebot3 or jackal)",
+    )
+    sim.add_argument(
+        "--dt",
+        type=positive,
+        default=None,
+        help="the plant's step [s] (default: 1e-3, the RK4 step; with a MuJoCo "
+        "--robot the control period, a multiple of its 2 ms physics step)",
+    )
     sim.add_argument(
         "--control-period",
         type=positive,
@@ -103,9 +126,10 @@ def run(args: argparse.Namespace) -> int:
     from .. import references
     from .._atomic import save_figure, write_text
     from ..metrics import summarize
-    from ..simulation import PlantMismatch, simulate
+    from ..simulation import simulate
 
     ctrl = build(args.controller, args.h, None)
+    plant, dt = _plant(args)
     if args.t_start is not None and args.t_start >= args.t_final:
         raise UsageError(
             f"`--t-start` must be below `--t-final` = {args.t_final:g} s, "
@@ -127,14 +151,15 @@ def run(args: argparse.Namespace) -> int:
             ref,
             args.q0,
             t_final=args.t_final,
-            dt=args.dt,
+            dt=dt,
             control_period=args.control_period,
             measurement_noise=args.noise,
             rng=args.seed,
-            plant=PlantMismatch(args.kv, args.komega),
+            plant=plant,
+            feedback=args.feedback,
         )
     except MemoryError:  # refused before any work; said in this command's flags
-        raise UsageError(_too_long(args.t_final, args.dt)) from None
+        raise UsageError(_too_long(args.t_final, dt)) from None
     t_start = args.t_final / 2 if args.t_start is None else args.t_start
     m = summarize(res, t_start=t_start)
     report = {
@@ -151,7 +176,9 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None or args.animate is not None:
         draw_into_files()
         from .. import plotting
-    name = f"{args.controller} on {args.reference}"
+    name = f"{args.controller} on {args.reference}" + (
+        "" if args.robot == "kinematic" else f", {args.robot} (MuJoCo)"
+    )
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         res.save(args.out / "result.npz")
@@ -170,6 +197,34 @@ def run(args: argparse.Namespace) -> int:
         plotting.animate(res, args.animate, title=name)
         print(f"wrote {args.animate}")
     return 0
+
+
+def _plant(args: argparse.Namespace) -> tuple[Any, float]:
+    """Return the plant `--robot` names and the step it runs at."""
+    from ..simulation import PlantMismatch
+
+    if args.robot == "kinematic":
+        if args.feedback == "odometry":
+            raise UsageError(
+                "`--feedback odometry` needs a robot with wheel encoders: "
+                "`--robot turtlebot3` or `--robot jackal`"
+            )
+        dt = 1e-3 if args.dt is None else args.dt
+        return PlantMismatch(args.kv, args.komega), dt
+    if (args.kv, args.komega) != (1.0, 1.0):
+        raise UsageError(
+            "`--kv` and `--komega` set the kinematic plant's gains; a MuJoCo "
+            f"`--robot {args.robot}` has its own motors and wheels"
+        )
+    from .. import physics  # the mujoco extra: its ImportError names it
+
+    make = (
+        physics.turtlebot3_plant
+        if args.robot == "turtlebot3"
+        else (physics.jackal_plant)
+    )
+    step = args.control_period if args.dt is None else args.dt
+    return make(), 0.02 if step is None else step
 
 
 def _too_long(t_final: float, dt: float) -> str:

@@ -174,7 +174,7 @@ class PhysicsPlant:
         n_steps = round(dt / self.dt)
         if n_steps < 1 or abs(n_steps * self.dt - dt) > 1e-9 * max(1.0, dt):
             raise ValueError(
-                f"the step ({dt} s) must be a whole number of physics steps of "
+                f"`dt` ({dt} s) must be a whole number of the physics steps of "
                 f"{self.robot.name!r} (`timestep` {self.dt} s)"
             )
         return int(n_steps)
