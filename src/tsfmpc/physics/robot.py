@@ -22,6 +22,7 @@ import numpy.typing as npt
 from .._optional import import_optional
 from .._typing import FloatArray
 from .._validation import as_components, check_positive, check_positive_int
+from ..simulation.limits import ActuatorLimits
 
 __all__ = ["JACKAL", "TURTLEBOT3", "Robot", "load_model"]
 
@@ -48,6 +49,9 @@ class Robot:
         The driver's limits, m/s and rad/s: each axis of a command is clamped
         to ``[-max, max]`` before the wheel mapping, as the robot's firmware
         or velocity controller does.
+    wheel_speed_max : float
+        The fastest a wheel turns, rad/s (the motor's, or its set point's
+        range in the model): what :meth:`limits` bounds the wheels by.
     encoder_ticks : int
         Encoder pulses per wheel revolution.
     left_wheels, right_wheels : tuple of str
@@ -68,6 +72,7 @@ class Robot:
     track: float
     v_max: float
     omega_max: float
+    wheel_speed_max: float
     encoder_ticks: int
     left_wheels: tuple[str, ...]
     right_wheels: tuple[str, ...]
@@ -81,6 +86,7 @@ class Robot:
             "track",
             "v_max",
             "omega_max",
+            "wheel_speed_max",
             "tip_angle",
             "lift_height",
         ):
@@ -151,6 +157,23 @@ class Robot:
         """
         u = as_components(u, "u", 2, _INPUT)
         return wheel_speeds(u, self)
+
+    def limits(self) -> ActuatorLimits:
+        """Return the robot's bounds as :class:`~tsfmpc.ActuatorLimits`.
+
+        Returns
+        -------
+        ActuatorLimits
+            `v_max`, `omega_max` and `wheel_speed_max` with the driver's wheel
+            model: what :func:`~tsfmpc.feasible_path` times a path within.
+        """
+        return ActuatorLimits(
+            v_max=self.v_max,
+            omega_max=self.omega_max,
+            wheel_speed_max=self.wheel_speed_max,
+            wheel_radius=self.wheel_radius,
+            track=self.track,
+        )
 
     def unicycle_from_ticks(self, d_left: Any, d_right: Any) -> tuple[Any, Any]:
         """Return the travelled distance and turn of encoder increments.
@@ -273,7 +296,9 @@ def _check_names(robot: Robot, model: Any, mujoco: Any, path: Path) -> None:
 #: ROBOTIS TurtleBot3 Burger (``robots/turtlebot3_burger.xml``): wheel radius
 #: 0.033 m and separation 0.160 m, limits 0.22 m/s and 2.84 rad/s (ROBOTIS
 #: e-Manual, TurtleBot3 specifications; the OpenCR firmware clamps commands to
-#: them), 4096 pulses per revolution (XL430-W250 encoder).
+#: them), wheels at most 6.707 rad/s (the XL430-W250's no-load speed at a
+#: charged 12.6 V battery: robots/turtlebot3_burger.xml), 4096 pulses per
+#: revolution (XL430-W250 encoder).
 TURTLEBOT3 = Robot(
     name="turtlebot3_burger",
     model_file="turtlebot3_burger.xml",
@@ -281,6 +306,7 @@ TURTLEBOT3 = Robot(
     track=0.160,
     v_max=0.22,
     omega_max=2.84,
+    wheel_speed_max=6.707,
     encoder_ticks=4096,
     left_wheels=("wheel_left",),
     right_wheels=("wheel_right",),
@@ -290,7 +316,8 @@ TURTLEBOT3 = Robot(
 #: (``robots/clearpath_jackal.xml``): wheel radius 0.098 m and track
 #: 0.37559 m (jackal_description), the velocity controller's wheel separation
 #: multiplier 1.5 and limits 2.0 m/s and 4.0 rad/s (jackal_control
-#: control.yaml). Encoder: the driver here reads 4096 pulses per wheel
+#: control.yaml), wheel set points within +-26 rad/s (MuJoCo Menagerie's
+#: Jackal). Encoder: the driver here reads 4096 pulses per wheel
 #: revolution (Clearpath does not publish the Jackal's; an assumption).
 JACKAL = Robot(
     name="clearpath_jackal",
@@ -299,6 +326,7 @@ JACKAL = Robot(
     track=1.5 * 0.37559,
     v_max=2.0,
     omega_max=4.0,
+    wheel_speed_max=26.0,
     encoder_ticks=4096,
     left_wheels=("wheel_front_left", "wheel_rear_left"),
     right_wheels=("wheel_front_right", "wheel_rear_right"),

@@ -21,6 +21,7 @@ from .basin import basin
 from .compare import compare
 from .mismatch import mismatch
 from .noise import noise
+from .physics import physics
 from .sampling import sampling
 from .saturation import saturation
 
@@ -32,6 +33,7 @@ __all__ = [
     "compare",
     "mismatch",
     "noise",
+    "physics",
     "sampling",
     "saturation",
 ]
@@ -95,4 +97,5 @@ STUDIES: dict[str, Study] = {
         uses=frozenset({"n", "seed"}),  # one batched run per case
     ),
     "compare": Study(compare, "every controller (NMPC too) on the same scenarios"),
+    "physics": Study(physics, "every controller on MuJoCo robots (the mujoco extra)"),
 }
