@@ -416,6 +416,30 @@ def test_monte_carlo_takes_the_physics_plant_unchanged() -> None:
     assert (table.columns["tail_max_error"] < 0.03).all()
 
 
+@pytest.mark.slow
+def test_study_physics_quick(tmp_path: Path) -> None:
+    from tsfmpc.studies import physics as physics_study
+
+    table = physics_study(tmp_path, quick=True)
+    c = table.columns
+    # 2 robots x 5 controllers x 2 seeds, on the circle at 50 Hz
+    assert len(c["rmse"]) == 20
+    assert set(c["controller"]) == {
+        "TaylorMPC",
+        "TS-FMPC",
+        "Lookahead",
+        "Kanayama",
+        "LQR",
+    }
+    # the Burger tracks the circle on every seed, within a few centimetres
+    burger = c["robot"] == "turtlebot3"
+    assert (c["rmse"][burger] < 0.05).all()
+    text = (tmp_path / "physics.md").read_text()
+    assert "TS-FMPC against TaylorMPC" in text
+    assert "TS-FMPC against Kanayama" in text
+    assert (tmp_path / "physics.png").exists()
+
+
 # -- the command line -----------------------------------------------------------
 def test_cli_simulate_on_a_physics_robot(tmp_path: Path, capsys) -> None:
     from tsfmpc.cli import main

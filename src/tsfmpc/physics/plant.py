@@ -66,7 +66,7 @@ SETTLE_TIME = 0.2
 ROLLOUT_FROM = 32
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # per-robot arrays: compared by identity
 class PhysicsPlant:
     """N robots of one kind in MuJoCo: a plant :func:`~tsfmpc.simulate` drives.
 
@@ -458,27 +458,22 @@ class _Layout:
 
 def turtlebot3_plant(
     *,
-    friction: float | npt.ArrayLike = 1.0,
-    mass_scale: float | npt.ArrayLike = 1.0,
+    friction: npt.ArrayLike = 1.0,
+    mass_scale: npt.ArrayLike = 1.0,
     timestep: float | None = None,
     threads: int | None = None,
 ) -> PhysicsPlant:
-    """Return a physics plant of TurtleBot3 Burgers.
+    """Return a physics plant of TurtleBot3 Burgers (:data:`TURTLEBOT3`).
 
     Parameters
     ----------
-    friction, mass_scale : float or array_like, shape (N,), optional
-        Per-robot factors on friction and on the base's mass
-        (:class:`PhysicsPlant`).
-    timestep : float, optional
-        Physics step in s (2 ms by default).
-    threads : int, optional
-        Threads of the rollout pool.
+    friction, mass_scale, timestep, threads
+        As for :class:`PhysicsPlant`.
 
     Returns
     -------
     PhysicsPlant
-        The plant, to :meth:`~PhysicsPlant.reset` with the initial poses.
+        The plant, to :meth:`~PhysicsPlant.start` at the initial poses.
     """
     return PhysicsPlant(
         TURTLEBOT3,
@@ -491,27 +486,22 @@ def turtlebot3_plant(
 
 def jackal_plant(
     *,
-    friction: float | npt.ArrayLike = 1.0,
-    mass_scale: float | npt.ArrayLike = 1.0,
+    friction: npt.ArrayLike = 1.0,
+    mass_scale: npt.ArrayLike = 1.0,
     timestep: float | None = None,
     threads: int | None = None,
 ) -> PhysicsPlant:
-    """Return a physics plant of Jackal-size skid-steer robots.
+    """Return a physics plant of Jackal-size skid-steers (:data:`JACKAL`).
 
     Parameters
     ----------
-    friction, mass_scale : float or array_like, shape (N,), optional
-        Per-robot factors on friction and on the base's mass
-        (:class:`PhysicsPlant`).
-    timestep : float, optional
-        Physics step in s (2 ms by default).
-    threads : int, optional
-        Threads of the rollout pool.
+    friction, mass_scale, timestep, threads
+        As for :class:`PhysicsPlant`.
 
     Returns
     -------
     PhysicsPlant
-        The plant, to :meth:`~PhysicsPlant.reset` with the initial poses.
+        The plant, to :meth:`~PhysicsPlant.start` at the initial poses.
     """
     return PhysicsPlant(
         JACKAL,
