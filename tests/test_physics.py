@@ -291,9 +291,12 @@ def test_non_finite_command_stops_that_robot_only() -> None:
     assert run.pose[1, 0] > before[1, 0]
 
 
-def test_a_state_that_blows_up_is_a_status(tmp_path: Path) -> None:
+def test_a_state_that_blows_up_is_a_status(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     # a wheel servo of absurd gain with no armature: MuJoCo's accelerations
     # overflow, it resets the robot, and the plant says so
+    monkeypatch.chdir(tmp_path)  # where MuJoCo writes its MUJOCO_LOG.TXT
     unstable = variant(
         tmp_path, TURTLEBOT3, 'integrator="implicitfast"', 'integrator="Euler"'
     )
