@@ -3,9 +3,10 @@
 Run: ``python benchmarks/bench_physics.py [--quick]``. Prints
 
 1. physics robot-steps per second of a TurtleBot3 batch held over a 20 ms
-   control period, for 1 and 1,000 robots, through ``mujoco.rollout`` (the
-   plant's way: one model per robot, a thread pool) and through a Python loop
-   of ``mj_step`` over one ``MjData`` per robot (the alternative);
+   control period, for 1 and 1,000 robots, through the plant (1,000 robots:
+   ``mujoco.rollout``'s thread pool; one: stepped in this thread, with the
+   plant's driver, encoders and checks around it) and through a bare Python
+   loop of ``mj_step`` over one ``MjData`` per robot (the alternative);
 2. the wall time of a 1,000-robot, 20 s TurtleBot3 closed loop (TaylorMPC at
    50 Hz on ``circle(radius=0.5, speed=0.15)``, the robots from offsets of
    std 5 cm, 5 cm, 0.05 rad, friction and payload varied by +-20 % and +-30 %);
@@ -29,12 +30,13 @@ import numpy as np
 
 import tsfmpc
 from tsfmpc import physics
+from tsfmpc.physics.plant import ROLLOUT_FROM
 
 PERIOD = 0.02
 
 
-def rollout_rate(n: int, periods: int) -> float:
-    """Robot-steps per second of the plant (rollout), n robots."""
+def plant_rate(n: int, periods: int) -> float:
+    """Robot-steps per second of the plant, n robots."""
     plant = physics.turtlebot3_plant()
     run, _ = plant.start(np.zeros((n, 3)), PERIOD)
     u = np.tile([0.15, 0.3], (n, 1))
@@ -131,11 +133,12 @@ def main(quick: bool = False) -> None:
     periods = 5 if quick else 25
     print("Physics steps of a TurtleBot3 batch (2 ms steps, 20 ms period):")
     for n in (1, 1000):
-        fast = rollout_rate(n, periods if n > 1 else 20 * periods)
+        fast = plant_rate(n, periods if n > 1 else 20 * periods)
         slow = loop_rate(n, periods if n > 1 else 20 * periods)
+        how = "rollout" if n >= ROLLOUT_FROM else "in turn"
         print(
-            f"  {n:5d} robots: rollout {fast:9.3g} robot-steps/s, Python loop of "
-            f"mj_step {slow:9.3g} ({fast / slow:.2f}x)"
+            f"  {n:5d} robots: the plant ({how}) {fast:9.3g} robot-steps/s, a bare "
+            f"Python loop of mj_step {slow:9.3g} ({fast / slow:.2f}x)"
         )
     n, t_final = (100, 2.0) if quick else (1000, 20.0)
     wall, rmse = study_time(n, t_final)

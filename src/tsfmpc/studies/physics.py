@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import warnings
 from collections.abc import Callable
 from concurrent.futures import Executor, as_completed
@@ -195,7 +196,7 @@ def _run_cell(job: tuple[Cell, int, int, float]) -> dict[str, Any]:
     offsets, friction, mass = _draws(n, seed)
     offsets[:, :2] *= scaled.size
     plant = PhysicsPlant(scaled.robot, friction=friction, mass_scale=mass)
-    steps = round(t_final / period)
+    steps = math.floor(t_final / period + 1e-9)  # within a timed path's end
     with warnings.catch_warnings():
         # what they warn about (a straight reference, a period near a bound)
         # is what the table measures
