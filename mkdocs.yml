@@ -54,6 +54,7 @@ nav:
       - Studies: robustness.md
       - Comparisons: comparison.md
       - Reproducing the paper: reproduction.md
+      - MuJoCo physics robots: physics.md
   - Gallery: gallery.md
   - API reference:
       - tsfmpc: api/tsfmpc.md
@@ -65,6 +66,7 @@ nav:
       - Studies: api/studies.md
       - Fuzzy engine: api/fuzzy.md
       - Control loop, paths, bags: api/robot.md
+      - Physics (MuJoCo): api/physics.md
   - Outputs:
       - Reproduction summary: results/summary.md
       - Table 1: results/table1.md
@@ -76,3 +78,4 @@ nav:
       - Saturation study: studies/saturation.md
       - Mismatch study: studies/mismatch.md
       - Comparison: studies/compare.md
+      - Physics study: studies/physics.md

@@ -419,11 +419,14 @@ def _mm(values: FloatArray) -> str:
     return f"{1e3 * mean:.2f} [{1e3 * low:.2f}, {1e3 * high:.2f}]"
 
 
-def _ratio(a: FloatArray, b: FloatArray) -> tuple[float, float, float] | None:
-    """Mean and interval of a / b robot by robot, or None if any was stopped."""
-    if not (np.isfinite(a).all() and np.isfinite(b).all()):
+def _ratio(
+    a: FloatArray, b: FloatArray
+) -> tuple[tuple[float, float, float], int] | None:
+    """Mean and interval of a / b over the robots both finished, and how many."""
+    both = np.isfinite(a) & np.isfinite(b)
+    if np.count_nonzero(both) < 2:
         return None
-    return mean_interval(a / b)
+    return mean_interval(a[both] / b[both]), int(np.count_nonzero(both))
 
 
 def _markdown(table: StudyTable) -> list[str]:
@@ -434,7 +437,8 @@ def _markdown(table: StudyTable) -> list[str]:
         "",
         f"Steady RMSE of the true position (second half of the run), mm: mean and "
         f"95 % interval over {n} robots (initial offsets, friction x[0.8, 1.2], "
-        "payload x[0.7, 1.3]); the controller fed the true pose.",
+        "payload x[0.7, 1.3]); the controller fed the true pose. 'k/n stopped': "
+        "k robots the plant stopped (tipped over, left the floor).",
         "",
         "| robot | reference | rate | " + " | ".join(controllers) + " |",
         "|---|---|---|" + "---|" * len(controllers),
@@ -444,51 +448,60 @@ def _markdown(table: StudyTable) -> list[str]:
         row = [_mm(_rmse(table, robot, ref, rate, ctrl)) for ctrl in controllers]
         lines.append(f"| {robot} | {ref} | {rate} Hz | " + " | ".join(row) + " |")
     lines += ["", "## Does the compensator help on a plant it was not built for?", ""]
+    c = table.columns
     for other in ("TaylorMPC", "Kanayama"):
         if "TS-FMPC" not in controllers or other not in controllers:
             continue
-        better = worse = same = stopped = 0
-        ratios = []
-        for robot, ref, rate in cells:
-            a = _rmse(table, robot, ref, rate, "TS-FMPC")
-            b = _rmse(table, robot, ref, rate, other)
-            r = _ratio(a, b)
-            if r is None:
-                stopped += 1
+        for robot in dict.fromkeys(r for r, _, _ in cells):
+            counts = {"lower": 0, "higher": 0, "same": 0}
+            ratios = []
+            for _, ref, rate in (cell for cell in cells if cell[0] == robot):
+                found = _ratio(
+                    _rmse(table, robot, ref, rate, "TS-FMPC"),
+                    _rmse(table, robot, ref, rate, other),
+                )
+                if found is None:
+                    continue
+                (mean, low, high), both = found
+                ratios.append((mean, ref, rate, both))
+                key = "lower" if high < 1.0 else "higher" if low > 1.0 else "same"
+                counts[key] += 1
+            if not ratios:
                 continue
-            ratios.append((r[0], robot, ref, rate))
-            if r[2] < 1.0:
-                better += 1
-            elif r[1] > 1.0:
-                worse += 1
-            else:
-                same += 1
-        total = better + worse + same
-        lowest = min(ratios) if ratios else None
-        highest = max(ratios) if ratios else None
-        lines.append(
-            f"- TS-FMPC against {other}: of {total} cells, TS-FMPC's RMSE is lower "
-            f"(the 95 % interval of the per-robot ratio below 1) in {better}, "
-            f"higher in {worse}, not distinguishable in {same}"
-            + (
-                f"; {stopped} cells with a stopped robot not compared"
-                if stopped
-                else ""
-            )
-            + "."
-        )
-        if lowest is not None and highest is not None:
+            lo, hi = min(ratios), max(ratios)
+            partial = sum(1 for r in ratios if r[3] < n)
             lines.append(
-                f"  The mean ratio TS-FMPC / {other} ranges from {lowest[0]:.3f} "
-                f"({lowest[1]}, {lowest[2]}, {lowest[3]} Hz) to {highest[0]:.3f} "
-                f"({highest[1]}, {highest[2]}, {highest[3]} Hz)."
+                f"- {robot}, TS-FMPC against {other}: of {len(ratios)} cells, "
+                f"TS-FMPC's RMSE is lower (the 95 % interval of the per-robot ratio "
+                f"below 1) in {counts['lower']}, higher in {counts['higher']}, not "
+                f"distinguishable in {counts['same']}; the mean ratio ranges from "
+                f"{lo[0]:.3f} ({lo[1]}, {lo[2]} Hz) to {hi[0]:.3f} ({hi[1]}, "
+                f"{hi[2]} Hz)"
+                + (
+                    f" ({partial} cells compared on the robots both finished)"
+                    if partial
+                    else ""
+                )
+                + "."
             )
-    stops = [s for s in table.columns["stopped"].tolist() if s]
-    lines += [
-        "",
-        f"Robots the plant stopped (tipped over, left the floor): {len(stops)} of "
-        f"{len(table.columns['stopped'])}.",
-    ]
+    lines += ["", "## Robots the plant stopped", ""]
+    stopped = c["stopped"] != ""
+    if not stopped.any():
+        lines.append("None.")
+    for robot in dict.fromkeys(c["robot"].tolist()):
+        for ctrl in controllers:
+            mine = stopped & (c["robot"] == robot) & (c["controller"] == ctrl)
+            if mine.any():
+                reasons = sorted(
+                    {str(r).rsplit(": ", 1)[-1] for r in c["stopped"][mine]}
+                )
+                total = int(
+                    np.count_nonzero((c["robot"] == robot) & (c["controller"] == ctrl))
+                )
+                lines.append(
+                    f"- {robot}, {ctrl}: {int(np.count_nonzero(mine))} of {total} "
+                    f"runs ({', '.join(reasons)})"
+                )
     return lines
 
 
