@@ -274,11 +274,10 @@ def _check_names(robot: Robot, model: Any, mujoco: Any, path: Path) -> None:
             "a free joint as its first joint"
         )
     for i, wheel in enumerate(robot.wheels):
-        for kind, obj in (("joint", mujoco.mjtObj.mjOBJ_JOINT),):
-            if mujoco.mj_name2id(model, obj, wheel) < 0:
-                raise ValueError(
-                    f"robot {robot.name!r}: its model {path} has no {kind} {wheel!r}"
-                )
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, wheel) < 0:
+            raise ValueError(
+                f"robot {robot.name!r}: its model {path} has no joint {wheel!r}"
+            )
         actuator = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, wheel)
         if actuator != i:
             raise ValueError(

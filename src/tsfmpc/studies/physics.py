@@ -520,27 +520,38 @@ def _figure(table: StudyTable) -> Any:
         mine = [c for c in cells if c[0] == robot]
         x = np.arange(len(mine))
         for j, ctrl in enumerate(controllers):
-            means, errs = [], []
+            means, errs, stops = [], [], []
             for _, ref, rate in mine:
                 v = _rmse(table, robot, ref, rate, ctrl)
-                if np.isfinite(v).all():
-                    mean, low, high = mean_interval(v)
+                done = v[np.isfinite(v)]
+                stops.append(len(v) - len(done))
+                if len(done) >= 2:  # a cell with stops: the robots that finished
+                    mean, low, high = mean_interval(done)
                     means.append(1e3 * mean)
                     errs.append((1e3 * (mean - low), 1e3 * (high - mean)))
                 else:
                     means.append(np.nan)
                     errs.append((0.0, 0.0))
-            ax.bar(
-                x + (j - (len(controllers) - 1) / 2) * width,
-                means,
-                width,
-                yerr=np.array(errs).T,
-                capsize=2,
-                label=ctrl,
+            at = x + (j - (len(controllers) - 1) / 2) * width
+            bars = ax.bar(
+                at, means, width, yerr=np.array(errs).T, capsize=2, label=ctrl
             )
+            for bar, stopped, mean in zip(bars, stops, means, strict=True):
+                if stopped:
+                    bar.set_hatch("//")
+                    ax.annotate(
+                        f"{stopped}\nstopped",
+                        (bar.get_x() + bar.get_width() / 2, mean),
+                        ha="center",
+                        va="bottom",
+                        fontsize=6,
+                    )
         ax.set_xticks(x, [f"{ref}\n{rate} Hz" for _, ref, rate in mine], fontsize=8)
         ax.set_yscale("log")
         ax.set_ylabel("steady RMSE [mm]")
-        ax.set_title(f"{robot} (MuJoCo): mean and 95 % interval over seeds")
+        ax.set_title(
+            f"{robot} (MuJoCo): mean and 95 % interval over seeds "
+            "(hatched: over the robots not stopped)"
+        )
         ax.legend(fontsize=7, ncol=len(controllers))
     return fig
