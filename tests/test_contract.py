@@ -175,10 +175,14 @@ def test_tsfmpc_without_a_period_at_20_hz_is_told_not_silent():
 
 
 def test_lookahead_beyond_its_frozen_time_bound_warns():
-    """Maneuver 1 at 6.7 m/s with b = 0.2: the held look-ahead loop is too slow."""
+    """Maneuver 1 at 6.7 m/s with a fixed b = 0.2: the held heading loop is too slow.
+
+    (The default schedule of b on the speed keeps it stable:
+    tests/test_every_path.py.)
+    """
     with pytest.warns(UserWarning, match="exceeds the largest stable period"):
         simulate(
-            LookaheadTaylorMPC(h=0.1, period=0.05),
+            LookaheadTaylorMPC(h=0.1, lookahead_time=0.0, period=0.05),
             figure_eight(),
             PAPER_POSE,
             t_final=1.0,

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -30,9 +30,10 @@ from .._kernels import (
     check_law_options,
     check_smoothing,
     error_components,
+    split,
     taylor_input,
 )
-from .._ops import Ops
+from .._ops import ARRAY, Ops
 from .._validation import (
     as_components,
     as_finite_array,
@@ -40,12 +41,21 @@ from .._validation import (
     check_positive,
 )
 from ..fuzzy import Mamdani, MembershipFunction, Rule, Variable
-from ..models import tracking_error
+from ..models import POSE, tracking_error
 from ..protocols import Capabilities, ReferenceSample
 from .base import Input, KernelController, Pose
+from .lookahead import (
+    KeptSchedule,
+    check_lookahead,
+    lookahead_distance,
+    lookahead_input,
+    lookahead_terms,
+    lookahead_time,
+)
+from .stability import frozen_time_stable_period
 from .taylor import TaylorMPC
 
-__all__ = ["TSFMPC", "FuzzyCompensator", "output_rule_base"]
+__all__ = ["LOOKAHEAD_COMPENSATOR", "TSFMPC", "FuzzyCompensator", "output_rule_base"]
 
 LABELS = ("NB", "NS", "ZE", "PS", "PB")
 
@@ -282,10 +292,14 @@ class FuzzyCompensator:
 
     def phi(self, ex: Any, ey: Any, eth: Any, s: Any, v_ref: Any) -> tuple[Any, Any]:
         """``(phi1, phi2)`` from the tracking error components, floats or arrays."""
-        if isinstance(ex, float):
-            phi, _ = self._one(ex - s * ey, eth, ey, float(v_ref))
+        return self.output_phi(ex - s * ey, eth, ey, v_ref)
+
+    def output_phi(self, y1: Any, y2: Any, e_y: Any, v_ref: Any) -> tuple[Any, Any]:
+        """``(phi1, phi2)`` from the outputs and the lateral error, floats or arrays."""
+        if isinstance(y1, float):
+            phi, _ = self._one(y1, y2, float(e_y), float(v_ref))
             return phi
-        phi, _ = self._batch(ex - s * ey, eth, ey, v_ref, False)
+        phi, _ = self._batch(y1, y2, e_y, v_ref, False)
         return phi
 
     def __call__(
@@ -337,27 +351,66 @@ class FuzzyCompensator:
         return (phi, act) if return_activations else phi
 
 
+#: The compensator of the look-ahead outputs ``z`` (m, m): TurtleBot-scale
+#: errors (5 cm is "big", a 1 mm dead zone), gains capped for the period by
+#: :meth:`FuzzyCompensator.for_period`, no lateral channel (``z2`` is the
+#: lateral error of the point). Tuned in ``docs/fuzzy.md``.
+LOOKAHEAD_COMPENSATOR = FuzzyCompensator(
+    scale=(0.05, 0.05), gain=(1.0, 0.13), deadzone=0.02, lateral_gain=0.0
+)
+
+
 @dataclass(frozen=True, repr=False)
 class TSFMPC(KernelController):
     """Taylor-series MPC with fuzzy compensation, ``u = ctrl(t, q, ref)``.
 
-    The law of :class:`~tsfmpc.TaylorMPC` plus the compensation of
-    :class:`FuzzyCompensator`, injected in output space:
-    ``omega += phi2``, ``v += phi1 + (e_y + s e_x) phi2``, which gives
-    ``y_i' = -y_i / h - phi_i`` (derivation in ``docs/theory.md``).
+    The Taylor-series law on one of two output pairs, plus the compensation
+    of :class:`FuzzyCompensator` injected in output space so that ``y_i' =
+    -y_i / h - phi_i`` (``docs/fuzzy.md``):
+
+    * ``lookahead=None`` (the paper's): the law of :class:`~tsfmpc.TaylorMPC`
+      on ``y = (e_x - s e_y, e_theta)``: ``omega += phi2``, ``v += phi1 +
+      (e_y + s e_x) phi2`` (derivation in ``docs/theory.md``). It leaves
+      ``e_y`` uncontrolled where ``omega_ref = 0`` (the lateral channel of the
+      compensator turns the robot back only outside its dead zone).
+    * ``lookahead=b``: the law of :class:`~tsfmpc.LookaheadTaylorMPC` on the
+      error ``z`` of a point ``|b|`` ahead of the axle in the direction of
+      travel (robot frame): ``v += phi1``, ``omega += phi2 / b``. It converges
+      on straight lines, reverses with ``b < 0`` where ``v_ref < 0`` by
+      itself, and from rest backs up only if the point's error is behind the
+      robot (``v`` is the projection of the point's desired velocity on the
+      heading).
 
     Parameters
     ----------
     h : float
         Prediction time in s.
-    compensator : FuzzyCompensator or None, optional
-        The compensator; None switches it off (the plain law).
+    compensator : FuzzyCompensator, 'default' or None, optional
+        The compensator; None switches it off (the plain law). 'default':
+        ``FuzzyCompensator()`` on the paper's outputs,
+        :data:`LOOKAHEAD_COMPENSATOR` on the look-ahead point's.
     sign_at_zero : float, optional
-        ``sgn(0)``, see :func:`~tsfmpc.tsmpc_input`.
+        ``sgn(0)``, see :func:`~tsfmpc.tsmpc_input` (paper's outputs only).
+        The default 0 makes ``y1 = e_x`` where ``omega_ref = 0``: ``v`` is then
+        negative only if the reference is behind the robot (``e_x < 0``).
     omega_deadband : float, optional
-        Deadband on ``omega_ref``, see :func:`~tsfmpc.tsmpc_input`.
+        Deadband on ``omega_ref``, see :func:`~tsfmpc.tsmpc_input` (paper's
+        outputs only). On a spline path whose straight legs have ``|omega_ref|
+        ~ 1e-5`` rad/s, ``sgn`` picks ``y1 = e_x -+ e_y`` and a robot beside
+        the path at rest backs up at full speed; a deadband above those values
+        keeps ``y1 = e_x`` there.
     sign_smoothing : float, optional
         ``s = tanh(omega_ref / eps)``, see :func:`~tsfmpc.tsmpc_input`.
+    lookahead : float or None, optional
+        None: the paper's outputs. ``b_0`` in m (non-zero): the look-ahead
+        point's, at least ``|b_0|`` ahead (see
+        :class:`~tsfmpc.LookaheadTaylorMPC`).
+    lookahead_time : float or None, optional
+        ``tau`` in s of the schedule ``|b| = max(|b_0|, |v_ref| tau)``; None:
+        with a period, the value of
+        :func:`~tsfmpc.controllers.lookahead.lookahead_time` for the fastest
+        compensated rate ``1/h + K`` (the held heading loop stays stable at
+        every speed), else 0. Look-ahead only.
     period : float or None, keyword-only
         None: continuous-time design, evaluated at the sample's start. A
         control period ``Ts`` in s: the law at mid-sample (as
@@ -371,17 +424,30 @@ class TSFMPC(KernelController):
     ----------
     applied_compensator : FuzzyCompensator or None
         The compensator as applied: `compensator`, capped for `period`.
+    applied_lookahead_time : float
+        The ``tau`` in use (0 with the paper's outputs).
+
+    Examples
+    --------
+    >>> from tsfmpc import line
+    >>> ctrl = TSFMPC(h=0.2, lookahead=0.2, period=0.05)
+    >>> ref = line(speed=0.2)(0.0)
+    >>> ctrl(0.0, ref.q + [0.0, 0.05, 0.0], ref).round(3)  # 5 cm left: turn right
+    array([ 0.103, -1.792])
     """
 
     h: float
-    compensator: FuzzyCompensator | None = field(default_factory=FuzzyCompensator)
+    compensator: FuzzyCompensator | Literal["default"] | None = "default"
     sign_at_zero: float = 0.0
     omega_deadband: float = 0.0
     sign_smoothing: float = 0.0
+    lookahead: float | None = None
+    lookahead_time: float | None = None
     law: TaylorMPC = field(init=False, repr=False, compare=False)
     applied_compensator: FuzzyCompensator | None = field(
         init=False, repr=False, compare=False
     )
+    applied_lookahead_time: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -394,19 +460,43 @@ class TSFMPC(KernelController):
             ("sign_smoothing", eps),
         ):
             object.__setattr__(self, name, value)
-        if self.compensator is not None and not isinstance(
-            self.compensator, FuzzyCompensator
-        ):
+        comp = self.compensator
+        if isinstance(comp, str) and comp == "default":
+            paper = self.lookahead is None
+            comp = FuzzyCompensator() if paper else LOOKAHEAD_COMPENSATOR
+            object.__setattr__(self, "compensator", comp)
+        if comp is not None and not isinstance(comp, FuzzyCompensator):
             raise TypeError(
-                "`compensator` must be a FuzzyCompensator or None, "
-                f"got {self.compensator!r}"
+                "`compensator` must be a FuzzyCompensator, 'default' or None, "
+                f"got {comp!r}"
             )
         law = TaylorMPC(h, s0, db, eps, period=self.period, passes=self.passes)
         object.__setattr__(self, "law", law)
-        applied = self.compensator
-        if applied is not None and self.period is not None:
-            applied = applied.for_period(self.period, h)
-        object.__setattr__(self, "applied_compensator", applied)
+        if comp is not None and self.period is not None:
+            comp = comp.for_period(self.period, h)
+        object.__setattr__(self, "applied_compensator", comp)
+        tau = 0.0
+        if self.lookahead is None:
+            if self.lookahead_time is not None:
+                raise ValueError(
+                    "`lookahead_time` needs a `lookahead` (the paper's outputs "
+                    f"have no look-ahead point), got {self.lookahead_time!r}"
+                )
+        else:
+            b = check_lookahead(self.lookahead, self.lookahead_time)
+            object.__setattr__(self, "lookahead", b)
+            if comp is not None and comp.lateral_gain > 0.0:
+                raise ValueError(
+                    "`compensator.lateral_gain` must be 0 with a `lookahead` (the "
+                    "point's error z2 is already lateral), got "
+                    f"{comp.lateral_gain}"
+                )
+            if self.lookahead_time is not None:
+                tau = float(self.lookahead_time)
+            elif self.period is not None:
+                rate = 1.0 / h + (0.0 if comp is None else max(comp.sector_slope))
+                tau = lookahead_time(self.period, rate)
+        object.__setattr__(self, "applied_lookahead_time", tau)
 
     def capabilities(self) -> Capabilities:
         """Return the period, lead, lateral behaviour and ``omega`` deadband."""
@@ -415,13 +505,18 @@ class TSFMPC(KernelController):
     def largest_stable_period(self, reference: ReferenceSample) -> float:
         """Return the largest stable control period (s) on `reference`.
 
-        The smaller of the law's bound (:meth:`TaylorMPC.largest_stable_period`,
-        the compensator is zero near the reference) and the compensated
+        The smaller of the law's bound (:meth:`TaylorMPC.largest_stable_period`
+        for the paper's outputs, the frozen-time bound of the held loop with
+        the schedule kept for the look-ahead point's; the compensator is zero
+        near the reference) and the compensated
         channels' ``2 / (1/h + K)``, with ``K`` the applied compensator's
         largest sector slope: beyond it, errors outside the dead zone
         oscillate and grow (``docs/fuzzy.md``).
         """
-        bound = self.law.largest_stable_period(reference)
+        if self.lookahead is None:
+            bound = self.law.largest_stable_period(reference)
+        else:
+            bound = frozen_time_stable_period(KeptSchedule(self), reference)
         if self.applied_compensator is None:
             return bound
         k = max(self.applied_compensator.sector_slope)
@@ -429,9 +524,16 @@ class TSFMPC(KernelController):
 
     def kernel(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:
         """Return the law plus the compensation at pose `q`, on components."""
+        comp = self.applied_compensator
+        if self.lookahead is not None:
+            b = lookahead_distance(
+                self.lookahead, self.applied_lookahead_time, v_r, ops
+            )
+            z1, z2, f1, f2 = lookahead_terms(q, q_r, v_r, w_r, b, ops)
+            psi = (0.0, 0.0) if comp is None else comp.output_phi(z1, z2, 0.0, v_r)
+            return lookahead_input(z1, z2, f1, f2, b, self.h, *psi)
         ex, ey, eth = error_components(*q, *q_r, ops)
         s = self.law.sign(w_r, ops)
-        comp = self.applied_compensator
         phi = (0.0, 0.0) if comp is None else comp.phi(ex, ey, eth, s, v_r)
         return taylor_input(ex, ey, eth, v_r, w_r, s, self.h, ops, *phi)
 
@@ -457,12 +559,11 @@ class TSFMPC(KernelController):
         Returns
         -------
         ndarray, shape (..., 2), or tuple of it and the activations
-            ``phi`` in m/s and rad/s (zeros when the compensator is off), of
+            ``phi`` in m/s and rad/s (m/s and m/s on the look-ahead outputs,
+            see :meth:`outputs`; zeros when the compensator is off), of
             the applied compensator.
         """
-        e = tracking_error(q, ref.q)
-        s = self.law.sign(np.asarray(ref.omega, dtype=float))  # as the law does
-        y = np.stack(np.broadcast_arrays(e[..., 0] - s * e[..., 1], e[..., 2]), -1)
+        y, e_y = self.outputs(q, ref)
         if self.applied_compensator is None:
             zeros = np.zeros_like(y)
             return (
@@ -471,5 +572,39 @@ class TSFMPC(KernelController):
                 else zeros
             )
         return self.applied_compensator(
-            y, e[..., 1], ref.v, return_activations=return_activations
+            y, e_y, ref.v, return_activations=return_activations
         )
+
+    def outputs(self, q: npt.ArrayLike, ref: ReferenceSample) -> tuple[Any, Any]:
+        """Return the compensated outputs ``y (..., 2)`` and the lateral error.
+
+        The paper's ``(e_x - s e_y, e_theta)`` (m, rad) and ``e_y`` (m), or
+        the look-ahead point's error in the robot frame ``(z1, z2)`` (m, m)
+        and 0 (that compensator has no lateral channel).
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 3)
+            Measured pose(s).
+        ref : ReferenceSample
+            The reference sample(s), broadcasting against `q`.
+
+        Returns
+        -------
+        tuple of ndarray
+            ``y (..., 2)`` and ``e_y (...)``.
+        """
+        q = as_components(q, "q", 3, POSE)
+        if self.lookahead is None:
+            e = tracking_error(q, ref.q)
+            s = self.law.sign(np.asarray(ref.omega, dtype=float))  # as the law does
+            y1, e_y = e[..., 0] - s * e[..., 1], e[..., 1]
+            y = np.stack(np.broadcast_arrays(y1, e[..., 2]), -1)
+            return y, e_y
+        v_r = np.asarray(ref.v, dtype=float)
+        b = lookahead_distance(self.lookahead, self.applied_lookahead_time, v_r, ARRAY)
+        z1, z2, _, _ = lookahead_terms(
+            split(q), split(ref.q), v_r, np.asarray(ref.omega, dtype=float), b, ARRAY
+        )
+        y = np.stack(np.broadcast_arrays(z1, z2), -1)
+        return y, np.zeros(y.shape[:-1])
