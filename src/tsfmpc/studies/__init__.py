@@ -21,6 +21,7 @@ from .basin import basin
 from .compare import compare
 from .mismatch import mismatch
 from .noise import noise
+from .path_table import path_table
 from .sampling import sampling
 from .saturation import saturation
 
@@ -32,6 +33,7 @@ __all__ = [
     "compare",
     "mismatch",
     "noise",
+    "path_table",
     "sampling",
     "saturation",
 ]
@@ -95,4 +97,9 @@ STUDIES: dict[str, Study] = {
         uses=frozenset({"n", "seed"}),  # one batched run per case
     ),
     "compare": Study(compare, "every controller (NMPC too) on the same scenarios"),
+    "paths": Study(
+        path_table,
+        "every controller on the paths a small robot drives (20 and 50 Hz)",
+        uses=frozenset({"n", "seed"}),  # one batched run per cell
+    ),
 }
