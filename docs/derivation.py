@@ -105,6 +105,78 @@ for i, name in enumerate(("x", "y")):
         (f"look-ahead: y_{name}' + y_{name}/h = 0", (dPr - dP)[i] + ya[i] / h)
     )
 
+# Held look-ahead law on a straight line (tsfmpc.controllers.lookahead): the
+# one-sample map of the exact unicycle under the input held over Ts, linearized
+# at zero error, with a = Ts/h and c = Ts v_r/b. The characteristic polynomials
+# and their Jury bounds are those the module states (c < 2 - a at the sample's
+# start, c < (4 - 2a)/(2 + a) at mid-sample), and the look-ahead compensation
+# enters as v += psi1, b omega += psi2.
+Ts, aa, cc = sp.symbols("T_s a c", positive=True)
+lam = sp.Symbol("lambda")
+qx, qy, qth = sp.symbols("q_x q_y q_theta", real=True)
+
+
+def _held_arc(x0, y0, t0, v, w, tau):
+    # the exact arc at constant (v, w); sinc to second order (first
+    # derivatives at w = 0 need no more)
+    sinc = 1 - (w * tau / 2) ** 2 / 6
+    return (
+        x0 + v * tau * sinc * sp.cos(t0 + w * tau / 2),
+        y0 + v * tau * sinc * sp.sin(t0 + w * tau / 2),
+        t0 + w * tau,
+    )
+
+
+def _look_ahead_law(x0, y0, t0, x_ref):
+    # the law on a reference along x at (x_ref, 0, 0), v_r, omega_r = 0
+    ex_ = x_ref + b - (x0 + b * sp.cos(t0))
+    ey_ = -(y0 + b * sp.sin(t0))
+    dx_, dy_ = vr_ + ex_ / h, ey_ / h
+    c0, s0 = sp.cos(t0), sp.sin(t0)
+    return c0 * dx_ + s0 * dy_, (c0 * dy_ - s0 * dx_) / b
+
+
+for mid, poly, bound in (
+    (
+        False,
+        lam**2 + (aa + cc + aa * cc / 2 - 2) * lam + 1 - aa - cc + aa * cc / 2,
+        2 - aa,
+    ),
+    (
+        True,
+        lam**2 + (aa + cc + aa * cc - 2) * lam + 1 - aa - cc,
+        (4 - 2 * aa) / (2 + aa),
+    ),
+):
+    if mid:
+        xm, ym, tm = _held_arc(qx, qy, qth, vr_, 0, Ts / 2)
+        v_h, w_h = _look_ahead_law(xm, ym, tm, vr_ * Ts / 2)
+    else:
+        v_h, w_h = _look_ahead_law(qx, qy, qth, 0)
+    x1_, y1_, t1_ = _held_arc(qx, qy, qth, v_h, w_h, Ts)
+    step = sp.Matrix([x1_ - vr_ * Ts, y1_, t1_])
+    jac = step.jacobian([qx, qy, qth]).subs({qx: 0, qy: 0, qth: 0})
+    jac = jac.subs({h: Ts / aa}).subs({b: Ts * vr_ / cc})
+    label = "mid-sample" if mid else "sample start"
+    charpoly = sp.expand(jac.charpoly(lam).as_expr())
+    checks.append(
+        (
+            f"held look-ahead ({label}): char. polynomial",
+            charpoly - sp.expand((lam - 1 + aa) * poly),
+        )
+    )
+    # Jury: lambda^2 + p lambda + q is Schur iff |q| < 1, 1 + p + q > 0 and
+    # 1 - p + q > 0; at c = the bound, one of them is exactly 0 (a = 1/2)
+    p_, q_ = poly.coeff(lam, 1), poly.coeff(lam, 0)
+    at_bound = {cc: bound.subs(aa, sp.Rational(1, 2)), aa: sp.Rational(1, 2)}
+    edges = [(1 + p_ + q_), (1 - p_ + q_), (1 - q_), (1 + q_)]
+    checks.append(
+        (
+            f"held look-ahead ({label}): Jury bound is tight",
+            sp.Mul(*(sp.simplify(e.subs(at_bound)) for e in edges)),
+        )
+    )
+
 failed = 0
 for name, expr in checks:
     ok = sp.simplify(sp.expand(expr)) == 0

@@ -500,7 +500,11 @@ class TSFMPC(KernelController):
 
     def capabilities(self) -> Capabilities:
         """Return the period, lead, lateral behaviour and ``omega`` deadband."""
-        return self.law.capabilities()
+        caps = self.law.capabilities()
+        if self.lookahead is None:
+            return caps
+        # the look-ahead point's outputs remove e_y on straight lines, no sgn
+        return replace(caps, controls_lateral_on_straights=True, omega_deadband=0.0)
 
     def largest_stable_period(self, reference: ReferenceSample) -> float:
         """Return the largest stable control period (s) on `reference`.
