@@ -28,6 +28,7 @@ from tsfmpc.studies.path_table import (
     paths,
     run_cell,
     wins,
+    write_path_report,
 )
 
 
@@ -196,7 +197,7 @@ def test_cross_track_is_the_distance_to_the_polyline():
     assert cross_track(points[:1], path)[0] == pytest.approx(0.2)
 
 
-def test_the_summary_gives_intervals_and_wins():
+def test_the_summary_gives_intervals_and_wins(tmp_path):
     """Per cell: the mean and Student-t interval of mean_interval, and the winner."""
     from tsfmpc.montecarlo import StudyTable, mean_interval
 
@@ -216,7 +217,8 @@ def test_the_summary_gives_intervals_and_wins():
             cols["wrong_way"].append(float(name == "paper"))
             cols["failed"].append(float(not np.isfinite(value)))
     cols["saturated"] = [0.0] * 6
-    summary = path_summary(StudyTable({k: np.asarray(v) for k, v in cols.items()}, {}))
+    table = StudyTable({k: np.asarray(v) for k, v in cols.items()}, {"n": 3})
+    summary = path_summary(table)
     c = summary.columns
     assert list(c["controller"]) == ["ahead", "paper"]
     np.testing.assert_allclose(
@@ -227,6 +229,12 @@ def test_the_summary_gives_intervals_and_wins():
     assert c["rmse"][1] == np.inf  # a diverged robot makes its cell diverged
     assert c["failed"][1] == pytest.approx(1 / 3)
     assert wins(summary) == {"ahead": 1, "paper": 0}
+    write_path_report(tmp_path, table)
+    text = (tmp_path / "paths.md").read_text()
+    assert "Cells won (lowest mean RMSE): ahead 1, paper 0 of 1." in text
+    assert "| line | 20 | 0.0002 [" in text
+    assert "diverged" in text
+    assert (tmp_path / "paths.png").stat().st_size > 0
 
 
 def _late(res, t=5.0):

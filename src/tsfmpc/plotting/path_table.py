@@ -100,11 +100,16 @@ def plot_path_table(summary: StudyTable) -> Figure:
     for ax in axes[-1]:
         ax.set_xticks(range(len(paths)))
         ax.set_xticklabels(paths, rotation=25, ha="right", fontsize=8)
-    fig.legend(loc="upper center", ncol=len(controllers), fontsize=8, frameon=False)
     fig.suptitle(
         "Position RMSE after 5 s, mean and 95 % interval over seeds (x: diverged)",
         fontsize=10,
-        y=0.995,
     )
-    fig.tight_layout(rect=(0, 0, 1, 0.955))
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.legend(
+        loc="upper center",
+        bbox_to_anchor=(0.5, 0.975),
+        ncol=len(controllers),
+        fontsize=8,
+        frameon=False,
+    )
     return fig

@@ -53,6 +53,7 @@ __all__ = [
     "paths",
     "run_cell",
     "wins",
+    "write_path_report",
 ]
 
 #: Prediction time [s] of the Taylor-series designs (the issue's first script).
@@ -430,11 +431,28 @@ def path_table(
         "mismatch_pairs": [list(p) for p in MISMATCH_PAIRS],
     }
     table = rows.table(metadata)
-    summary = path_summary(table)
+    write_path_report(out, table)
+    return table
+
+
+def write_path_report(out: Path, table: StudyTable) -> None:
+    """Write the study's files from its table (without simulating again).
+
+    ``tsfmpc study paths`` calls it; so can a script that redraws the report
+    from ``paths.csv`` (:meth:`~tsfmpc.montecarlo.StudyTable.from_csv`).
+
+    Parameters
+    ----------
+    out : Path
+        The output folder (existing).
+    table : StudyTable
+        The table of :func:`path_table`.
+    """
     from ..plotting.path_table import plot_path_table  # matplotlib only to draw
 
+    summary = path_summary(table)
+    n = int(table.metadata.get("n", 0))
     write_report(out, "paths", table, _markdown(summary, n), plot_path_table(summary))
-    return table
 
 
 def path_summary(table: StudyTable) -> StudyTable:
