@@ -33,15 +33,15 @@ consequences, both handled here:
   sample's start) or ``lambda^2 + (a + c + ac - 2) lambda + 1 - a - c``
   (mid-sample, one pass), ``c = Ts v_r / b``. Jury's test gives the bounds of
   :func:`max_heading_ratio`: ``c < 2 - a`` and ``c < (4 - 2a) / (2 + a)``
-  (derived with sympy in ``docs/derivation.py``). A fixed ``b`` therefore fails
+  (checked with sympy in ``docs/derivation.py``). A fixed ``b`` therefore fails
   at speed (maneuver 1 at 6.7 m/s, 20 Hz, ``b = 0.2``: ``c = 1.7``). With a
   period the distance is scheduled on the reference speed,
   ``|b| = max(b_0, |v_r| tau)`` with ``tau = Ts / (1 - a_max / 2)``
   (:func:`lookahead_time`), which keeps ``c <= 1 - a_max/2``, inside both
   bounds for every ``a_max < 2``.
 
-An extension, derived in ``docs/theory.md`` and ``docs/fuzzy.md``; not the
-paper's law.
+An extension (``docs/controllers.md``; the compensator on these outputs in
+``docs/fuzzy.md``); not the paper's law.
 """
 
 from __future__ import annotations

@@ -2,19 +2,22 @@
 
 The paper gives no rule base. This one is designed in
 ``docs/fuzzy.md``: each controlled output ``y_i`` of the Taylor-series law
-(``y1 = e_x - s e_y`` in m, ``y2 = e_theta`` in rad) drives a single-input
-Mamdani system whose output ``phi_i`` is injected in output space, so that
-``y_i' = -y_i / h - phi_i``. The sets are odd-symmetric with a dead zone
-around zero: ``phi_i = 0`` exactly while ``|y_i| <= deadzone_i`` (the paper's
-exact linear dynamics hold near the reference), and ``y_i phi_i >= 0``
-everywhere (the Lyapunov function ``|y|^2 / 2`` decays at least as fast as
-without compensation). ``|phi_i| <= gain_i``.
+drives a single-input Mamdani system whose output ``phi_i`` is injected in
+output space, so that ``y_i' = -y_i / h - phi_i``. The outputs are either the
+paper's (``y1 = e_x - s e_y`` in m, ``y2 = e_theta`` in rad) or, with
+``TSFMPC(lookahead=b)``, the error of a point ahead of the axle in the robot
+frame (``z1``, ``z2`` in m, :mod:`tsfmpc.controllers.lookahead`). The sets are
+odd-symmetric with a dead zone around zero: ``phi_i = 0`` exactly while
+``|y_i| <= deadzone_i`` (the law's exact linear dynamics hold near the
+reference), and ``y_i phi_i >= 0`` everywhere (the Lyapunov function ``|y|^2
+/ 2`` decays at least as fast as without compensation). ``|phi_i| <= gain_i``.
 
-A third, lateral channel turns the robot towards the path while ``|e_y|`` is
-outside its dead zone (``phi2 += v_ref K f(e_y / scale)``, Kanayama's lateral
-term shaped by the same rules): the law alone lets ``e_y`` decay only at the
-rate ``|omega_ref|``. It is outside the sector argument; its convergence basin
-is measured instead, and ``lateral_gain=0`` switches it off.
+On the paper's outputs a third, lateral channel turns the robot towards the
+path while ``|e_y|`` is outside its dead zone (``phi2 += v_ref K f(e_y /
+scale)``, Kanayama's lateral term shaped by the same rules): the law alone
+lets ``e_y`` decay only at the rate ``|omega_ref|``. It is outside the sector
+argument; its convergence basin is measured instead, and ``lateral_gain=0``
+switches it off. The look-ahead outputs need none (``z2`` is lateral).
 """
 
 from __future__ import annotations
