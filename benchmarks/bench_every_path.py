@@ -58,7 +58,11 @@ def square_first_script() -> None:
         "| least v in 1 s [m/s] |"
     )
     print("|---|---|---|---|---|")
-    for name, ctrl in controllers(PERIOD).items():
+    # the paper's outputs with a deadband above the spline's |omega_r| ~ 1e-5 rad/s
+    # on the straight legs: y1 = e_x there, no reverse burst (the offset stays)
+    deadband = T.TSFMPC(h=0.2, omega_deadband=1e-3, period=PERIOD)
+    every = {**controllers(PERIOD), "TSFMPC(h=0.2, omega_deadband=1e-3)": deadband}
+    for name, ctrl in every.items():
         res, _ = run_cell(ctrl, ref, q0[None], rate=20.0, condition="limits", seed=0)
         late = res.t >= 5.0
         d = np.hypot(res.e[late, 0, 0], res.e[late, 0, 1])
