@@ -61,7 +61,8 @@ def _run(folder: Path, figure: bool) -> dict[str, float]:
         folder / "recorded", path=plan, odometry=odometry, overwrite=True
     )
 
-    record = bags.evaluate_bag(recorded, limits=limits, accel_max=0.5)
+    # this recording has no /cmd_vel: say so (else a warning names it)
+    record = bags.evaluate_bag(recorded, cmd_topic=None, limits=limits, accel_max=0.5)
     evaluated = float(tsfmpc.summarize(record).rmse_position)
     print(f"recorded run: RMSE {evaluated:.4f} m over {record.t[-1]:.1f} s")
 

@@ -21,9 +21,9 @@ TIMES = np.linspace(0.0, 20.0, 201)
 STORE = get_typestore(Stores.ROS2_HUMBLE)
 
 
-def _path(stamps=None) -> bags.StampedPoses:
+def _path(stamps=None, frame: str = "odom") -> bags.StampedPoses:
     stamps = T0 + np.round(TIMES * 1e9).astype(np.int64) if stamps is None else stamps
-    return bags.StampedPoses(stamps, REFERENCE(TIMES).q, "map")
+    return bags.StampedPoses(stamps, REFERENCE(TIMES).q, frame)
 
 
 def _odometry(offset: float = 0.01) -> bags.StampedPoses:
@@ -36,7 +36,7 @@ def _odometry(offset: float = 0.01) -> bags.StampedPoses:
 def test_round_trip_gives_identical_stamps_and_poses(
     tmp_path: Path, storage: str
 ) -> None:
-    path, odom = _path(), _odometry()
+    path, odom = _path(frame="map"), _odometry()
     commands = bags.StampedCommands(
         odom.stamps[:3], np.array([[0.1, 0.2], [0.0, -1.0], [3.0, 4.0]])
     )
@@ -57,6 +57,11 @@ def test_round_trip_gives_identical_stamps_and_poses(
     np.testing.assert_array_equal(run.commands.commands, commands.commands)
     assert run.path.frame_id == "map"
     assert run.odometry.frame_id == "odom"
+    assert run.clock == "header"
+    # the odometry's transform, as a driver publishes it
+    pose, covered = run.transforms.lookup("odom", "base_link", odom.stamps)
+    assert covered.all()
+    np.testing.assert_array_equal(pose[:, :2], odom.poses[:, :2])
     # what ros2 bag play reads: the metadata and one storage file named for the bag
     assert sorted(p.name for p in out.iterdir()) == sorted(
         ["metadata.yaml", f"run.{'db3' if storage == 'sqlite3' else 'mcap'}"]
@@ -95,7 +100,11 @@ def test_messages_are_rep_103_frames(tmp_path: Path) -> None:
 def test_evaluate_a_recorded_run(tmp_path: Path) -> None:
     odom = _odometry(offset=0.01)
     out = bags.write_bag(tmp_path / "run", path=_path(), odometry=odom)
-    record = bags.evaluate_bag(out)
+    with pytest.warns(UserWarning, match="has no topic '/cmd_vel'.*no commands read"):
+        record = bags.evaluate_bag(out)
+    # no commands recorded, and the record says so
+    assert record.metadata["commands"] is False
+    assert record.metadata["frame_id"] == "odom"
     # the path is a spline in time through its poses: 1 cm to the left of it
     # everywhere, up to the spline's interpolation error (< 1e-6 m here)
     e = np.hypot(record.e[:, 0], record.e[:, 1])
@@ -132,6 +141,9 @@ def test_track_writes_commands_that_reproduce_the_simulation(tmp_path: Path) -> 
     # evaluating the written run gives the simulation's own metrics
     record = bags.evaluate_bag(tmp_path / "out")
     np.testing.assert_allclose(record.e, result.e, rtol=0, atol=1e-12)
+    assert tsfmpc.control_energy(record) == pytest.approx(
+        float(tsfmpc.control_energy(result)), rel=1e-12
+    )
     # from 5 cm off the path; the law's lateral error decays only at the rate
     # |omega_r| (0.1-0.3 rad/s on this slow curve): measured 4.2 mm over [10, 20] s
     assert float(tsfmpc.summarize(result, t_start=10.0).rmse_position) < 0.01
@@ -165,15 +177,16 @@ def _path_msg(n: int) -> object:
 @pytest.mark.parametrize(
     ("kind", "match"),
     [
-        ("missing topic", "has no topic '/plan'"),
+        ("missing topic", "no topic '/plan' .*choose the path topic with `path_topic`"),
         ("wrong type", "carries geometry_msgs/msg/Twist, expected nav_msgs/msg/Path"),
         ("empty path", "at least 2 poses, got 0"),
         ("one pose", "at least 2 poses, got 1"),
         ("path stamps go back", "must increase strictly"),
-        ("odometry stamps go back", "odometry stamps on '/odom' must increase"),
+        ("odometry stamps go back", "stamps of the poses on '/odom' must increase"),
         ("not a bag", "not a readable ROS 2 bag"),
     ],
 )
+@pytest.mark.filterwarnings("ignore:.*has no topic '/(cmd_vel|odom)'")
 def test_malformed_bags_get_clear_errors(tmp_path: Path, kind: str, match: str) -> None:
     folder = tmp_path / "bad"
     if kind == "missing topic":
@@ -208,22 +221,32 @@ def test_malformed_bags_get_clear_errors(tmp_path: Path, kind: str, match: str) 
         bags.evaluate_bag(folder)
 
 
+# a warning reaches the user as one line on stderr (pytest's filter makes
+# warnings errors; the command line's own filters are the defaults)
+@pytest.mark.filterwarnings("always::UserWarning")
 def test_cli_evaluate_and_track(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     source = bags.write_bag(tmp_path / "in", path=_path(), odometry=_odometry(0.05))
     assert main(["evaluate", str(source), "--out", str(tmp_path / "report")]) == 0
-    report = json.loads(capsys.readouterr().out)
+    captured = capsys.readouterr()
+    report = json.loads(captured.out)
     assert report["rmse_position_m"] == pytest.approx(0.05, abs=1e-6)
     # a constant 5 cm offset: mean(e_x^2) + mean(e_y^2) = 0.05^2
     assert report["rmse_e_x_m"] ** 2 + report["rmse_e_y_m"] ** 2 == pytest.approx(
         0.05**2, rel=1e-4
     )
+    # no /cmd_vel: a warning in flag terms, no energy, no flat zero figure
+    assert report["control_energy"] is None
+    assert captured.err.splitlines() == [
+        f"tsfmpc: warning: bag {str(source)!r} has no topic '/cmd_vel' (it has no "
+        "topic of type geometry_msgs/msg/Twist or geometry_msgs/msg/TwistStamped; "
+        "all its topics: /odom, /plan, /tf): no commands read"
+    ]
     assert {p.name for p in (tmp_path / "report").iterdir()} == {
         "metrics.json",
         "path.png",
         "errors.png",
-        "inputs.png",
     }
     out = tmp_path / "cmd.bag"
     argv = [
@@ -235,17 +258,33 @@ def test_cli_evaluate_and_track(
         "50",
         "--storage",
         "mcap",
+        "--cmd-type",
+        "TwistStamped",
     ]
     assert main(argv) == 0
     tracked = json.loads(capsys.readouterr().out)
     assert tracked["rmse_position_m"] < 0.05  # it converged from 5 cm
-    assert main(["evaluate", str(out), "--t-start", "10"]) == 0
-    assert json.loads(capsys.readouterr().out)["rmse_position_m"] < 0.01
-    # refused: an existing output, a missing topic, a bad rate
+    with Reader(out) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+    assert types == {
+        "/plan": bags.PATH,
+        "/odom": bags.ODOMETRY,
+        "/tf": bags.TF,
+        "/cmd_vel": bags.TWIST_STAMPED,
+    }
+    for clock in ("header", "receive"):  # a bag tsfmpc wrote: the clocks agree
+        assert main(["evaluate", str(out), "--t-start", "10", "--clock", clock]) == 0
+        late = json.loads(capsys.readouterr().out)
+        assert late["rmse_position_m"] < 0.01
+        assert late["control_energy"] > 0.0
+    # refused: an existing output, a missing topic, a bad rate, in flag terms
     assert main(argv) == 2
     assert "--overwrite" in capsys.readouterr().err
     assert main(["evaluate", str(source), "--path-topic", "/nope"]) == 2
-    assert "has no topic '/nope'" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "has no topic '/nope' (its path topics: '/plan' (nav_msgs/msg/Path)" in err
+    assert err.rstrip().endswith("choose the path topic with `--path-topic`")
+    assert "path_topic" not in err
     assert (
         main(["track", str(source), "--out", str(tmp_path / "x"), "--rate", "0"]) == 2
     )
@@ -255,6 +294,7 @@ def test_cli_evaluate_and_track(
     assert "`--h` does not apply to the lqr controller" in capsys.readouterr().err
 
 
+@pytest.mark.filterwarnings("ignore:.*has no topic '/cmd_vel'")
 def test_a_bag_write_killed_midway_leaves_the_old_bag_intact(
     tmp_path: Path, kill_while_running
 ) -> None:

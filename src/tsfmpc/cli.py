@@ -147,6 +147,14 @@ _FLAGS = {
     "`t_start`": "`--t-start`",
     "`seed`": "`--seed`",
     "`n`": "`--n`",
+    "`path_topic`": "`--path-topic`",
+    "`odom_topic`": "`--odom-topic`",
+    "`cmd_topic`": "`--cmd-topic`",
+    "`path_index`": "`--path-index`",
+    "`clock`": "`--clock`",
+    "`rate`": "`--rate`",
+    "`bag`": "`BAG`",
+    "overwrite=True (--overwrite)": "--overwrite",
 }
 
 
@@ -164,7 +172,7 @@ def _one_line_warning(
     file: Any = None,
     line: str | None = None,
 ) -> None:
-    print(f"tsfmpc: warning: {message}", file=sys.stderr)
+    print(f"tsfmpc: warning: {_with_flags(str(message))}", file=sys.stderr)
 
 
 def _number(kind: Callable[[str], Any], test: Callable[[Any], bool], what: str) -> Any:
@@ -630,8 +638,22 @@ def _add_bag_commands(sub: Any, common: argparse.ArgumentParser) -> None:
     for cmd in (evaluate, track):
         cmd.add_argument("bag", type=Path, help="ROS 2 bag folder (sqlite3 or MCAP)")
         cmd.add_argument("--path-topic", default="/plan", help="nav_msgs/Path")
-        cmd.add_argument("--odom-topic", default="/odom", help="nav_msgs/Odometry")
-        cmd.add_argument("--cmd-topic", default="/cmd_vel", help="geometry_msgs/Twist")
+        cmd.add_argument(
+            "--odom-topic",
+            default="/odom",
+            help="the robot's poses: Odometry, PoseWithCovarianceStamped "
+            "(/amcl_pose) or PoseStamped; put in the path's frame through /tf",
+        )
+        cmd.add_argument(
+            "--cmd-topic", default="/cmd_vel", help="Twist or TwistStamped"
+        )
+        cmd.add_argument(
+            "--clock",
+            choices=("header", "receive"),
+            default="header",
+            help="header stamps (a Twist's receive time mapped onto them), or "
+            "the time the recorder received each message",
+        )
         cmd.add_argument(
             "--path-index",
             type=_integer,
@@ -674,6 +696,12 @@ def _add_bag_commands(sub: Any, common: argparse.ArgumentParser) -> None:
         "--storage", choices=("sqlite3", "mcap"), default="sqlite3", help="output"
     )
     track.add_argument(
+        "--cmd-type",
+        choices=("Twist", "TwistStamped"),
+        default="Twist",
+        help="the commands written (TwistStamped: Nav2 Jazzy's)",
+    )
+    track.add_argument(
         "--overwrite", action="store_true", help="replace an existing output bag"
     )
 
@@ -688,6 +716,7 @@ def _bag_report(result: Any, t_start: float) -> dict[str, Any]:
     from .metrics import summarize
 
     m = summarize(result, t_start=t_start)
+    commanded = result.metadata.get("commands", True)
     ex, ey, eth = (float(c) for c in m.rmse_e)
     return {
         "t_start_s": t_start,
@@ -698,7 +727,8 @@ def _bag_report(result: Any, t_start: float) -> dict[str, Any]:
         "rmse_e_y_m": ey,
         "rmse_e_theta_rad": eth,
         "max_position_error_m": float(m.max_position_error),
-        "control_energy": float(m.control_energy),
+        # a recording without commands has none to report (not 0.0)
+        "control_energy": float(m.control_energy) if commanded else None,
     }
 
 
@@ -714,6 +744,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         odom_topic=args.odom_topic,
         cmd_topic=args.cmd_topic,
         path_index=args.path_index,
+        clock=args.clock,
         limits=_bag_limits(args),
         accel_max=args.accel_max,
     )
@@ -724,11 +755,13 @@ def _evaluate(args: argparse.Namespace) -> int:
         from . import plotting
 
         args.out.mkdir(parents=True, exist_ok=True)
-        for name, ax in (
+        figures = [
             ("path", plotting.plot_path(result)),
             ("errors", plotting.plot_errors(result)[0]),
-            ("inputs", plotting.plot_inputs(result)[0]),
-        ):
+        ]
+        if result.metadata["commands"]:  # no flat zero for commands not recorded
+            figures.append(("inputs", plotting.plot_inputs(result)[0]))
+        for name, ax in figures:
             save_figure(ax.figure, args.out / f"{name}.png", dpi=110)
         write_text(args.out / "metrics.json", json.dumps(report, indent=2) + "\n")
     return 0
@@ -771,6 +804,8 @@ def _track(args: argparse.Namespace) -> int:
         odom_topic=args.odom_topic,
         cmd_topic=args.cmd_topic,
         path_index=args.path_index,
+        clock=args.clock,
+        cmd_type=args.cmd_type,
         storage=args.storage,
         overwrite=args.overwrite,
     )
