@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rosbags.rosbag2 import Reader, Writer
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 import tsfmpc
@@ -315,7 +315,7 @@ def test_a_bag_write_killed_midway_leaves_the_old_bag_intact(
             write(self, *args)
         Writer.write = slow_write
         odom = bags.StampedPoses(np.arange(100000) * 10**7, np.zeros((100000, 3)))
-        bags.write_bag({str(good)!r}, odometry=odom, overwrite=True)
+        bags.write_bag({str(good)!r}, odometry=odom, tf_topic=None, overwrite=True)
     """
     kill_while_running(code, marker, timeout=120.0)
     run = bags.read_bag(good)  # the old bag, whole
@@ -371,3 +371,413 @@ def test_a_missing_extra_is_named_in_one_line(
         "tsfmpc evaluate: error: reading and writing ROS 2 bags needs the optional "
         "package rosbags: pip install 'tsfmpc[ros]'"
     ]
+
+
+# --- recordings as Nav2 writes them ------------------------------------------
+#
+# A TurtleBot simulation under Nav2 with use_sim_time: every header is on the
+# simulator's clock (from 120 s), the recorder logs on the wall clock (1.8e9 s
+# later) and the simulation runs at 0.9 of real time. /odom (50 Hz) in `odom`,
+# the driver's odom -> base_link and the localizer's map -> odom (10 Hz) on
+# /tf, a sensor on /tf_static, /amcl_pose in `map`, the planner's /plan in
+# `map` (every stamp the planning time), and /cmd_vel at 20 Hz: a Twist (no
+# header, Humble) or a TwistStamped stamped with the node's clock (Jazzy's
+# controller_server stamps it with now(), its frame the robot's base frame).
+
+SIM0 = 120 * 10**9
+WALL0 = 1_765_000_000_123_456_789
+RTF = 0.9
+WAYPOINTS = np.array([[0, 0], [1.0, 0], [2.0, 0.5], [2.0, 1.5], [1.0, 2.0], [0, 2.0]])
+LIMITS = tsfmpc.TURTLEBOT3_BURGER
+ODOM_TIMES = SIM0 + np.arange(1000, dtype=np.int64) * 20_000_000  # 50 Hz, 20 s
+COMMAND_TIMES = SIM0 + 10_000_000 + np.arange(400, dtype=np.int64) * 50_000_000
+COMMANDS = np.column_stack(
+    (0.2 + 0.05 * np.sin(np.arange(400) / 7), 0.3 * np.cos(np.arange(400) / 5))
+)
+
+
+def _wall(sim: np.ndarray) -> np.ndarray:
+    return WALL0 + np.round((np.asarray(sim) - SIM0) / RTF).astype(np.int64)
+
+
+def _map_odom(sim: np.ndarray) -> np.ndarray:
+    """Return the localizer's map -> odom: 9-14 m away, drifting linearly."""
+    s = (np.asarray(sim) - SIM0) / 1e9
+    return np.stack((9.0 + 0.2 * s, -4.0 + 0.1 * s, 0.4 + 0.02 * s), -1)
+
+
+def _truth_in_map() -> np.ndarray:
+    """Return the robot's pose in `map`: 2 cm left of the plan's profile."""
+    planned = tsfmpc.feasible_path(WAYPOINTS, LIMITS, accel_max=0.5)
+    q = planned((ODOM_TIMES - ODOM_TIMES[0]) / 1e9).q
+    left = np.stack((-np.sin(q[:, 2]), np.cos(q[:, 2]), 0 * q[:, 2]), -1)
+    return q + 0.02 * left
+
+
+def _msg(store, name: str, **fields):
+    return store.types[name](**fields)
+
+
+def _header(store, stamp: int, frame: str):
+    sec, nanosec = divmod(int(stamp), 10**9)
+    return _msg(
+        store,
+        "std_msgs/msg/Header",
+        stamp=_msg(store, "builtin_interfaces/msg/Time", sec=sec, nanosec=nanosec),
+        frame_id=frame,
+    )
+
+
+def _geometry(store, pose, quaternion=None):
+    x, y, yaw = (float(c) for c in pose)
+    qx, qy, qz, qw = quaternion or (0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2))
+    position = _msg(store, "geometry_msgs/msg/Point", x=x, y=y, z=0.0)
+    vector = _msg(store, "geometry_msgs/msg/Vector3", x=x, y=y, z=0.0)
+    q = _msg(store, "geometry_msgs/msg/Quaternion", x=qx, y=qy, z=qz, w=qw)
+    return position, vector, q
+
+
+def _transform(store, stamp: int, parent: str, child: str, pose):
+    _, translation, rotation = _geometry(store, pose)
+    return _msg(
+        store,
+        "geometry_msgs/msg/TransformStamped",
+        header=_header(store, stamp, parent),
+        child_frame_id=child,
+        transform=_msg(
+            store,
+            "geometry_msgs/msg/Transform",
+            translation=translation,
+            rotation=rotation,
+        ),
+    )
+
+
+def _nav2_bag(
+    folder: Path,
+    *,
+    storage: str = "mcap",
+    store=STORE,
+    cmd_type: str = "Twist",
+    map_odom: bool = True,
+    odom_topic: str = "/odom",
+    bad_quaternion: tuple[float, float, float, float] | None = None,
+    seed: int = 7,
+) -> Path:
+    """Write the recording as ros2 bag record does (log time = receive time)."""
+    rng = np.random.default_rng(seed)
+    truth = _truth_in_map()
+    odom = tsfmpc.bags.tf.compose(tsfmpc.bags.tf.invert(_map_odom(ODOM_TIMES)), truth)
+    # received 3-4 ms after the stamp (wall clock), commands after 1 ms
+    odom_receive = _wall(ODOM_TIMES) + 3_000_000 + rng.integers(0, 10**6, 1000)
+    messages: list[tuple[int, str, str, object]] = []
+    covariance = np.zeros(36)
+    zero = _msg(store, "geometry_msgs/msg/Vector3", x=0.0, y=0.0, z=0.0)
+    twist = _msg(store, "geometry_msgs/msg/Twist", linear=zero, angular=zero)
+    for k, (stamp, received) in enumerate(zip(ODOM_TIMES, odom_receive, strict=True)):
+        position, _, q = _geometry(store, odom[k])
+        if bad_quaternion is not None and k == 3:
+            q = _msg(
+                store,
+                "geometry_msgs/msg/Quaternion",
+                **dict(zip("xyzw", bad_quaternion, strict=True)),
+            )
+        pose = _msg(store, "geometry_msgs/msg/Pose", position=position, orientation=q)
+        messages.append(
+            (
+                int(received),
+                odom_topic,
+                bags.ODOMETRY,
+                _msg(
+                    store,
+                    bags.ODOMETRY,
+                    header=_header(store, stamp, "odom"),
+                    child_frame_id="base_link",
+                    pose=_msg(
+                        store,
+                        "geometry_msgs/msg/PoseWithCovariance",
+                        pose=pose,
+                        covariance=covariance,
+                    ),
+                    twist=_msg(
+                        store,
+                        "geometry_msgs/msg/TwistWithCovariance",
+                        twist=twist,
+                        covariance=covariance,
+                    ),
+                ),
+            )
+        )
+        tf = [_transform(store, stamp, "odom", "base_link", odom[k])]
+        messages.append(
+            (int(received), "/tf", bags.TF, _msg(store, bags.TF, transforms=tf))
+        )
+        position, _, q = _geometry(store, truth[k])
+        amcl = _msg(
+            store,
+            "geometry_msgs/msg/PoseWithCovarianceStamped",
+            header=_header(store, stamp, "map"),
+            pose=_msg(
+                store,
+                "geometry_msgs/msg/PoseWithCovariance",
+                pose=_msg(
+                    store, "geometry_msgs/msg/Pose", position=position, orientation=q
+                ),
+                covariance=covariance,
+            ),
+        )
+        messages.append(
+            (int(received) + 5_000_000, "/amcl_pose", bags.POSE_WITH_COVARIANCE, amcl)
+        )
+    if map_odom:  # 10 Hz, from before the first odometry to after the last
+        localized = SIM0 - 10**8 + np.arange(202, dtype=np.int64) * 10**8
+        for stamp, pose in zip(localized, _map_odom(localized), strict=True):
+            tf = [_transform(store, stamp, "map", "odom", pose)]
+            messages.append(
+                (
+                    int(_wall(stamp)) + 2_000_000,
+                    "/tf",
+                    bags.TF,
+                    _msg(store, bags.TF, transforms=tf),
+                )
+            )
+    scan = [_transform(store, SIM0, "base_link", "base_scan", (-0.032, 0.0, 0.0))]
+    messages.append(
+        (int(_wall(SIM0)), "/tf_static", bags.TF, _msg(store, bags.TF, transforms=scan))
+    )
+    path_pose = [
+        _msg(
+            store,
+            "geometry_msgs/msg/PoseStamped",
+            header=_header(store, SIM0, "map"),
+            pose=_msg(
+                store,
+                "geometry_msgs/msg/Pose",
+                position=_geometry(store, (*p, 0.0))[0],
+                orientation=_geometry(store, (*p, 0.0))[2],
+            ),
+        )
+        for p in WAYPOINTS
+    ]
+    plan = _msg(store, bags.PATH, header=_header(store, SIM0, "map"), poses=path_pose)
+    messages.append((int(_wall(SIM0)) + 1, "/plan", bags.PATH, plan))
+    for stamp, (v, w) in zip(COMMAND_TIMES, COMMANDS, strict=True):
+        command = _msg(
+            store,
+            "geometry_msgs/msg/Twist",
+            linear=_msg(store, "geometry_msgs/msg/Vector3", x=float(v), y=0.0, z=0.0),
+            angular=_msg(store, "geometry_msgs/msg/Vector3", x=0.0, y=0.0, z=float(w)),
+        )
+        msgtype = bags.TWIST
+        if cmd_type == "TwistStamped":
+            msgtype = bags.TWIST_STAMPED
+            command = _msg(
+                store, msgtype, header=_header(store, stamp, "base_link"), twist=command
+            )
+        messages.append((int(_wall(stamp)) + 1_000_000, "/cmd_vel", msgtype, command))
+    messages.sort(key=lambda m: m[0])
+    plugin = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}[storage]
+    with Writer(folder, version=9, storage_plugin=plugin) as writer:
+        conns: dict[str, object] = {}
+        for received, topic, msgtype, msg in messages:
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
+            writer.write(conns[topic], received, store.serialize_cdr(msg, msgtype))
+    return folder
+
+
+def _energy_from_raw_messages() -> float:
+    """Return int (v^2 + omega^2) dt of the commands, on the sim clock.
+
+    Each held from its send time, sampled at the odometry stamps (as a record
+    holds them).
+    """
+    energy = 0.0
+    for k in range(len(ODOM_TIMES) - 1):
+        sent = np.nonzero(ODOM_TIMES[k] >= COMMAND_TIMES)[0]
+        if len(sent):
+            v, w = COMMANDS[sent[-1]]
+            energy += (v * v + w * w) * (ODOM_TIMES[k + 1] - ODOM_TIMES[k]) / 1e9
+    return energy
+
+
+@pytest.mark.parametrize(
+    ("storage", "cmd_type", "store"),
+    [
+        ("mcap", "Twist", Stores.ROS2_HUMBLE),
+        ("sqlite3", "Twist", Stores.ROS2_JAZZY),
+        ("mcap", "TwistStamped", Stores.ROS2_JAZZY),
+        ("sqlite3", "TwistStamped", Stores.ROS2_HUMBLE),
+    ],
+)
+def test_a_nav2_sim_time_recording(
+    tmp_path: Path, storage: str, cmd_type: str, store: Stores
+) -> None:
+    bag = _nav2_bag(
+        tmp_path / "nav2",
+        storage=storage,
+        store=get_typestore(store),
+        cmd_type=cmd_type,
+    )
+    record = bags.evaluate_bag(bag, limits=LIMITS, accel_max=0.5)
+    # on the sim clock: the odometry stamps, from the first one
+    np.testing.assert_array_equal(record.t, (ODOM_TIMES - ODOM_TIMES[0]) / 1e9)
+    # the commands recovered although a Twist is only on the wall clock
+    # (1.8e9 s away, running 1/0.9 as fast): each is mapped to within 1-3 ms
+    # of its send time, 10 ms from the nearest odometry stamp, so the held
+    # command at every stamp is the one sent; the energy is the same sum in
+    # another order (a few ulp of 4.4)
+    expected = _energy_from_raw_messages()
+    assert expected > 1.0  # |v| ~ 0.2 m/s for 20 s: not the 0.0 of a lost clock
+    assert float(tsfmpc.control_energy(record)) == pytest.approx(
+        expected, rel=0, abs=1e-9
+    )
+    # the plan in `map`, the odometry in `odom` through map -> odom: the error
+    # is the one computed in `map` alone, from the robot's true pose there
+    reference = tsfmpc.feasible_path(WAYPOINTS, LIMITS, accel_max=0.5)
+    direct = tsfmpc.tracking_error(_truth_in_map(), reference(record.t).q)
+    # two SE(2) products of poses of 10 m: a few ulp of 10 m (1e-14)
+    np.testing.assert_allclose(record.e, direct, rtol=0, atol=1e-9)
+    assert record.metadata["frame_id"] == "map"
+    # and the localizer's own pose in `map` (/amcl_pose) gives the same errors
+    amcl = bags.evaluate_bag(
+        bag, odom_topic="/amcl_pose", cmd_topic=None, limits=LIMITS, accel_max=0.5
+    )
+    np.testing.assert_allclose(amcl.e, record.e, rtol=0, atol=1e-9)
+
+
+def test_a_plan_in_map_without_map_to_odom_is_refused_naming_both_frames(
+    tmp_path: Path,
+) -> None:
+    bag = _nav2_bag(tmp_path / "nav2", map_odom=False)
+    with pytest.raises(ValueError, match="does not connect them") as refused:
+        bags.evaluate_bag(bag, limits=LIMITS, accel_max=0.5)
+    message = str(refused.value)
+    assert "the path is in frame 'map' and the poses on '/odom' in frame 'odom'" in (
+        message
+    )
+    assert (
+        "does not connect them (odom -> base_link, base_link -> base_scan (static))"
+        in (message)
+    )
+    with pytest.raises(ValueError, match=r"frame 'map'.*frame 'odom'"):
+        bags.track_bag(
+            bag,
+            tmp_path / "out",
+            tsfmpc.TaylorMPC(h=0.2, period=0.02),
+            limits=LIMITS,
+            accel_max=0.5,
+        )
+    assert not (tmp_path / "out").exists()
+
+
+def test_track_a_nav2_recording_writes_a_driver_s_odometry_and_tf(
+    tmp_path: Path,
+) -> None:
+    bag = _nav2_bag(tmp_path / "nav2")
+    controller = tsfmpc.TaylorMPC(h=0.2, period=0.02)
+    result = bags.track_bag(
+        bag, tmp_path / "out", controller, limits=LIMITS, accel_max=0.5, storage="mcap"
+    )
+    # it started where the robot was, in the plan's frame
+    np.testing.assert_allclose(result.q[0], _truth_in_map()[0], rtol=0, atol=1e-12)
+    run = bags.read_bag(tmp_path / "out")
+    assert run.odometry.frame_id == "odom"
+    assert run.transforms.describe() == "odom -> base_link, map -> odom"
+    # the output is evaluated in `map` through its /tf: the simulation's errors
+    record = bags.evaluate_bag(tmp_path / "out", limits=LIMITS, accel_max=0.5)
+    np.testing.assert_allclose(record.e, result.e, rtol=0, atol=1e-9)
+
+
+def test_commands_without_a_header_need_a_topic_with_both_clocks(
+    tmp_path: Path,
+) -> None:
+    bag = bags.write_bag(
+        tmp_path / "b",
+        path=_path(),
+        commands=bags.StampedCommands(T0 + np.arange(3), np.ones((3, 2))),
+    )
+    with pytest.raises(
+        ValueError, match=r"no header: they are on the bag's receive"
+    ) as e:
+        bags.read_bag(bag, odom_topic=None)
+    assert "choose `clock` 'receive'" in str(e.value)
+    run = bags.read_bag(bag, odom_topic=None, clock="receive")
+    np.testing.assert_array_equal(run.commands.stamps, T0 + np.arange(3))
+    with pytest.raises(ValueError, match="`clock` must be 'header' or 'receive'"):
+        bags.read_bag(bag, clock="wall")
+
+
+def test_a_clock_map_follows_a_simulation_slower_than_real_time() -> None:
+    sim = ODOM_TIMES
+    clock = bags.ClockMap.estimate("/odom", _wall(sim), sim)
+    # halfway between two messages, and held beyond the last
+    np.testing.assert_array_equal(
+        clock(_wall(COMMAND_TIMES[:200])), COMMAND_TIMES[:200]
+    )
+    late = _wall(sim[-1:]) + 10**9
+    assert clock(late)[0] == sim[-1] + 10**9
+    assert clock.median_offset_ns == pytest.approx(SIM0 - WALL0, abs=2e9)
+
+
+@pytest.mark.parametrize(
+    ("quaternion", "match"),
+    [
+        ((0.0, 0.0, float("nan"), 1.0), "message 3 on '/odom' must have a finite"),
+        ((0.0, 0.0, 0.0, 0.0), "message 3 on '/odom' must have an orientation quat"),
+    ],
+)
+def test_a_bad_quaternion_in_a_bag_is_refused(
+    tmp_path: Path, quaternion: tuple[float, ...], match: str
+) -> None:
+    bag = _nav2_bag(tmp_path / "nav2", bad_quaternion=quaternion)
+    with pytest.raises(ValueError, match=match):
+        bags.read_bag(bag)
+
+
+def test_non_finite_poses_are_never_written(tmp_path: Path) -> None:
+    odom = _odometry()
+    poses = odom.poses.copy()
+    poses[5, 2] = np.nan
+    with pytest.raises(ValueError, match=r"`odometry` must be finite, got .* at row 5"):
+        bags.write_bag(tmp_path / "b", odometry=bags.StampedPoses(odom.stamps, poses))
+    with pytest.raises(ValueError, match="`commands` must be finite"):
+        bags.write_bag(
+            tmp_path / "b",
+            commands=bags.StampedCommands(np.array([T0]), np.array([[np.inf, 0.0]])),
+        )
+    with pytest.raises(ValueError, match=r"`path.stamps` must be in \[0, "):
+        bags.write_bag(tmp_path / "b", path=_path(stamps=-np.ones(201, np.int64)))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_folder_with_only_an_mcap_names_the_missing_metadata(tmp_path: Path) -> None:
+    bag = bags.write_bag(
+        tmp_path / "run", path=_path(), odometry=_odometry(), storage="mcap"
+    )
+    (bag / "metadata.yaml").unlink()
+    with pytest.raises(ValueError, match=r"holds run\.mcap but no metadata\.yaml") as e:
+        bags.read_bag(bag)
+    assert f"`ros2 bag reindex {bag}` writes it" in str(e.value)
+    run = bags.read_bag(bag / "run.mcap", cmd_topic=None)  # the file itself reads
+    np.testing.assert_array_equal(run.odometry.stamps, _odometry().stamps)
+
+
+def test_a_missing_topic_lists_those_that_fit(tmp_path: Path) -> None:
+    bag = _nav2_bag(tmp_path / "nav2", odom_topic="/odometry/filtered")
+    with pytest.warns(UserWarning, match="no topic '/odom'") as caught:
+        run = bags.read_bag(bag)
+    assert run.odometry is None
+    assert [str(w.message) for w in caught] == [
+        f"bag {str(bag)!r} has no topic '/odom' (its pose topics: '/amcl_pose' "
+        "(geometry_msgs/msg/PoseWithCovarianceStamped), '/odometry/filtered' "
+        "(nav_msgs/msg/Odometry); all its topics: /amcl_pose, /cmd_vel, "
+        "/odometry/filtered, /plan, /tf, /tf_static): no poses read (choose one "
+        "with `odom_topic`)"
+    ]
+    # the commands are put on the header clock through /tf instead
+    np.testing.assert_allclose(
+        run.commands.stamps - COMMAND_TIMES, 0.0, atol=4e6
+    )  # within 4 ms (the TF's latency, 2-4 ms, against the commands' 1 ms)
+    with pytest.raises(ValueError, match="carries nav_msgs/msg/Path, expected"):
+        bags.read_bag(bag, odom_topic="/odometry/filtered", cmd_topic="/plan")

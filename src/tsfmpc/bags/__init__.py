@@ -24,7 +24,15 @@ Modules: :mod:`~tsfmpc.bags.read` (the reader of each message type),
 against its plan), :mod:`~tsfmpc.bags.track` (a controller on a bag's path).
 """
 
-from ._messages import ODOMETRY, PATH, TF, TWIST, TWIST_STAMPED
+from ._messages import (
+    ODOMETRY,
+    PATH,
+    POSE_STAMPED,
+    POSE_WITH_COVARIANCE,
+    TF,
+    TWIST,
+    TWIST_STAMPED,
+)
 from .clock import CLOCKS, ClockMap
 from .evaluate import evaluate_bag, path_reference, recorded_result
 from .read import BagRun, read_bag
@@ -37,6 +45,8 @@ __all__ = [
     "CLOCKS",
     "ODOMETRY",
     "PATH",
+    "POSE_STAMPED",
+    "POSE_WITH_COVARIANCE",
     "TF",
     "TWIST",
     "TWIST_STAMPED",
