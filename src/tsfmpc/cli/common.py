@@ -112,6 +112,10 @@ FLAGS = {
     "`path_index`": "`--path-index`",
     "`clock`": "`--clock`",
     "`rate`": "`--rate`",
+    "`limits`": "`--limits`",
+    "`accel_max`": "`--accel-max`",
+    "`storage`": "`--storage`",
+    "`cmd_type`": "`--cmd-type`",
     "`bag`": "`BAG`",
     "overwrite=True (--overwrite)": "--overwrite",
 }
