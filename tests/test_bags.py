@@ -462,6 +462,7 @@ def _nav2_bag(
     map_odom: bool = True,
     odom_topic: str = "/odom",
     bad_quaternion: tuple[float, float, float, float] | None = None,
+    sim_clock: bool = False,
     seed: int = 7,
 ) -> Path:
     """Write the recording as ros2 bag record does (log time = receive time)."""
@@ -575,6 +576,18 @@ def _nav2_bag(
                 store, msgtype, header=_header(store, stamp, "base_link"), twist=command
             )
         messages.append((int(_wall(stamp)) + 1_000_000, "/cmd_vel", msgtype, command))
+    if sim_clock:  # the simulator's /clock at 100 Hz, received 0.5 ms later
+        for stamp in SIM0 + np.arange(2000, dtype=np.int64) * 10**7:
+            sec, nanosec = divmod(int(stamp), 10**9)
+            time = _msg(store, "builtin_interfaces/msg/Time", sec=sec, nanosec=nanosec)
+            messages.append(
+                (
+                    int(_wall(stamp)) + 500_000,
+                    "/clock",
+                    "rosgraph_msgs/msg/Clock",
+                    _msg(store, "rosgraph_msgs/msg/Clock", clock=time),
+                )
+            )
     messages.sort(key=lambda m: m[0])
     plugin = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}[storage]
     with Writer(folder, version=9, storage_plugin=plugin) as writer:
@@ -781,3 +794,17 @@ def test_a_missing_topic_lists_those_that_fit(tmp_path: Path) -> None:
     )  # within 4 ms (the TF's latency, 2-4 ms, against the commands' 1 ms)
     with pytest.raises(ValueError, match="carries nav_msgs/msg/Path, expected"):
         bags.read_bag(bag, odom_topic="/odometry/filtered", cmd_topic="/plan")
+
+
+def test_commands_on_another_clock_are_named(tmp_path: Path) -> None:
+    # a controller without use_sim_time: its TwistStamped on the wall clock
+    wall = bags.StampedCommands(T0 + 4 * 10**17 + np.arange(5) * 10**8, np.ones((5, 2)))
+    bag = bags.write_bag(
+        tmp_path / "b",
+        path=_path(),
+        odometry=_odometry(),
+        commands=wall,
+        cmd_type="TwistStamped",
+    )
+    with pytest.warns(UserWarning, match="none of the 5 commands was sent within"):
+        bags.evaluate_bag(bag)

@@ -10,10 +10,11 @@ about 1.8e9 s apart, and simulation time may run slower than wall time.
 A run is read on one clock. On the header clock (the default) a message
 without a header (``geometry_msgs/Twist``, Nav2 Humble's ``/cmd_vel``) is
 mapped from its receive time by a :class:`ClockMap` estimated from a topic
-that carries both (the robot's poses): the offset ``header - receive`` of
-that topic, interpolated in receive time, so that a simulation running at a
-real-time factor other than one is followed too; beyond the topic's first
-and last message the offset is held. On the receive clock every message is
+that carries both (``/clock`` when it was recorded, else the robot's poses,
+else ``/tf``): the offset ``header - receive`` of that topic, interpolated
+in receive time, so that a simulation running at a real-time factor other
+than one is followed too; beyond the topic's first and last message the
+offset is held. On the receive clock every message is
 timed by its receive time.
 """
 

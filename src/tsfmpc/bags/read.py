@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ._messages import (
+    CLOCK,
     ODOMETRY,
     PATH,
     POSE_STAMPED,
@@ -73,12 +74,13 @@ class Reader:
 
     Parameters
     ----------
-    role : {'path', 'poses', 'commands', 'tf'}
+    role : {'path', 'poses', 'commands', 'tf', 'clock'}
         What the topic is to a run.
     stamped : bool
         Whether the message carries a header.
     part : callable
-        The message's ``Pose`` (poses), ``Twist`` (commands), or the message.
+        The message's ``Pose`` (poses), ``Twist`` (commands), transforms
+        (tf), time (clock), or the message (path).
     """
 
     role: str
@@ -95,6 +97,7 @@ READERS: dict[str, Reader] = {
     TWIST: Reader("commands", False, lambda m: m),
     TWIST_STAMPED: Reader("commands", True, lambda m: m.twist),
     TF: Reader("tf", False, lambda m: m.transforms),
+    CLOCK: Reader("clock", False, lambda m: m.clock),
 }
 
 _KIND = {"path": "path", "poses": "pose", "commands": "command"}
@@ -135,8 +138,9 @@ def read_bag(
         by default.
     clock : {'header', 'receive'}, optional
         The clock of every stamp (see :mod:`tsfmpc.bags.clock`): header
-        stamps, a ``Twist``'s receive time mapped onto them by the poses'
-        two clocks; or the time the recorder received each message.
+        stamps, a ``Twist``'s receive time mapped onto them by a topic's two
+        clocks (``/clock``, else the poses, else ``/tf``); or the time the
+        recorder received each message.
 
     Returns
     -------
@@ -170,6 +174,8 @@ def read_bag(
         }
         role = {topic: r for r, topic in chosen.items() if topic is not None}
         role.update({t: "tf" for t, kind in topics.items() if kind == TF})
+        if clock == "header" and "/clock" in topics and topics["/clock"] == CLOCK:
+            role["/clock"] = "clock"
         read: dict[str, list[tuple[int, Any]]] = {t: [] for t in role}
         connections = [c for c in reader.connections if c.topic in role]
         for conn, timestamp, raw in reader.messages(connections=connections):
@@ -191,6 +197,12 @@ def read_bag(
         edges += more
         if pairs is None and tf_pairs is not None:
             pairs = tf_pairs
+    if read.get("/clock"):  # the simulator's clock itself: the best pairs
+        pairs = (
+            "/clock",
+            [r for r, _ in read["/clock"]],
+            [stamp_ns(m.clock) for _, m in read["/clock"]],
+        )
     commands = None
     if chosen["commands"] is not None and read[chosen["commands"]]:
         topic = chosen["commands"]
