@@ -151,13 +151,21 @@ def test_track_writes_commands_that_reproduce_the_simulation(tmp_path: Path) -> 
         bags.track_bag(source, tmp_path / "out", controller)
 
 
-def _write_raw(folder: Path, messages: list[tuple[str, str, object, int]]) -> Path:
-    with Writer(folder, version=9) as writer:
+def _write_raw(
+    folder: Path,
+    messages: list[tuple[str, str, object, int]],
+    *,
+    storage: str = "sqlite3",
+    store=STORE,
+) -> Path:
+    """Write `messages` ``(topic, type, message, log time)`` as a recorder does."""
+    plugin = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}[storage]
+    with Writer(folder, version=9, storage_plugin=plugin) as writer:
         conns: dict[str, object] = {}
         for topic, msgtype, msg, stamp in messages:
             if topic not in conns:
-                conns[topic] = writer.add_connection(topic, msgtype, typestore=STORE)
-            writer.write(conns[topic], stamp, STORE.serialize_cdr(msg, msgtype))
+                conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
+            writer.write(conns[topic], stamp, store.serialize_cdr(msg, msgtype))
     return folder
 
 
@@ -589,14 +597,12 @@ def _nav2_bag(
                 )
             )
     messages.sort(key=lambda m: m[0])
-    plugin = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}[storage]
-    with Writer(folder, version=9, storage_plugin=plugin) as writer:
-        conns: dict[str, object] = {}
-        for received, topic, msgtype, msg in messages:
-            if topic not in conns:
-                conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
-            writer.write(conns[topic], received, store.serialize_cdr(msg, msgtype))
-    return folder
+    return _write_raw(
+        folder,
+        [(topic, msgtype, msg, received) for received, topic, msgtype, msg in messages],
+        storage=storage,
+        store=store,
+    )
 
 
 def _energy_from_raw_messages() -> float:
