@@ -69,7 +69,7 @@ class BagRun:
 
 
 @dataclass(frozen=True)
-class Reader:
+class TypeReader:
     """How one message type is read.
 
     Parameters
@@ -89,15 +89,15 @@ class Reader:
 
 
 #: the reader of each message type, by type name
-READERS: dict[str, Reader] = {
-    PATH: Reader("path", True, lambda m: m),
-    ODOMETRY: Reader("poses", True, lambda m: m.pose.pose),
-    POSE_WITH_COVARIANCE: Reader("poses", True, lambda m: m.pose.pose),
-    POSE_STAMPED: Reader("poses", True, lambda m: m.pose),
-    TWIST: Reader("commands", False, lambda m: m),
-    TWIST_STAMPED: Reader("commands", True, lambda m: m.twist),
-    TF: Reader("tf", False, lambda m: m.transforms),
-    CLOCK: Reader("clock", False, lambda m: m.clock),
+READERS: dict[str, TypeReader] = {
+    PATH: TypeReader("path", True, lambda m: m),
+    ODOMETRY: TypeReader("poses", True, lambda m: m.pose.pose),
+    POSE_WITH_COVARIANCE: TypeReader("poses", True, lambda m: m.pose.pose),
+    POSE_STAMPED: TypeReader("poses", True, lambda m: m.pose),
+    TWIST: TypeReader("commands", False, lambda m: m),
+    TWIST_STAMPED: TypeReader("commands", True, lambda m: m.twist),
+    TF: TypeReader("tf", False, lambda m: m.transforms),
+    CLOCK: TypeReader("clock", False, lambda m: m.clock),
 }
 
 _KIND = {"path": "path", "poses": "pose", "commands": "command"}

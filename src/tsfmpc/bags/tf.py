@@ -277,7 +277,7 @@ class Transforms:
         poses : StampedPoses
             Poses in ``poses.frame_id``.
         frame : str
-            The frame wanted.
+            The frame wanted: the path's (the messages call it so).
         what : str, optional
             What the poses are, for the messages (e.g. ``"the odometry on
             '/odom'"``).
