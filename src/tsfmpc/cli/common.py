@@ -134,17 +134,8 @@ FLAGS = {
     "`t_start`": "`--t-start`",
     "`seed`": "`--seed`",
     "`n`": "`--n`",
-    "`path_topic`": "`--path-topic`",
-    "`odom_topic`": "`--odom-topic`",
-    "`cmd_topic`": "`--cmd-topic`",
-    "`path_index`": "`--path-index`",
     "`clock`": "`--clock`",
-    "`rate`": "`--rate`",
-    "`limits`": "`--limits`",
-    "`accel_max`": "`--accel-max`",
-    "`storage`": "`--storage`",
     "`cmd_type`": "`--cmd-type`",
-    "`bag`": "`BAG`",
     "overwrite=True (--overwrite)": "--overwrite",
 }
 
