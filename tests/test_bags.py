@@ -246,6 +246,7 @@ def test_cli_evaluate_and_track(
     )
     # no /cmd_vel: a warning in flag terms, no energy, no flat zero figure
     assert report["control_energy"] is None
+    assert (report["frame_id"], report["clock"]) == ("odom", "header")
     assert captured.err.splitlines() == [
         f"tsfmpc: warning: bag {str(source)!r} has no topic '/cmd_vel' (it has no "
         "topic of type geometry_msgs/msg/Twist or geometry_msgs/msg/TwistStamped; "
@@ -657,7 +658,7 @@ def test_a_nav2_sim_time_recording(
     direct = tsfmpc.tracking_error(_truth_in_map(), reference(record.t).q)
     # two SE(2) products of poses of 10 m: a few ulp of 10 m (1e-14)
     np.testing.assert_allclose(record.e, direct, rtol=0, atol=1e-9)
-    assert record.metadata["frame_id"] == "map"
+    assert (record.metadata["frame_id"], record.metadata["clock"]) == ("map", "header")
     # and the localizer's own pose in `map` (/amcl_pose) gives the same errors
     amcl = bags.evaluate_bag(
         bag, odom_topic="/amcl_pose", cmd_topic=None, limits=LIMITS, accel_max=0.5

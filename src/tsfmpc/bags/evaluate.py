@@ -110,6 +110,8 @@ def recorded_result(
     t0: int,
     odometry: StampedPoses,
     commands: StampedCommands | None = None,
+    *,
+    clock: str = "header",
 ) -> SimulationResult:
     """Return a recorded run as a record for the metrics and plots of a simulation.
 
@@ -131,6 +133,9 @@ def recorded_result(
         The recorded poses, in the path's frame.
     commands : StampedCommands, optional
         The recorded commands, on the clock of the poses.
+    clock : {'header', 'receive'}, optional
+        The clock of the stamps (recorded in ``metadata["clock"]``, beside
+        the frame in ``metadata["frame_id"]``).
 
     Returns
     -------
@@ -174,6 +179,7 @@ def recorded_result(
             "source": "bag",
             "t0_ns": int(t0),
             "frame_id": odometry.frame_id,
+            "clock": clock,
             "commands": commands is not None,
             "reference": describe(reference),
         },
@@ -244,4 +250,4 @@ def evaluate_bag(
         run.odometry, run.path.frame_id, what=f"the poses on {odom_topic!r}"
     )
     origin = int(poses.stamps[0]) if t0 is None else t0
-    return recorded_result(reference, origin, poses, run.commands)
+    return recorded_result(reference, origin, poses, run.commands, clock=run.clock)

@@ -67,6 +67,10 @@ def bag_report(result: Any, t_start: float) -> dict[str, Any]:
     commanded = result.metadata.get("commands", True)
     ex, ey, eth = (float(c) for c in m.rmse_e)
     return {
+        # what the errors are compared in (a recording's frame and clock)
+        **{
+            k: result.metadata[k] for k in ("frame_id", "clock") if k in result.metadata
+        },
         "t_start_s": t_start,
         "t_end_s": float(result.t[-1]),
         "samples": len(result.t),
