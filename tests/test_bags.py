@@ -744,7 +744,10 @@ def test_a_clock_map_follows_a_simulation_slower_than_real_time() -> None:
     ("quaternion", "match"),
     [
         ((0.0, 0.0, float("nan"), 1.0), "message 3 on '/odom' must have a finite"),
-        ((0.0, 0.0, 0.0, 0.0), "message 3 on '/odom' must have an orientation quat"),
+        (
+            (0.0, 0.0, 0.0, 0.0),
+            "message 3 on '/odom' must have an orientation quaternion of non-zero",
+        ),
     ],
 )
 def test_a_bad_quaternion_in_a_bag_is_refused(

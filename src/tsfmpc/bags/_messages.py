@@ -57,7 +57,7 @@ def planar(position: Any, q: Any, what: str) -> tuple[float, float, float]:
         )
     if qx * qx + qy * qy + qz * qz + qw * qw < 1e-12:
         raise ValueError(
-            f"{what} must have an orientation quaternion of unit norm, got "
+            f"{what} must have an orientation quaternion of non-zero norm, got "
             f"(x, y, z, w) = ({qx}, {qy}, {qz}, {qw})"
         )
     yaw = math.atan2(2.0 * (qw * qz + qx * qy), qw * qw + qx * qx - qy * qy - qz * qz)
