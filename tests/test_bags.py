@@ -472,6 +472,7 @@ def _nav2_bag(
     odom_topic: str = "/odom",
     bad_quaternion: tuple[float, float, float, float] | None = None,
     sim_clock: bool = False,
+    pose_stamped: bool = False,
     seed: int = 7,
 ) -> Path:
     """Write the recording as ros2 bag record does (log time = receive time)."""
@@ -523,22 +524,22 @@ def _nav2_bag(
             (int(received), "/tf", bags.TF, _msg(store, bags.TF, transforms=tf))
         )
         position, _, q = _geometry(store, truth[k])
+        pose = _msg(store, "geometry_msgs/msg/Pose", position=position, orientation=q)
+        amcl_type = bags.POSE_STAMPED if pose_stamped else bags.POSE_WITH_COVARIANCE
         amcl = _msg(
             store,
-            "geometry_msgs/msg/PoseWithCovarianceStamped",
+            amcl_type,
             header=_header(store, stamp, "map"),
-            pose=_msg(
+            pose=pose
+            if pose_stamped
+            else _msg(
                 store,
                 "geometry_msgs/msg/PoseWithCovariance",
-                pose=_msg(
-                    store, "geometry_msgs/msg/Pose", position=position, orientation=q
-                ),
+                pose=pose,
                 covariance=covariance,
             ),
         )
-        messages.append(
-            (int(received) + 5_000_000, "/amcl_pose", bags.POSE_WITH_COVARIANCE, amcl)
-        )
+        messages.append((int(received) + 5_000_000, "/amcl_pose", amcl_type, amcl))
     if map_odom:  # 10 Hz, from before the first odometry to after the last
         localized = SIM0 - 10**8 + np.arange(202, dtype=np.int64) * 10**8
         for stamp, pose in zip(localized, _map_odom(localized), strict=True):
@@ -659,7 +660,8 @@ def test_a_nav2_sim_time_recording(
     # two SE(2) products of poses of 10 m: a few ulp of 10 m (1e-14)
     np.testing.assert_allclose(record.e, direct, rtol=0, atol=1e-9)
     assert (record.metadata["frame_id"], record.metadata["clock"]) == ("map", "header")
-    # and the localizer's own pose in `map` (/amcl_pose) gives the same errors
+    # and the localizer's own pose in `map` (/amcl_pose; a PoseStamped in one
+    # case) gives the same errors
     amcl = bags.evaluate_bag(
         bag, odom_topic="/amcl_pose", cmd_topic=None, limits=LIMITS, accel_max=0.5
     )
