@@ -121,16 +121,17 @@ def write_bag(
                 f"topic {topic!r} must carry one type, got {types[topic]} and "
                 f"{msgtype}: give each its own topic"
             )
-    with _staged_bag(Path(out), overwrite) as staging:
-        writer = rosbag2.Writer(staging, version=9, storage_plugin=plugins[storage])
-        with writer:
-            conns: dict[str, Any] = {}
-            for stamp, topic, msgtype, msg in messages:
-                if topic not in conns:
-                    conns[topic] = writer.add_connection(
-                        topic, msgtype, typestore=store
-                    )
-                writer.write(conns[topic], stamp, store.serialize_cdr(msg, msgtype))
+    # every message is built and checked before anything is written; the one
+    # call below decides whether `out` may be replaced and swaps it in
+    with (
+        _staged_bag(Path(out), overwrite) as staging,
+        rosbag2.Writer(staging, version=9, storage_plugin=plugins[storage]) as writer,
+    ):
+        conns: dict[str, Any] = {}
+        for stamp, topic, msgtype, msg in messages:
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
+            writer.write(conns[topic], stamp, store.serialize_cdr(msg, msgtype))
     return Path(out)
 
 
