@@ -84,7 +84,7 @@ checks.append(
     )
 )
 
-# Look-ahead output (tsfmpc.lookahead): P = p + b (cos th, sin th) and its
+# Look-ahead output (tsfmpc.controllers.lookahead): P = p + b (cos th, sin th) and its
 # reference; y = P_r - P in the world frame with the law
 # (v, b w) = R(th)^T (P_r' + y / h) gives y' + y/h = 0 for any b != 0.
 px, py, th, thr, vr_, b = sp.symbols("p_x p_y theta theta_r v_r b", real=True)

@@ -17,12 +17,28 @@ def module_name(path):
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def module_level_imports(path):
-    """Yield (module, names) imported at module level."""
+def imports(path, *, function_level=True):
+    """Yield (module, names) imported by `path`.
+
+    At module level, and in functions and methods too unless `function_level`
+    is False; not the imports under ``if TYPE_CHECKING:``, which never run.
+    """
     tree = ast.parse(path.read_text())
     name = module_name(path)
     package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
-    for node in tree.body:
+
+    def walk(nodes):
+        for node in nodes:
+            if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+                yield from walk(node.orelse)
+            elif isinstance(node, (ast.Import, ast.ImportFrom)):
+                yield node
+            elif function_level or not isinstance(
+                node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)
+            ):
+                yield from walk(ast.iter_child_nodes(node))
+
+    for node in walk(tree.body):
         if isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package.split(".")
@@ -31,7 +47,7 @@ def module_level_imports(path):
             else:
                 target = node.module or ""
             yield target, [a.name for a in node.names]
-        elif isinstance(node, ast.Import):
+        else:
             for alias in node.names:
                 yield alias.name, []
 
@@ -43,7 +59,7 @@ def graph():
     edges = {}
     for name, path in MODULES.items():
         targets = set()
-        for target, names in module_level_imports(path):
+        for target, names in imports(path):
             # `from . import x` may name a submodule
             for candidate in (target, *(f"{target}.{n}" for n in names)):
                 if candidate in MODULES and candidate != name:
@@ -53,6 +69,7 @@ def graph():
 
 
 def test_no_import_cycle():
+    """Not even through an import inside a function: it runs too."""
     edges = graph()
     state = {}
 
@@ -84,7 +101,7 @@ def test_no_private_name_is_imported_from_another_module():
     offences = [
         f"{name}: {target}.{imported}"
         for name, path in MODULES.items()
-        for target, names in module_level_imports(path)
+        for target, names in imports(path)
         for imported in names
         if imported.startswith("_")
         and not imported.startswith("__")
@@ -93,25 +110,14 @@ def test_no_private_name_is_imported_from_another_module():
     assert not offences, offences
 
 
-DEPRECATED = {
-    "tsfmpc.trajectories": ("tsfmpc.references", "figure_eight"),
-    "tsfmpc.tsmpc": ("tsfmpc.controllers.taylor", "TaylorMPC"),
-    "tsfmpc.compensator": ("tsfmpc.controllers.tsfmpc", "TSFMPC"),
-    "tsfmpc.lookahead": ("tsfmpc.controllers.lookahead", "LookaheadTaylorMPC"),
-    "tsfmpc.baselines": ("tsfmpc.controllers.baselines", "Kanayama"),
-    "tsfmpc.sampled": ("tsfmpc.controllers.taylor", "SampledTaylorMPC"),
-    "tsfmpc.limits": ("tsfmpc.simulation.limits", "ActuatorLimits"),
-    "tsfmpc.study": ("tsfmpc.montecarlo", "monte_carlo"),
-    "tsfmpc.reproduce": ("tsfmpc.paper", "reproduce"),
-}
-
-
-@pytest.mark.parametrize(("old", "new"), DEPRECATED.items())
-def test_old_module_paths_warn_and_re_export(old, new, monkeypatch):
-    monkeypatch.delitem(sys.modules, old, raising=False)
-    with pytest.warns(DeprecationWarning, match=new[0].replace(".", r"\.")):
-        module = importlib.import_module(old)
-    assert getattr(module, new[1]) is getattr(importlib.import_module(new[0]), new[1])
+def test_the_check_reads_imports_inside_functions():
+    """A planted function-level import is an edge; a TYPE_CHECKING one is not."""
+    cli = SRC / "cli" / "simulate.py"
+    inside = {target for target, _ in imports(cli)}
+    top = {target for target, _ in imports(cli, function_level=False)}
+    assert "tsfmpc.simulation" in inside - top  # imported inside run()
+    init = {target for target, _ in imports(SRC / "__init__.py")}
+    assert "tsfmpc.controllers" not in init  # only under TYPE_CHECKING
 
 
 def test_importing_the_package_warns_nothing(monkeypatch):
@@ -145,3 +151,42 @@ def test_importing_the_library_does_not_import_pyplot_or_choose_a_backend():
         if name != "cli/common.py" and "matplotlib.use(" in p.read_text()
     ]
     assert not switching, f"matplotlib.use( in {switching}"
+
+
+def test_import_tsfmpc_imports_no_heavy_dependency():
+    """`import tsfmpc` is light: each name's module is imported on first use."""
+    heavy = ["scipy.interpolate", "matplotlib", "casadi", "rosbags", "mujoco"]
+    code = (
+        "import sys, tsfmpc\n"
+        f"print([m for m in {heavy!r} if m in sys.modules])\n"
+        "tsfmpc.simulate, tsfmpc.figure_eight  # first use imports them\n"
+        "print('scipy.interpolate' in sys.modules)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    ).stdout.split("\n")
+    assert out[:2] == ["[]", "True"]  # the check sees the import when it happens
+
+
+def test_each_public_name_is_declared_once_for_types_and_runtime():
+    """__all__, the lazy table and the TYPE_CHECKING imports list the same names."""
+    import tsfmpc
+
+    tree = ast.parse((SRC / "__init__.py").read_text())
+    typed = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            for imp in node.body:
+                typed.update({a.name: imp.module for a in imp.names})
+    home = tsfmpc._HOME  # the table __getattr__ reads
+    assert typed == home
+    assert sorted(tsfmpc.__all__) == sorted([*home, "__version__"])
+    for name in tsfmpc.__all__:
+        assert getattr(tsfmpc, name) is not None
+    assert set(tsfmpc.__all__) <= set(dir(tsfmpc))
+    with pytest.raises(AttributeError, match="no attribute 'simulat'"):
+        tsfmpc.simulat  # noqa: B018

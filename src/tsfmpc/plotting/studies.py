@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Rectangle
 
-from ..studies.mismatch import radius_track_grids
+from ..grids import radius_track_grids
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

@@ -7,14 +7,14 @@ import math
 import warnings
 from collections.abc import Callable
 from concurrent.futures import Executor
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .._typing import BoolArray, FloatArray
+from .._typing import FloatArray
 from ..controllers import TSFMPC, TaylorMPC
+from ..grids import RadiusTrackGrid, radius_track_grids
 from ..montecarlo import StudyTable
 from ..references import circle, line
 from ..simulation import PlantMismatch
@@ -195,131 +195,6 @@ def _steady_rmse(
     e = res.e[late]
     rmse = np.sqrt(np.mean(e[..., 0] ** 2 + e[..., 1] ** 2, axis=0))
     return [float(v) for v in np.where(res.success, rmse, np.inf)]
-
-
-@dataclass(frozen=True)
-class RadiusTrackGrid:
-    """One case of panel (a): the steady-state RMSE over the plant grid.
-
-    The study's Markdown and :func:`tsfmpc.plotting.studies.plot_mismatch`
-    read the panel through this class, so that they report the same boxes.
-
-    Parameters
-    ----------
-    case : str
-        The reference and the controller, e.g. ``"figure-eight, TS-FMPC"``.
-    ratios : ndarray, shape (m,)
-        The grid of ``r / r_hat``, which is also that of ``l / l_hat``.
-    rmse : ndarray, shape (m, m)
-        The RMSE [m] at ``r / r_hat = ratios[i]``, ``l / l_hat = ratios[j]``;
-        not finite where the robot diverged.
-    """
-
-    case: str
-    ratios: FloatArray
-    rmse: FloatArray
-
-    @property
-    def nominal(self) -> float:
-        """The RMSE [m] of the nominal plant (the cell nearest 1, 1)."""
-        i = np.argmin(np.abs(self.ratios - 1.0))
-        return float(self.rmse[i][i])
-
-    @property
-    def converged_rmse(self) -> FloatArray:
-        """The RMSE [m], NaN where the robot diverged."""
-        return np.where(np.isfinite(self.rmse), self.rmse, np.nan)
-
-    @property
-    def diverged(self) -> BoolArray:
-        """The cells where the robot diverged."""
-        return ~np.isfinite(self.rmse)
-
-    def within(self, limit: float) -> BoolArray:
-        """Return the cells that converged to an RMSE of at most `limit`.
-
-        Parameters
-        ----------
-        limit : float
-            RMSE [m].
-
-        Returns
-        -------
-        ndarray of bool, shape (m, m)
-            The cells.
-        """
-        return np.isfinite(self.rmse) & (self.rmse <= limit)
-
-    def box(self, limit: float) -> float:
-        """Return the largest ``d`` with every cell in ``[1 - d, 1 + d]^2`` within.
-
-        Parameters
-        ----------
-        limit : float
-            RMSE [m] (see :meth:`within`).
-
-        Returns
-        -------
-        float
-            The half-width ``d`` of the box (0 if the nominal cell fails).
-        """
-        return _tolerated_box(self.ratios, self.within(limit))
-
-    def describe_box(self, half: float) -> str:
-        """Return a box's half-width as text, e.g. ``"+-15%"``.
-
-        Parameters
-        ----------
-        half : float
-            The half-width (from :meth:`box`).
-
-        Returns
-        -------
-        str
-            ``"+-15%"``, or ``"< +-5% (grid step)"`` for 0.
-        """
-        step = float(np.diff(self.ratios).min())
-        return f"+-{half:.0%}" if half > 0 else f"< +-{step:.0%} (grid step)"
-
-
-def radius_track_grids(table: StudyTable) -> list[RadiusTrackGrid]:
-    """Return panel (a) of a mismatch table: one grid per reference and controller.
-
-    Parameters
-    ----------
-    table : StudyTable
-        A table of :func:`mismatch`.
-
-    Returns
-    -------
-    list of RadiusTrackGrid
-        In the table's order.
-    """
-    panel = table["panel"] == "radius-track"
-    grids = []
-    for case in dict.fromkeys(table["reference"][panel].tolist()):
-        m = panel & (table["reference"] == case)
-        r, ell = table["radius_ratio"][m], table["track_ratio"][m]
-        ratios = np.unique(r)
-        z = np.full((len(ratios), len(ratios)), np.nan)
-        for a, b, v in zip(r, ell, table["value"][m], strict=True):
-            z[np.searchsorted(ratios, a), np.searchsorted(ratios, b)] = v
-        grids.append(RadiusTrackGrid(case, ratios, z))
-    return grids
-
-
-def _tolerated_box(ratios: FloatArray, ok: BoolArray) -> float:
-    """Largest half-width d with every grid cell in [1 - d, 1 + d]^2 ok."""
-    best = 0.0
-    for d in sorted({abs(float(v) - 1.0) for v in ratios}):
-        inside = (np.abs(ratios[:, None] - 1.0) <= d + 1e-12) & (
-            np.abs(ratios[None, :] - 1.0) <= d + 1e-12
-        )
-        if np.all(ok[inside]):
-            best = d
-        else:
-            break
-    return best
 
 
 def _markdown(table: StudyTable) -> list[str]:
