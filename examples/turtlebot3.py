@@ -82,11 +82,8 @@ def main(out: Path | None = None) -> dict[tuple[str, str], float]:
             from tsfmpc import plotting
 
             fig, ax = plt.subplots(figsize=(6, 5.5), layout="constrained")
-            for label, res in results.items():
+            for label, res in results.items():  # one legend, below the axes
                 plotting.plot_path(res, ax=ax, label=f"limits: {label}")
-            handles, labels = ax.get_legend_handles_labels()
-            unique = dict(zip(labels, handles, strict=True))  # one "reference"
-            ax.legend(unique.values(), unique.keys(), loc="center")
             ax.set_title(
                 f"{name}, TurtleBot3 Burger\n({burger.v_max} m/s, "
                 f"{burger.omega_max} rad/s, 20 Hz, TaylorMPC(h=1.0, period=0.05))"

@@ -119,3 +119,38 @@ def test_plot_path_marks_both_ways_of_a_robot_that_backs_up():
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert {"reference start", "start", "end"} <= set(labels)
     plt.close(ax.figure)
+
+
+def test_overlaid_paths_share_one_legend_entry_per_label(run):
+    _, res = run
+    other = simulate(
+        TaylorMPC(h=0.1), figure_eight(), [0.0, 1.0, 0.0], t_final=3.0, dt=1e-2
+    )
+    ax = plotting.plot_path(res, label="TS-FMPC")
+    plotting.plot_path(other, ax=ax, label="TaylorMPC")
+    texts = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert sorted(texts) == sorted(set(texts))
+    assert {"TS-FMPC", "TaylorMPC", "start", "end", "reference start"} <= set(texts)
+    # each robot's entry keeps its own colour
+    lines = dict(zip(texts, ax.get_legend().get_lines(), strict=True))
+    assert lines["TS-FMPC"].get_color() != lines["TaylorMPC"].get_color()
+
+
+def test_paper_path_figures_note_the_unbounded_start():
+    """Figs. 8/9 say on the figure that the robot jumps (the law is unbounded)."""
+    from tsfmpc.paper import MANEUVERS
+    from tsfmpc.plotting.paper import plot_maneuver
+
+    m = MANEUVERS[1]
+    res = simulate(TSFMPC(h=0.1), m.reference(), m.q0, t_final=2.0, dt=2e-3)
+    positions, path, _ = plot_maneuver(m, res, 0.1, t_steady=1.0)
+    for figure in (positions, path):
+        title = figure.axes[0].get_title()
+        assert "no input bound (as in the paper): the robot jumps 2" in title, title
+        assert "|v| up to " in title
+    # on the reference from its own start there is no jump, and no note
+    calm = simulate(
+        TSFMPC(h=0.1), m.reference(), m.reference()(0.0).q, t_final=2.0, dt=2e-3
+    )
+    _, path, _ = plot_maneuver(m, calm, 0.1, t_steady=1.0)
+    assert "no input bound" not in path.axes[0].get_title()

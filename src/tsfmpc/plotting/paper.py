@@ -71,6 +71,10 @@ def plot_maneuver(
         f"Fig. {f_path}: {maneuver.name}, path (TS-FMPC)\narrows: direction of travel",
         fontsize=10,
     )
+    note = _unbounded_start(result)
+    if note is not None:  # on the figures that show the jump
+        for ax, sep in ((positions[0], " "), (path, "\n")):
+            ax.set_title(f"{ax.get_title()}\n{sep.join(note)}", fontsize=9)
     fig, axes = plt.subplots(
         3, 2, figsize=(11, 6.6), sharex="col", layout="constrained"
     )
@@ -264,6 +268,28 @@ def plot_initial_poses(
     return fig
 
 
+def _unbounded_start(result: SimulationResult) -> tuple[str, str] | None:
+    """Return a note, in two parts, on the run's first burst of speed.
+
+    A burst: commanded ``|v|`` above twice the reference's largest speed (the
+    paper's law has no input bound). None when the run has none.
+    """
+    v = np.abs(result.u.reshape(len(result.t) - 1, -1, 2)[:, 0, 0])
+    fast = v > 2.0 * float(np.abs(result.v_ref).max())
+    if not fast.any():
+        return None
+    first = int(np.argmax(fast))
+    last = len(v) if fast[first:].all() else first + int(np.argmin(fast[first:]))
+    q = result.q.reshape(len(result.t), -1, 3)[:, 0, :2]
+    jump = float(np.hypot(*(q[last] - q[first])))
+    t0, t1 = float(result.t[first]), float(result.t[last])
+    when = f"the first {t1:.2g} s" if first == 0 else f"{t1 - t0:.2g} s from {t0:g} s"
+    return (
+        f"no input bound (as in the paper): the robot jumps {jump:.3g} m",
+        f"in {when}, |v| up to {v.max():.3g} m/s",
+    )
+
+
 def _inset_around(ax: Any, points: Any, *, margin: float) -> None:
     """Repeat the lines of `ax` in an inset zoomed on `points` (lower left)."""
     inset = ax.inset_axes((0.1, 0.05, 0.45, 0.45))
@@ -284,5 +310,5 @@ def _inset_around(ax: Any, points: Any, *, margin: float) -> None:
     inset.set_ylim(lo[1], hi[1])
     inset.set_aspect("equal", adjustable="box")
     inset.tick_params(labelsize=7)
-    inset.set_title(f"the starts, +-{margin:g} m", fontsize=7)
+    inset.set_title(f"the starts and {margin:g} m around them", fontsize=7)
     ax.indicate_inset_zoom(inset, edgecolor="0.4")

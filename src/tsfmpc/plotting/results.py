@@ -50,7 +50,8 @@ def plot_path(
 
     Starts are circles (the robot's) and a square (the reference's), ends are
     crosses; arrows along the paths give the direction of travel (a robot
-    that backs up and returns on the same line shows both).
+    that backs up and returns on the same line shows both). Results drawn on
+    the same axes (`ax`) share one legend entry per label.
 
     Parameters
     ----------
@@ -99,8 +100,19 @@ def plot_path(
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
-    # below the axes: a path fills its own plane
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncols=3, fontsize=8)
+    # below the axes: a path fills its own plane; one entry per label, so that
+    # paths drawn on the same axes share the reference and marker entries
+    once: dict[str, Any] = {}
+    for handle, text in zip(*ax.get_legend_handles_labels(), strict=True):
+        once.setdefault(text, handle)
+    ax.legend(
+        once.values(),
+        once.keys(),
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.12),
+        ncols=3,
+        fontsize=8,
+    )
     return ax
 
 
