@@ -57,6 +57,12 @@ def _lookahead(h: float, period: float | None) -> Any:
     return LookaheadTaylorMPC(h=h, period=period)
 
 
+def _tsfmpc_lookahead(h: float, period: float | None) -> Any:
+    from ..controllers import TSFMPC
+
+    return TSFMPC(h=h, lookahead=0.2, period=period)
+
+
 def _kanayama(period: float | None) -> Any:
     from ..controllers import Kanayama
 
@@ -80,6 +86,11 @@ CONTROLLERS: dict[str, ControllerChoice] = {
     "tsfmpc": ControllerChoice("with the fuzzy compensator (TSFMPC)", _tsfmpc, 0.1),
     "lookahead": ControllerChoice(
         "the law on a point 0.2 m ahead (LookaheadTaylorMPC)", _lookahead, 0.2
+    ),
+    "tsfmpc-lookahead": ControllerChoice(
+        "the compensator on a point 0.2 m ahead (TSFMPC(lookahead=0.2))",
+        _tsfmpc_lookahead,
+        0.2,
     ),
     "kanayama": ControllerChoice("Kanayama's law (a baseline)", _kanayama),
     "lqr": ControllerChoice("LQR on the linearized error (a baseline)", _lqr),
