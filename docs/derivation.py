@@ -109,8 +109,8 @@ for i, name in enumerate(("x", "y")):
 # one-sample map of the exact unicycle under the input held over Ts, linearized
 # at zero error, with a = Ts/h and c = Ts v_r/b. The characteristic polynomials
 # and their Jury bounds are those the module states (c < 2 - a at the sample's
-# start, c < (4 - 2a)/(2 + a) at mid-sample), and the look-ahead compensation
-# enters as v += psi1, b omega += psi2.
+# start, c < (4 - 2a)/(2 + a) at mid-sample; the compensated outputs are checked
+# numerically, tests/test_every_path.py).
 Ts, aa, cc = sp.symbols("T_s a c", positive=True)
 lam = sp.Symbol("lambda")
 qx, qy, qth = sp.symbols("q_x q_y q_theta", real=True)

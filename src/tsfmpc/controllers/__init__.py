@@ -3,7 +3,8 @@
 * :mod:`~tsfmpc.controllers.taylor`: the paper's Taylor-series law;
 * :mod:`~tsfmpc.controllers.tsfmpc`: the law with the fuzzy compensator;
 * :mod:`~tsfmpc.controllers.lookahead`: the same design on a point ahead of
-  the axle (converges on straight lines);
+  the axle (converges on straight lines; its sampled heading bound and the
+  speed schedule of the look-ahead distance);
 * :mod:`~tsfmpc.controllers.baselines`: Kanayama (1990) and a scheduled LQR;
 * :mod:`~tsfmpc.controllers.nmpc`: a numerical NMPC (CasADi + IPOPT, an
   optional extra imported when one is built);
@@ -15,14 +16,15 @@
 
 from .base import KernelController
 from .baselines import Kanayama, LQRTracker, lqr_cost_to_go, lqr_gain
-from .lookahead import LookaheadTaylorMPC
+from .lookahead import LookaheadTaylorMPC, lookahead_time, max_heading_ratio
 from .midsample import MidSample, midsample
 from .nmpc import NMPC, SolveLog, SolveRecord
 from .stability import max_stable_ratio
 from .taylor import SampledTaylorMPC, TaylorMPC, tsmpc_input, tsmpc_outputs
-from .tsfmpc import TSFMPC, FuzzyCompensator, output_rule_base
+from .tsfmpc import LOOKAHEAD_COMPENSATOR, TSFMPC, FuzzyCompensator, output_rule_base
 
 __all__ = [
+    "LOOKAHEAD_COMPENSATOR",
     "NMPC",
     "TSFMPC",
     "FuzzyCompensator",
@@ -35,8 +37,10 @@ __all__ = [
     "SolveLog",
     "SolveRecord",
     "TaylorMPC",
+    "lookahead_time",
     "lqr_cost_to_go",
     "lqr_gain",
+    "max_heading_ratio",
     "max_stable_ratio",
     "midsample",
     "output_rule_base",
