@@ -39,7 +39,7 @@ from ..montecarlo import StudyTable, mean_interval, poses_from_errors
 from ..paths import PathReference, feasible_path
 from ..protocols import Controller, ReferencePoint, ReferenceSample
 from ..simulation import TURTLEBOT3_BURGER, PlantMismatch, SimulationResult, simulate
-from ._report import Rows, quiet, write_report
+from ._report import Rows, Runs, quiet, write_report
 
 __all__ = [
     "CONDITIONS",
@@ -271,6 +271,7 @@ def run_cell(
     rate: float,
     condition: str,
     seed: int,
+    runs: Runs | None = None,
 ) -> tuple[SimulationResult, CellMetrics]:
     """Run one cell (a batch of robots) and return its result and metrics.
 
@@ -288,6 +289,9 @@ def run_cell(
         One of :data:`CONDITIONS`.
     seed : int
         Seed of the pose noise (robot ``i``: ``seed + i``).
+    runs : Runs, optional
+        Keeps the run until the study's report, so that an interrupted study
+        resumes it (default: run it).
 
     Returns
     -------
@@ -304,7 +308,7 @@ def run_cell(
     t_final = math.floor((reference.t_max - ts) / ts) * ts
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # what they say is measured
-        res = simulate(
+        res = (simulate if runs is None else runs.simulate)(
             controller,
             reference,
             q0,
@@ -375,6 +379,7 @@ def path_table(
     if isinstance(n, bool) or not isinstance(n, int) or n < 2:
         raise ValueError(f"`n` must be an int >= 2, got {n!r}")
     out.mkdir(parents=True, exist_ok=True)
+    runs = Runs(out, "paths")  # an interrupted study resumes its finished runs
     say = progress or quiet
     references = paths()
     if quick:
@@ -405,6 +410,7 @@ def path_table(
                         rate=rate,
                         condition=condition,
                         seed=seed + 1000 * k,
+                        runs=runs,
                     )
                     for i in range(n):
                         rows.add(
