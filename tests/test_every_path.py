@@ -237,6 +237,13 @@ def test_the_summary_gives_intervals_and_wins(tmp_path):
     assert (tmp_path / "paths.png").stat().st_size > 0
 
 
+def _from_5_cm_left(ref):
+    """Run the default at 20 Hz, TurtleBot3 limits, from rest 5 cm left."""
+    q0 = ref(0.0).q + [0.0, 0.05, 0.0]
+    ctrl = TSFMPC(h=0.2, lookahead=0.2, period=0.05)
+    return run_cell(ctrl, ref, q0[None], rate=20.0, condition="limits", seed=0)
+
+
 def _late(res, t=5.0):
     late = res.t >= t
     return np.hypot(res.e[late, ..., 0], res.e[late, ..., 1])
@@ -245,16 +252,7 @@ def _late(res, t=5.0):
 @pytest.mark.slow
 def test_the_first_script_square_at_20_hz(the_paths):
     """The issue's square: <= 1e-3 m RMSE, <= 5 mm worst, 0 % saturated, no reverse."""
-    ref = the_paths["square"]
-    q0 = ref(0.0).q + [0.0, 0.05, 0.0]
-    res, _ = run_cell(
-        TSFMPC(h=0.2, lookahead=0.2, period=0.05),
-        ref,
-        q0[None],
-        rate=20.0,
-        condition="limits",
-        seed=0,
-    )
+    res, _ = _from_5_cm_left(the_paths["square"])
     d = _late(res)
     assert np.sqrt(np.mean(d**2)) <= 1e-3  # measured 1.4e-4 m
     assert d.max() <= 5e-3  # measured 6.0e-4 m
@@ -282,17 +280,8 @@ def test_the_paper_maneuvers_at_20_hz(maneuver):
 
 @pytest.mark.slow
 def test_the_u_turn_at_20_hz_stays_within_a_centimetre(the_paths):
-    ref = the_paths["U-turn"]
-    q0 = ref(0.0).q + [0.0, 0.05, 0.0]
-    _, m = run_cell(
-        TSFMPC(h=0.2, lookahead=0.2, period=0.05),
-        ref,
-        q0[None],
-        rate=20.0,
-        condition="limits",
-        seed=0,
-    )
-    assert m.worst_cross_track[0] <= 1e-2  # measured ~4e-4 m
+    _, m = _from_5_cm_left(the_paths["U-turn"])
+    assert m.worst_cross_track[0] <= 1e-2  # measured 1.2e-5 m
     assert m.saturated == 0.0
 
 
