@@ -395,8 +395,8 @@ class TSFMPC(KernelController):
     sign_at_zero : float, optional
         ``sgn(0)``, see :func:`~tsfmpc.tsmpc_input` (paper's outputs only).
         The default 0 makes ``y1 = e_x`` where ``omega_ref = 0``: the lateral
-        error then does not drive ``v`` (from rest, the robot backs up only if
-        the reference is behind it).
+        error then does not drive ``v`` (at rest and heading along the path,
+        the robot backs up only if the reference is behind it).
     omega_deadband : float, optional
         Deadband on ``omega_ref``, see :func:`~tsfmpc.tsmpc_input` (paper's
         outputs only). On a spline path whose straight legs have ``|omega_ref|
