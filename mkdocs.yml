@@ -78,4 +78,5 @@ nav:
       - Saturation study: studies/saturation.md
       - Mismatch study: studies/mismatch.md
       - Comparison: studies/compare.md
+      - Every path: studies/paths.md
       - Physics study: studies/physics.md
