@@ -10,9 +10,8 @@ ball caster, encoders): ten waypoints with a 0.3 m hairpin are timed by
 ``LookaheadTaylorMPC(h=0.2, period=0.02)`` at 50 Hz on what the node sees, the
 wheel odometry; the robot starts 3 cm off the path. Prints what the loop did,
 how closely the true robot tracked the path, and how far its odometry drifted;
-writes the run as a ROS 2 bag (``/odom``, ``/cmd_vel``, and ``/tf`` where the
-bag writer publishes the odometry's transform) into a temporary folder, or
-into OUTDIR with a figure.
+writes the run as a ROS 2 bag (``/odom``, ``/cmd_vel`` and the odometry's
+``/tf``) into a temporary folder, or into OUTDIR with a figure.
 
 Run: ``python examples/physics_turtlebot3.py [OUTDIR]``
 """
@@ -96,7 +95,7 @@ def main(out: Path | None = None) -> dict[str, float]:
 def _write_bag(
     path: Path, t: np.ndarray, odometry: np.ndarray, commands: np.ndarray
 ) -> None:
-    """Write /odom and /cmd_vel (and the writer's /tf) as the robot would."""
+    """Write /odom, /cmd_vel and /tf as the robot would; print the topics."""
     stamps = T0 + np.round(t * 1e9).astype(np.int64)
     bags.write_bag(
         path,
