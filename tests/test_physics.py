@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import pickle
 import re
 from pathlib import Path
 
@@ -207,6 +208,15 @@ def test_batch_robot_equals_robot_alone() -> None:
     # same model, same state, same steps: bit for bit
     np.testing.assert_array_equal(batch.pose[1], alone.pose[0])
     np.testing.assert_array_equal(batch.odometry[1], alone.odometry[0])
+
+
+def test_a_plant_pickles_for_worker_processes() -> None:
+    """monte_carlo's executors send the plant to other processes."""
+    plant = physics.turtlebot3_plant(friction=[0.9, 1.1])
+    copy = pickle.loads(pickle.dumps(plant))
+    runs = [p.start(np.zeros((2, 3)), PERIOD)[0] for p in (plant, copy)]
+    states = [run.advance(np.array([[0.1, 0.2], [0.1, 0.2]]), 5) for run in runs]
+    np.testing.assert_array_equal(states[0].q, states[1].q)
 
 
 def test_initial_pose_is_where_the_robot_starts() -> None:
