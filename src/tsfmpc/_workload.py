@@ -1,9 +1,10 @@
 """What a call can finish: workloads refused before any work, time-domain ends.
 
-Small validators called by the front doors (``monte_carlo``, the stability
-bound, the references' end checks) before anything runs: a duration of
-``1e300`` steps, a hundred-million-pass search, or a grid that a divisor
-search would walk for hours is refused at once with the bound named. And the
+Small validators called by the front doors (the stability bound, the Wilson
+interval, the references' end checks) before anything runs: a
+hundred-million-pass search, a count beyond float range, or a grid that a
+divisor search would walk for hours is refused or shortened at once (the step
+count of a run is refused by ``simulation.settings.run_length``). And the
 end of a reference's time domain is compared with a round-off allowance, so
 that ``190 * 0.02 = 3.8000000000000003`` is the end of a 3.8 s path, not
 beyond it.
@@ -18,7 +19,6 @@ from typing import Any
 __all__ = [
     "END_ROUNDOFF",
     "check_count",
-    "check_step_count",
     "past_end",
     "record_stride",
 ]
@@ -38,20 +38,6 @@ def past_end(t_latest: float, t_max: float) -> bool:
     the end at ``min(t, t_max)``.
     """
     return t_latest > t_max + END_ROUNDOFF * max(1.0, abs(t_max))
-
-
-def check_step_count(duration: float, dt: float, name: str, max_steps: int) -> None:
-    """Refuse ``duration / dt`` steps beyond `max_steps`, before any search.
-
-    Both are positive finite floats (validated before); the ratio may still
-    overflow (``1e300 / 1e-300``) or be a number of steps no run finishes.
-    """
-    ratio = duration / dt
-    if not ratio <= max_steps:  # also inf
-        raise ValueError(
-            f"`{name}` / `dt` = {ratio:.3g} steps is beyond the {max_steps:.0e} a "
-            "run may take: lengthen `dt` or shorten the duration"
-        )
 
 
 def check_count(value: Any, name: str, low: int, high: int, why: str) -> int:

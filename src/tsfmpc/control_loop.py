@@ -51,6 +51,7 @@ from .protocols import (
     Reference,
     ReferencePoint,
     capabilities_of,
+    reset_controller,
 )
 from .references import point_of
 from .simulation.limits import ActuatorLimits
@@ -228,6 +229,7 @@ class ControlLoop:
         self._behind: float | None = None  # a stamp far behind the newest
         self._command = (0.0, 0.0)  # the command returned last
         self._now = -math.inf
+        reset_controller(controller, reference)  # a stateful one starts clean
 
     def __repr__(self) -> str:
         """Show the controller and the reference."""

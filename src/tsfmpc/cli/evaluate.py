@@ -33,6 +33,7 @@ def run(args: argparse.Namespace) -> int:
         odom_topic=args.odom_topic,
         cmd_topic=args.cmd_topic,
         path_index=args.path_index,
+        clock=args.clock,
         limits=bag_limits(args),
         accel_max=args.accel_max,
     )
@@ -43,11 +44,13 @@ def run(args: argparse.Namespace) -> int:
         from .. import plotting
 
         args.out.mkdir(parents=True, exist_ok=True)
-        for name, ax in (
+        figures = [
             ("path", plotting.plot_path(result)),
             ("errors", plotting.plot_errors(result)[0]),
-            ("inputs", plotting.plot_inputs(result)[0]),
-        ):
+        ]
+        if result.metadata["commands"]:  # no flat zero for commands not recorded
+            figures.append(("inputs", plotting.plot_inputs(result)[0]))
+        for name, ax in figures:
             save_figure(ax.figure, args.out / f"{name}.png", dpi=110)
         write_text(args.out / "metrics.json", json.dumps(report, indent=2) + "\n")
     return 0

@@ -15,8 +15,20 @@ def add_bag_arguments(cmd: argparse.ArgumentParser) -> None:
     """Declare the bag, its topics, the limits and the metrics window."""
     cmd.add_argument("bag", type=Path, help="ROS 2 bag folder (sqlite3 or MCAP)")
     cmd.add_argument("--path-topic", default="/plan", help="nav_msgs/Path")
-    cmd.add_argument("--odom-topic", default="/odom", help="nav_msgs/Odometry")
-    cmd.add_argument("--cmd-topic", default="/cmd_vel", help="geometry_msgs/Twist")
+    cmd.add_argument(
+        "--odom-topic",
+        default="/odom",
+        help="the robot's poses: Odometry, PoseWithCovarianceStamped "
+        "(/amcl_pose) or PoseStamped; put in the path's frame through /tf",
+    )
+    cmd.add_argument("--cmd-topic", default="/cmd_vel", help="Twist or TwistStamped")
+    cmd.add_argument(
+        "--clock",
+        choices=("header", "receive"),
+        default="header",
+        help="header stamps (a Twist's receive time mapped onto them), or "
+        "the time the recorder received each message",
+    )
     cmd.add_argument(
         "--path-index",
         type=integer,
@@ -52,8 +64,13 @@ def bag_report(result: Any, t_start: float) -> dict[str, Any]:
     from ..metrics import summarize
 
     m = summarize(result, t_start=t_start)
+    commanded = result.metadata.get("commands", True)
     ex, ey, eth = (float(c) for c in m.rmse_e)
     return {
+        # what the errors are compared in (a recording's frame and clock)
+        **{
+            k: result.metadata[k] for k in ("frame_id", "clock") if k in result.metadata
+        },
         "t_start_s": t_start,
         "t_end_s": float(result.t[-1]),
         "samples": len(result.t),
@@ -62,5 +79,6 @@ def bag_report(result: Any, t_start: float) -> dict[str, Any]:
         "rmse_e_y_m": ey,
         "rmse_e_theta_rad": eth,
         "max_position_error_m": float(m.max_position_error),
-        "control_energy": float(m.control_energy),
+        # a recording without commands has none to report (not 0.0)
+        "control_energy": float(m.control_energy) if commanded else None,
     }

@@ -22,17 +22,24 @@ def add_arguments(track: argparse.ArgumentParser) -> None:
         "--controller",
         choices=tuple(CONTROLLERS),
         default="tsmpc",
-        help="built with period = 1/rate (the mid-sample law)",
+        help="the control law (listed below), built with period = 1/rate "
+        "(the mid-sample law)",
     )
     track.add_argument(
         "--h",
         type=positive,
         default=None,
-        help="prediction time [s] (tsmpc, tsfmpc, lookahead; default 0.2)",
+        help="prediction time [s] (default: the controller's, listed below)",
     )
     track.add_argument("--rate", type=positive, default=50.0, help="control rate [Hz]")
     track.add_argument(
         "--storage", choices=("sqlite3", "mcap"), default="sqlite3", help="output"
+    )
+    track.add_argument(
+        "--cmd-type",
+        choices=("Twist", "TwistStamped"),
+        default="Twist",
+        help="the commands written (TwistStamped: Nav2 Jazzy's)",
     )
     track.add_argument(
         "--overwrite", action="store_true", help="replace an existing output bag"
@@ -48,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
             f"`--out` {str(args.out)!r} exists; pass --overwrite to replace it"
         )
     check_writable(args.out.parent, "--out")
-    ctrl = build(args.controller, args.h, 1.0 / args.rate, default_h=0.2)
+    ctrl = build(args.controller, args.h, 1.0 / args.rate)
     result = track_bag(
         args.bag,
         args.out,
@@ -60,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
         odom_topic=args.odom_topic,
         cmd_topic=args.cmd_topic,
         path_index=args.path_index,
+        clock=args.clock,
+        cmd_type=args.cmd_type,
         storage=args.storage,
         overwrite=args.overwrite,
     )

@@ -26,6 +26,8 @@ class Status(str, enum.Enum):
 
     SUCCESS = "SUCCESS"
     DIVERGED = "DIVERGED"
+    #: The plant reported the robot failed (tipped over, left the floor...).
+    PLANT_FAILED = "PLANT_FAILED"
 
     def __str__(self) -> str:
         """Return the value, so that numpy compares arrays of statuses elementwise."""
@@ -81,13 +83,17 @@ class SimulationResult:
     success : bool or ndarray of bool, shape (N,)
         Per robot: False when it was stopped (with ``ignore_errors=True``).
     status : Status or ndarray of Status, shape (N,)
-        Per robot: ``SUCCESS`` or ``DIVERGED``.
+        Per robot: ``SUCCESS``, ``DIVERGED`` (non-finite or beyond the
+        divergence bound) or ``PLANT_FAILED`` (the plant reported a failure,
+        named in its :class:`Failure`).
     message : str
         What happened, naming the failed robots with time and reason.
     failures : tuple of Failure
         One entry per stopped robot, in robot order.
     metadata : dict
         Parameters, seed and library version (JSON-serializable).
+    q_odometry : ndarray, shape (n+1, ..., 3), or None
+        The pose the plant's wheel odometry reported, when it reports one.
     """
 
     t: FloatArray
@@ -103,6 +109,7 @@ class SimulationResult:
     message: str = ""
     failures: tuple[Failure, ...] = ()
     metadata: dict[str, Any] = field(default_factory=dict)
+    q_odometry: FloatArray | None = None
 
     _ARRAYS = ("t", "q", "q_ref", "v_ref", "omega_ref", "e", "u", "q_measured")
     #: Written into every file; :meth:`load` refuses other formats.
@@ -159,6 +166,7 @@ class SimulationResult:
                 if f.robot in renumber
             ),
             metadata=self.metadata,
+            q_odometry=None if self.q_odometry is None else self.q_odometry[:, index],
         )
 
     @classmethod
@@ -242,6 +250,8 @@ class SimulationResult:
         arrays: dict[str, Any] = {
             name: np.asarray(getattr(self, name)) for name in self._ARRAYS
         }
+        if self.q_odometry is not None:
+            arrays["q_odometry"] = np.asarray(self.q_odometry)
         _check_record(where, arrays)
         batch = arrays["q"].ndim == 3
         try:
@@ -307,6 +317,8 @@ class SimulationResult:
                 with data:
                     info = json.loads(str(data["info"]))
                     arrays = {name: data[name] for name in cls._ARRAYS}
+                    if "q_odometry" in data.files:
+                        arrays["q_odometry"] = data["q_odometry"]
         except (FileNotFoundError, IsADirectoryError, PermissionError):
             raise
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
@@ -340,6 +352,7 @@ class SimulationResult:
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"{path}: malformed result record: {exc}") from None
         _check_finite_rows(str(path), arrays, success)
+        odometry = arrays.pop("q_odometry", None)
         return cls(
             **arrays,
             success=success,
@@ -347,6 +360,7 @@ class SimulationResult:
             message=message,
             failures=failures,
             metadata=metadata,
+            q_odometry=odometry,
         )
 
     @property
@@ -406,7 +420,9 @@ def _check_finite_rows(where: str, arrays: dict[str, Any], success: Any) -> None
     if np.any(np.diff(arrays["t"]) <= 0.0):
         raise ValueError(f"{where}: `t` must be strictly increasing")
     ok = np.atleast_1d(np.asarray(success, dtype=bool))
-    for name in ("q", "e", "u", "q_measured"):
+    for name in ("q", "e", "u", "q_measured", "q_odometry"):
+        if name not in arrays:  # q_odometry is optional
+            continue
         rows = arrays[name]
         finite = np.isfinite(rows).all(axis=-1)  # (n, ...) per time and robot
         finite = finite.reshape(len(rows), -1).all(axis=0) if len(rows) else ok
@@ -437,9 +453,10 @@ def _check_record(where: Any, arrays: dict[str, Any]) -> None:
         "e": (n, *batch, 3),
         "u": (n - 1, *batch, 2),
         "q_measured": (n - 1, *batch, 3),
+        "q_odometry": (n, *batch, 3),  # optional
     }
     for name, shape in expected.items():
-        if arrays[name].shape != shape:
+        if name in arrays and arrays[name].shape != shape:
             raise ValueError(
                 f"{path}: `{name}` must have shape {shape} for {n} records, "
                 f"got {arrays[name].shape}"
