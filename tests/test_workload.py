@@ -116,6 +116,7 @@ def test_track_bag_runs_a_3_8_s_path_to_its_end(tmp_path) -> None:
     poses[:, 2] = np.arctan2(np.gradient(poses[:, 1]), np.gradient(poses[:, 0]))
     stamps = np.round(t * 1e9).astype(np.int64)
     write_bag(tmp_path / "in", path=StampedPoses(stamps, poses, "odom"))
-    result = track_bag(tmp_path / "in", tmp_path / "out", tsfmpc.TaylorMPC(h=0.2))
+    with pytest.warns(UserWarning, match="/odom"):  # a path alone, no odometry
+        result = track_bag(tmp_path / "in", tmp_path / "out", tsfmpc.TaylorMPC(h=0.2))
     assert result.t[-1] == 190 * 0.02  # 3.8000000000000003: the path's end
     assert result.success
