@@ -1,11 +1,18 @@
-"""Speed of the closed-form law and the simulator (issue: core library).
+"""Speed of the closed-form law, the references and the simulator.
 
-Run: ``python benchmarks/bench_core.py``. Prints the best of several repeats,
-so the figures are the machine's capability rather than its noise.
+Run: ``python benchmarks/bench_core.py`` (``--quick`` for fewer repeats).
+Every figure is printed beside an *anchor*: the same computation written
+plainly (Python floats with :mod:`math` for one robot, a plain numpy loop for
+a batch), measured in the same run, and the ratio library / anchor. On a
+loaded machine the absolute times move, the ratio much less. Times are the
+best of several repeats (the machine's capability rather than its noise).
 """
 
 from __future__ import annotations
 
+import math
+import os
+import sys
 import time
 import timeit
 
@@ -13,53 +20,183 @@ import numpy as np
 
 import tsfmpc as T
 
+U_TURN = [
+    [0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [1.5, 0.0], [1.7, 0.05],
+    [1.75, 0.15], [1.7, 0.25], [1.5, 0.3], [1.0, 0.3], [0.5, 0.3],
+]  # fmt: skip
+
 
 def best(stmt, number: int, repeat: int = 7) -> float:
     """Return the best time per call in seconds."""
     return min(timeit.repeat(stmt, number=number, repeat=repeat)) / number
 
 
-def main() -> None:
+def best_run(run, repeat: int) -> float:
+    """Return the best wall time of `run()` in seconds."""
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def law_on_floats(e, v_ref, w_ref, h):
+    """Anchor tsmpc_input: Eqs. (18)-(19) on floats, unchecked."""
+    ex, ey, eth = e
+    s = 1.0 if w_ref > 0.0 else (-1.0 if w_ref < 0.0 else 0.0)
+    w = w_ref + eth / h
+    v = (
+        (ex - s * ey) / h
+        + (ey + s * ex) * w
+        + v_ref * (math.cos(eth) - s * math.sin(eth))
+    )
+    return v, w
+
+
+def call_on_floats(q, q_ref, v_ref, w_ref, h):
+    """Anchor a controller call: the error (Eq. 3) and the law."""
+    x, y, th = q.tolist()
+    x_r, y_r, th_r = q_ref.tolist()
+    dx, dy = x_r - x, y_r - y
+    c, s = math.cos(th), math.sin(th)
+    eth = math.remainder(th_r - th, 2 * math.pi)
+    return np.array(law_on_floats((c * dx + s * dy, c * dy - s * dx, eth),
+                                  float(v_ref), float(w_ref), h))  # fmt: skip
+
+
+def numpy_loop(ref, q0, h, dt, n_steps):
+    """Anchor a batch: the law and the RK4 of a held input in numpy."""
+    t = np.arange(n_steps + 1) * dt
+    r = ref(t)
+    x, y, th = (q0[:, i].copy() for i in range(3))
+    for k in range(n_steps):
+        x_r, y_r, th_r = r.q[k]
+        v_r, w_r = r.v[k], r.omega[k]
+        c, s = np.cos(th), np.sin(th)
+        dx, dy = x_r - x, y_r - y
+        ex, ey = c * dx + s * dy, c * dy - s * dx
+        eth = np.mod(th_r - th + np.pi, 2 * np.pi) - np.pi
+        sg = np.sign(w_r)
+        w = w_r + eth / h
+        v = (ex - sg * ey) / h + (ey + sg * ex) * w
+        v = v + v_r * (np.cos(eth) - sg * np.sin(eth))
+        worst = np.maximum(np.abs(dx), np.abs(dy))  # the divergence check
+        if not (worst <= 1e3).all() or not np.isfinite(v).all():
+            raise RuntimeError("diverged")
+        mid, end = th + 0.5 * dt * w, th + dt * w
+        g = dt * v / 6.0
+        x = x + g * (c + 4.0 * np.cos(mid) + np.cos(end))
+        y = y + g * (s + 4.0 * np.sin(mid) + np.sin(end))
+        th = end
+    return x, y, th
+
+
+def float_loop(ref, q0, h, dt, n_steps):
+    """Anchor one robot: the law and the held-input RK4 on floats."""
+    t = np.arange(n_steps + 1) * dt
+    r = ref(t)
+    ref_q, ref_v, ref_w = r.q.tolist(), r.v.tolist(), r.omega.tolist()
+    x, y, th = q0
+    c, s = math.cos(th), math.sin(th)
+    q_rec = np.empty((n_steps + 1, 3))
+    u_rec = np.empty((n_steps, 2))
+    q_rec[0] = q0
+    for k in range(n_steps):
+        x_r, y_r, th_r = ref_q[k]
+        dx, dy = x_r - x, y_r - y
+        if not max(abs(dx), abs(dy)) <= 1e3:  # the divergence check
+            raise RuntimeError("diverged")
+        eth = math.remainder(th_r - th, 2 * math.pi)
+        v, w = law_on_floats((c * dx + s * dy, c * dy - s * dx, eth),
+                             ref_v[k], ref_w[k], h)  # fmt: skip
+        u_rec[k] = v, w
+        mid, end = th + 0.5 * dt * w, th + dt * w
+        c_end, s_end = math.cos(end), math.sin(end)
+        g = dt * v / 6.0
+        x = x + g * (c + 4.0 * math.cos(mid) + c_end)
+        y = y + g * (s + 4.0 * math.sin(mid) + s_end)
+        th, c, s = end, c_end, s_end
+        q_rec[k + 1] = x, y, th
+    return q_rec, u_rec
+
+
+def line(name: str, value: str, anchor: str, ratio: float, target: str) -> None:
+    print(
+        f"{name:38s} {value:>12s}  anchor {anchor:>10s}  ratio {ratio:5.2f}  {target}"
+    )
+
+
+def main(quick: bool = False) -> None:
+    repeat = 3 if quick else 7
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+    print(f"load average {os.getloadavg()[0]:.2f} on {cores} cores; ratio = "
+          "library / anchor (below 1: faster than the anchor)")  # fmt: skip
     ref = T.figure_eight()
     sample = ref(1.0)
     ctrl = T.TaylorMPC(h=0.1)
     e = np.array([0.1, -0.2, 0.3])
     q = sample.q + e
 
-    t_law = best(lambda: T.tsmpc_input(e, 1.5, 0.3, h=0.1), 20000)
-    t_ctrl = best(lambda: ctrl(0.0, q, sample), 20000)
-    print(f"tsmpc_input, one state:           {t_law * 1e6:8.2f} us  (target <= 3 us)")
-    print(
-        f"TaylorMPC call, one robot:        {t_ctrl * 1e6:8.2f} us  (target <= 10 us)"
+    n = 20000
+    t_law = best(lambda: T.tsmpc_input(e, 1.5, 0.3, h=0.1), n, repeat)
+    a_law = best(lambda: np.array(law_on_floats(e.tolist(), 1.5, 0.3, 0.1)), n, repeat)
+    line("tsmpc_input, one state", f"{t_law * 1e6:.2f} us", f"{a_law * 1e6:.2f} us",
+         t_law / a_law, "(target <= 2 us)")  # fmt: skip
+    t_ctrl = best(lambda: ctrl(0.0, q, sample), n, repeat)
+    a_ctrl = best(
+        lambda: call_on_floats(q, sample.q, sample.v, sample.omega, 0.1), n, repeat
     )
+    line("TaylorMPC call, one robot", f"{t_ctrl * 1e6:.2f} us",
+         f"{a_ctrl * 1e6:.2f} us", t_ctrl / a_ctrl, "(target <= 2.5 us)")  # fmt: skip
     for name, baseline in (("Kanayama", T.Kanayama()), ("LQRTracker", T.LQRTracker())):
-        t_base = best(lambda c=baseline: c(0.0, q, sample), 5000)
-        print(f"{name + ' call, one robot:':34s}{t_base * 1e6:8.2f} us  (baseline)")
+        t_base = best(lambda c=baseline: c(0.0, q, sample), 5000, repeat)
+        line(f"{name} call, one robot", f"{t_base * 1e6:.2f} us",
+             f"{a_ctrl * 1e6:.2f} us", t_base / a_ctrl, "(baseline)")  # fmt: skip
+
+    references = {
+        "figure_eight": T.figure_eight(),
+        "limacon": T.limacon(),
+        "circle": T.circle(),
+        "line": T.line(),
+        "spin": T.spin(),
+        "from_waypoints": T.from_waypoints(U_TURN, speed=0.2),
+        "feasible_path": T.feasible_path(U_TURN, T.TURTLEBOT3_BURGER, accel_max=0.5),
+    }
+    for name, reference in references.items():
+        t_one = best(lambda r=reference: r(1.234), 5000, repeat)
+        a_one = best(lambda r=reference: r.evaluate_one(1.234), 20000, repeat)
+        line(f"{name}(t), one time", f"{t_one * 1e6:.2f} us",
+             f"{a_one * 1e6:.2f} us", t_one / a_one,
+             "(target <= 5 us; anchor: evaluate_one)")  # fmt: skip
 
     q0 = [0.0, 2.0, np.pi / 4]
-    runs = []
-    for _ in range(5):
-        start = time.perf_counter()
-        T.simulate(ctrl, ref, q0, t_final=20.0, dt=1e-3)
-        runs.append(time.perf_counter() - start)
-    print(f"simulate, 1 robot, 20 s @ 1 ms:   {min(runs):8.3f} s   (target <= 0.2 s)")
+    dt, steps = 1e-3, 20000
+    t_sim = best_run(lambda: T.simulate(ctrl, ref, q0, t_final=20.0, dt=dt), repeat)
+    a_sim = best_run(lambda: float_loop(ref, q0, 0.1, dt, steps), repeat)
+    line("simulate, 1 robot, 20 s @ 1 ms", f"{t_sim:.3f} s", f"{a_sim:.3f} s",
+         t_sim / a_sim, "(target <= 0.15 s)")  # fmt: skip
 
     n_robots, t_final = 10_000, 2.0
     rng = np.random.default_rng(0)
     q0s = ref(0.0).q + rng.uniform(-1, 1, size=(n_robots, 3))
-    runs = []
-    for _ in range(3):
-        start = time.perf_counter()
-        res = T.simulate(ctrl, ref, q0s, t_final=t_final, dt=1e-3, record_every=100)
-        runs.append(time.perf_counter() - start)
-    steps = n_robots * round(t_final / 1e-3)
-    rate = steps / min(runs)
-    kept = sum(getattr(res, n).nbytes for n in T.SimulationResult._ARRAYS)
-    print(
-        f"simulate, {n_robots} robots @ 1 ms:  {rate:10.3g} robot-steps/s "
-        f"(target >= 1e7); recorded every 100 steps: {kept / 2**20:.1f} MiB kept"
+    steps = n_robots * round(t_final / dt)
+    kw = {"t_final": t_final, "dt": dt, "record_every": 100}
+    t_batch = best_run(lambda: T.simulate(ctrl, ref, q0s, **kw), max(1, repeat // 2))
+    a_batch = best_run(
+        lambda: numpy_loop(ref, q0s, 0.1, dt, round(t_final / dt)),
+        max(1, repeat // 2),
     )
+    line(f"simulate, {n_robots} robots @ 1 ms", f"{steps / t_batch:.3g} /s",
+         f"{steps / a_batch:.3g} /s", t_batch / a_batch,
+         "robot-steps/s (target: ratio <= 1/1.3 = 0.77)")  # fmt: skip
+    t_two = best_run(
+        lambda: T.simulate(ctrl, ref, q0s, workers=2, **kw), max(1, repeat // 2)
+    )
+    line(f"simulate, {n_robots} robots, workers=2", f"{steps / t_two:.3g} /s",
+         f"{steps / a_batch:.3g} /s", t_two / a_batch,
+         "robot-steps/s (target >= 2e7 on 2 idle cores)")  # fmt: skip
 
 
 if __name__ == "__main__":
-    main()
+    main(quick="--quick" in sys.argv[1:])

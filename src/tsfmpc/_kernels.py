@@ -19,6 +19,7 @@ from ._typing import FloatArray
 from ._validation import check_finite_float, check_positive
 
 __all__ = [
+    "MIN_H",
     "arc",
     "check_law_options",
     "check_smoothing",

@@ -113,10 +113,8 @@ class ReferenceSample:
         anything else should go through the validating constructor.
         """
         sample = object.__new__(cls)
-        object.__setattr__(sample, "t", t)
-        object.__setattr__(sample, "q", q)
-        object.__setattr__(sample, "v", v)
-        object.__setattr__(sample, "omega", omega)
+        # the instance's fields set at once (what four object.__setattr__ do)
+        sample.__dict__.update(t=t, q=q, v=v, omega=omega)
         return sample
 
     def __getitem__(self, index: Any) -> ReferenceSample:

@@ -128,6 +128,10 @@ class ReferenceTrajectory:
         ValueError
             If `t` is non-finite, beyond `t_max`, or where the speed vanishes.
         """
+        if isinstance(t, (float, int)) and not isinstance(t, bool):
+            one = self._sample_one(float(t))
+            if one is not None:
+                return one
         t = as_finite_array(t, "t")
         try:
             with np.errstate(all="ignore"):  # overflow is caught by _check_sample
@@ -163,6 +167,33 @@ class ReferenceTrajectory:
         if not (speed >= MIN_SPEED and math.isfinite(x + y + omega)):
             return point_of(self(t))  # raises the array path's message
         return ReferencePoint(x, y, math.atan2(dy, dx), speed, omega)
+
+    def _sample_one(self, t: float) -> ReferenceSample | None:
+        """Return the sample at one time `t` on floats, or None (array path).
+
+        The array path's arithmetic (the kernel's, numpy's ``hypot`` and
+        ``arctan2``) on floats, with its checks; None wherever one of them
+        fails, so that the array path raises its message.
+        """
+        if self.kernel is None or not math.isfinite(t):
+            return None
+        if self.t_max is not None and t > self.t_max:
+            return None
+        try:
+            x, y, dx, dy, ddx, ddy = self.kernel(t, SCALAR)
+        except (OverflowError, ValueError, ZeroDivisionError):
+            return None
+        speed = np.hypot(dx, dy)
+        if not MIN_SPEED <= speed <= 1e150:  # beyond, speed**2 would overflow
+            return None
+        theta = np.arctan2(dy, dx)
+        # the 0-d array path's power, then a float division (silent overflow)
+        omega = np.float64((dx * ddy - dy * ddx) / float(speed**2))
+        if not math.isfinite(x + y + omega):
+            return None
+        return ReferenceSample.trusted(
+            np.array(t), np.array((x, y, theta)), speed, omega
+        )
 
     def _evaluate(self, t: FloatArray) -> ReferenceSample:
         if self.t_max is not None and t.size and float(t.max()) > self.t_max:
@@ -640,6 +671,12 @@ class SpinReference:
 
     def __call__(self, t: npt.ArrayLike, /) -> ReferenceSample:
         """Evaluate the reference at time(s) `t`."""
+        if isinstance(t, (float, int)) and not isinstance(t, bool):
+            heading = self.heading + self.rate * float(t)
+            if math.isfinite(heading):  # one time: the array path's fields
+                q = np.array((self.center[0], self.center[1], heading))
+                rate, t_ = np.array(self.rate), np.array(float(t))
+                return ReferenceSample.trusted(t_, q, np.zeros(()), rate)
         t = as_finite_array(t, "t")
         x = np.full(t.shape, self.center[0])
         y = np.full(t.shape, self.center[1])

@@ -145,6 +145,19 @@ class KernelController:
         ndarray, shape (2,) or (N, 2)
             Input ``(v, omega)``.
         """
+        rq = ref.q  # a ReferenceSample is valid by construction
+        if (  # one well-formed pose: the checks of as_components, inline
+            type(q) is np.ndarray
+            and q.shape == (3,)
+            and q.dtype == np.float64
+            and rq.shape == (3,)
+        ):
+            x, y, th = q.tolist()
+            if math.isfinite(x + y + th):  # all three finite
+                q_r = tuple(rq.tolist())
+                return np.array(
+                    self._one((x, y, th), q_r, float(ref.v), float(ref.omega))
+                )
         q = as_components(q, "q", 3, POSE)
         if q.ndim == 1 and ref.q.ndim == 1:
             # One robot: plain floats through math are ~10x faster than numpy.
@@ -173,8 +186,15 @@ class KernelController:
             If the input is not finite (parameters or pose beyond a physical
             scale).
         """
+        return self._one(pose, ref[:3], ref.v, ref.omega)
+
+    def _one(self, q: Pose, q_r: Pose, v_r: float, w_r: float) -> tuple[float, float]:
+        """Return the law on floats for one robot, its input checked finite."""
         try:
-            v, w = self._evaluate(pose, ref[:3], ref.v, ref.omega, SCALAR)
+            if self.period is None:
+                v, w = self.kernel(q, q_r, v_r, w_r, SCALAR)
+            else:
+                v, w = self._evaluate(q, q_r, v_r, w_r, SCALAR)
         except (OverflowError, ValueError):  # math's domain/range errors
             v = w = math.nan
         if not (math.isfinite(v) and math.isfinite(w)):

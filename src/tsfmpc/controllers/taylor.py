@@ -28,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._kernels import (
+    MIN_H,
     check_law_options,
     check_smoothing,
     error_components,
@@ -115,6 +116,27 @@ def tsmpc_input(
     >>> tsmpc_input([0.0, 0.0, 0.0], 1.5, 0.3, h=0.1)
     array([1.5, 0.3])
     """
+    if (  # one well-formed state on floats: the checks below, done inline
+        type(e) is np.ndarray
+        and e.shape == (3,)
+        and e.dtype == np.float64
+        and type(v_ref) is float
+        and type(omega_ref) is float
+        and type(h) is float
+        and type(sign_at_zero) is float
+        and type(omega_deadband) is float
+        and type(sign_smoothing) is float
+        and MIN_H <= h < math.inf
+        and -1.0 <= sign_at_zero <= 1.0
+        and 0.0 <= omega_deadband < math.inf
+        and 0.0 <= sign_smoothing < math.inf
+    ):
+        ex, ey, eth = e.tolist()
+        if math.isfinite(ex + ey + eth + v_ref + omega_ref):  # all of them finite
+            s = SCALAR.sign(omega_ref, omega_deadband, sign_at_zero, sign_smoothing)
+            v, w = taylor_input(ex, ey, eth, v_ref, omega_ref, s, h, SCALAR)
+            if math.isfinite(v) and math.isfinite(w):
+                return np.array((v, w))
     e = as_components(e, "e", 3, ERROR)
     v_ref = as_finite_array(v_ref, "v_ref")
     omega_ref = as_finite_array(omega_ref, "omega_ref")
@@ -275,7 +297,7 @@ class TaylorMPC(KernelController):
     def kernel(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:
         """Return Eqs. (18)-(19) at pose `q`, on components."""
         ex, ey, eth = error_components(*q, *q_r, ops)
-        s = self.sign(w_r, ops)
+        s = ops.sign(w_r, self.omega_deadband, self.sign_at_zero, self.sign_smoothing)
         return taylor_input(ex, ey, eth, v_r, w_r, s, self.h, ops)
 
 

@@ -12,9 +12,11 @@ reads what a controller declares through :mod:`tsfmpc.protocols`.
 from __future__ import annotations
 
 import collections
+import copy
 import math
 from collections.abc import Sequence
-from dataclasses import asdict
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, replace
 from typing import Any
 
 import numpy as np
@@ -72,6 +74,7 @@ def simulate(
     divergence_bound: float = 1e3,
     ignore_errors: bool = False,
     memory_limit: float | None = None,
+    workers: int = 1,
 ) -> SimulationResult:
     """Simulate a batch of robots tracking `reference` under `controller`.
 
@@ -151,6 +154,13 @@ def simulate(
         memory follows what is kept (records of every robot every
         `record_every` steps; the reference is evaluated in blocks); a run
         whose estimate exceeds the limit is refused before any work.
+    workers : int, optional
+        Threads that share a batch's robots (contiguous shares; numpy releases
+        the interpreter lock over each array operation, so they use several
+        cores). The result is the one thread's, bit for bit. Each worker runs
+        its own copy of the controller (reset, if it resets) and its own
+        :meth:`~tsfmpc.simulation.plant.Plant.start` of the plant with its
+        robots; the reference is shared (the built-ins are pure).
 
     Returns
     -------
@@ -195,6 +205,7 @@ def simulate(
         record_every=record_every,
         divergence_bound=divergence_bound,
         memory_limit=memory_limit,
+        workers=workers,
     )
     return simulate_options(
         controller, reference, q0, options, rng=rng, ignore_errors=ignore_errors
@@ -242,9 +253,13 @@ def simulate_options(
     warn_beyond_stable_period(
         stable_period_of(controller, survey), settings.period, survey
     )
-    reset_controller(controller, reference)
-    loop = _Loop(controller, settings, blocks, caps.omega_deadband)
-    n_done = loop.run()
+    if settings.workers > 1 and settings.batch and len(settings.q0) > 1:
+        loop: Any = _run_shared(controller, reference, settings, blocks)
+        n_done = loop.n_done
+    else:
+        reset_controller(controller, reference)
+        loop = _Loop(controller, settings, blocks, caps.omega_deadband)
+        n_done = loop.run()
     failures = tuple(sorted(loop.failures, key=lambda f: f.robot))
 
     rows = slice(0, n_done // every + 1)
@@ -330,6 +345,93 @@ def simulate_options(
         warn_straight_segments(result, caps.omega_deadband)
         warn_sign_chatter(loop.sign_flips, settings.t_final)
     return result
+
+
+class _Merged:
+    """The loops of a batch's workers seen as one loop (their robots in order)."""
+
+    def __init__(self, loops: list[_Loop], starts: list[int], done: list[int]):
+        self.n_done = max(done)
+        last = loops[done.index(self.n_done)]  # it kept the reference to the end
+        self.q_ref, self.v_ref, self.omega_ref = last.q_ref, last.v_ref, last.omega_ref
+        self.sign_flips = last.sign_flips
+        self.q = np.concatenate([w.q for w in loops], axis=1)
+        self.u = np.concatenate([w.u for w in loops], axis=1)
+        self.q_measured = np.concatenate([w.q_measured for w in loops], axis=1)
+        odometry = [w.q_odometry for w in loops if w.q_odometry is not None]
+        self.q_odometry: FloatArray | None = (
+            np.concatenate(odometry, axis=1) if odometry else None
+        )
+        self.failures = [
+            Failure(f.robot + start, f.t, f.reason)
+            for w, start in zip(loops, starts, strict=True)
+            for f in w.failures
+        ]
+        self.status_of = {
+            i + start: status
+            for w, start in zip(loops, starts, strict=True)
+            for i, status in w.status_of.items()
+        }
+        self.stopped_at = np.concatenate([w.stopped_at for w in loops])
+        self.hits = np.concatenate([w.hits for w in loops])
+        self.samples = np.concatenate([w.samples for w in loops])
+        self.saturated = sum(w.saturated for w in loops)
+        self.commands = sum(w.commands for w in loops)
+
+
+def _run_shared(
+    controller: Any, reference: Any, settings: Settings, blocks: _ReferenceBlocks
+) -> _Merged:
+    """Run a batch as `settings.workers` loops over its robots, one thread each.
+
+    Each robot's arithmetic is its own (the kernels are elementwise), so the
+    robots split into contiguous shares give the one loop's numbers bit for
+    bit. Each worker gets its own copy of the controller (reset), its own
+    run of the plant, its robots' noise (its seeds, or its columns of the
+    whole batch's draws from a copy of the one generator); numpy releases
+    the GIL over each array operation, so the threads share the cores.
+    """
+    n = len(settings.q0)
+    workers = min(settings.workers, n)
+    starts = [n * j // workers for j in range(workers + 1)]
+    loops: list[_Loop] = []
+    for j in range(workers):
+        robots = slice(starts[j], starts[j + 1])
+        rng: Any = settings.rng
+        if isinstance(rng, list):
+            rng = rng[robots]
+        elif rng is not None and j > 0:  # the caller's generator: worker 0's
+            rng = copy.deepcopy(rng)
+        share = replace(
+            settings,
+            q0=settings.q0[robots],
+            rng=rng,
+            plant=_plant_share(settings.plant, robots),
+        )
+        own = controller if j == 0 else copy.deepcopy(controller)
+        reset_controller(own, reference)
+        loop = _Loop(
+            own,
+            share,
+            blocks,
+            settings.capabilities.omega_deadband,
+            (settings.q0.shape, robots),
+        )
+        loops.append(loop)
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        done = list(pool.map(_Loop.run, loops))
+    return _Merged(loops, starts[:-1], done)
+
+
+def _plant_share(plant: Any, robots: slice) -> Any:
+    """Return the kinematic plant of some robots (their gains); others as is."""
+    if not isinstance(plant, KinematicPlant):
+        return plant
+    gains = {
+        name: gain[robots] if np.ndim(gain) else gain
+        for name, gain in asdict(plant.mismatch).items()
+    }
+    return replace(plant, mismatch=PlantMismatch(**gains))
 
 
 def _describe_plant(plant: Any) -> Any:
@@ -429,8 +531,11 @@ class _NoiseStream:
         rng: np.random.Generator | list[np.random.Generator],
         sigma: FloatArray,
         shape: tuple[int, ...],
+        columns: slice | None = None,
     ) -> None:
-        self.rng, self.sigma, self.shape = rng, sigma, shape
+        # `columns`: this loop's robots of a batch of `shape` drawn from one
+        # generator (a worker's share, the same numbers as the whole batch's)
+        self.rng, self.sigma, self.shape, self.columns = rng, sigma, shape, columns
         robots = max(1, int(np.prod(shape)) // 3)
         if isinstance(rng, list):  # one generator call per robot and block:
             # blocks of ~2**21 numbers (16 MB) amortize them
@@ -449,6 +554,8 @@ class _NoiseStream:
                 self.buffer = (
                     self.rng.standard_normal((self.block, *self.shape)) * self.sigma
                 )
+                if self.columns is not None:
+                    self.buffer = self.buffer[:, self.columns]
             self.index = 0
         self.index += 1
         row: FloatArray = self.buffer[self.index - 1]
@@ -548,6 +655,7 @@ class _Loop:
         settings: Settings,
         blocks: _ReferenceBlocks,
         deadband: float,
+        share: tuple[tuple[int, ...], slice] | None = None,
     ) -> None:
         self.controller, self.s, self.blocks, self.deadband = (
             controller,
@@ -555,8 +663,12 @@ class _Loop:
             blocks,
             deadband,
         )
+        # a worker's share of a batch: the batch's shape and its robots in it
+        self.share = share
         self.saturated = self.commands = 0  # robot-samples limited / commanded
         self.plant = _start_plant(settings)
+        self.batch, self.bound = settings.batch, settings.bound
+        self._scratch = np.empty(len(settings.q0) if self.batch else 0)
         batch = settings.q0.shape[:-1]
         n_rec = settings.n_steps // settings.every
         self.q = np.empty((n_rec + 1, *batch, 3))
@@ -582,7 +694,7 @@ class _Loop:
         self._last_sign = 0.0
 
     def _record(self, row: FloatArray, components: tuple[Any, Any, Any]) -> None:
-        if self.s.batch:
+        if self.batch:
             row[:, 0], row[:, 1], row[:, 2] = components
         else:
             row[:] = components
@@ -644,16 +756,63 @@ class _Loop:
             self._stop(bad, k, reasons, Status.PLANT_FAILED)
         return bad
 
+    def _far(self, k: int, x_r: float, y_r: float, th_r: float) -> bool:
+        """Stop the robots beyond the bound at step `k`; True if any stopped now.
+
+        One robot: two comparisons. A batch: two reductions over scratch
+        space, and the per-robot analysis only when one of them flags (a NaN
+        also flags): the same robots as checking each one, without building
+        per-robot arrays at every sample.
+        """
+        plant, bound = self.plant, self.bound
+        if not self.batch:
+            dx, dy = plant.x - x_r, plant.y - y_r
+            if -bound <= dx <= bound and -bound <= dy <= bound:
+                return False
+            self._stop(True, k, _position(max(abs(dx), abs(dy)), bound))
+            return True
+        buf = self._scratch
+        x_far = np.abs(np.subtract(plant.x, x_r, out=buf), out=buf).max()
+        y_far = np.abs(np.subtract(plant.y, y_r, out=buf), out=buf).max()
+        if x_far <= bound and y_far <= bound:
+            return False
+        x, y = plant.x, plant.y
+        bad = self._stop_far(np.maximum(np.abs(x - x_r), np.abs(y - y_r)), k)
+        if not bad.any():
+            return False
+        if isinstance(plant, KinematicRun) and self.alive.any():
+            plant.park(bad, x_r, y_r, th_r)  # finite, where the reference is
+        return True
+
     def run(self) -> int:
         """Run the steps; return the number done (up to the last robot's stop)."""
+        single = not self.batch
+        # one robot's rows as floats, written to the arrays in chunks
+        rec_q, rec_u, rec_seen = (
+            _Rows(self.q, 1, single),
+            _Rows(self.u, 0, single),
+            _Rows(self.q_measured, 0, single),
+        )
+        try:
+            return self._steps(rec_q, rec_u, rec_seen)
+        finally:
+            for rows in (rec_q, rec_u, rec_seen):
+                rows.flush()
+
+    def _steps(self, rec_q: _Rows, rec_u: _Rows, rec_seen: _Rows) -> int:
         s = self.s
         single = not s.batch
         plant = self.plant
         kinematic = isinstance(plant, KinematicRun)
         block_stop = 0
         sigma = np.broadcast_to(s.sigma, (3,))
-        noise = _NoiseStream(s.rng, sigma, s.q0.shape) if s.rng is not None else None
-        dt, every, hold, bound = s.dt, s.every, s.hold, s.bound
+        noise = None
+        if s.rng is not None:
+            share = self.share
+            shape = s.q0.shape if share is None else share[0]
+            columns = None if share is None or isinstance(s.rng, list) else share[1]
+            noise = _NoiseStream(s.rng, sigma, shape, columns)
+        dt, every, hold = s.dt, s.every, s.hold
         shape_u = (*s.q0.shape[:-1], 2)
         odometry = s.feedback == "odometry"
         # one robot and a controller with a float path: the call without arrays
@@ -671,28 +830,23 @@ class _Loop:
                 true, seen = self.blocks.block(k)
                 self._take(true, k)
                 block_start, block_stop = k, k + len(true.v)
-                ref_q = true.q
+                # floats for one robot: a list index is ~10x cheaper than numpy's
+                ref_q: Any = true.q.tolist() if single else true.q
+                if fast:
+                    t_list = true.t.tolist()
+                    seen_q, seen_v = seen.q.tolist(), seen.v.tolist()
+                    seen_w = seen.omega.tolist()
             if k % hold == 0:
                 i = k - block_start
-                x, y, th = plant.x, plant.y, plant.th
-                x_r, y_r = ref_q[i, 0], ref_q[i, 1]
-                if single:
-                    worst = max(abs(x - x_r), abs(y - y_r))
-                    if not worst <= bound:  # also catches NaN
-                        self._stop(True, k, _position(worst, bound))
+                x_r, y_r, th_r = ref_q[i]
+                if self._far(k, x_r, y_r, th_r):
+                    if single or not self.alive.any():
                         return k
-                else:
-                    worst_a = np.maximum(np.abs(x - x_r), np.abs(y - y_r))
-                    bad = self._stop_far(worst_a, k)
-                    if bad.any():
-                        if not self.alive.any():
-                            return k
-                        if kinematic:  # park them (finite) where the reference is
-                            plant.park(bad, x_r, y_r, ref_q[i, 2])
-                            x, y, th = plant.x, plant.y, plant.th
-                        all_alive = False
+                    all_alive = False
                 if odometry:
                     x, y, th = plant.odometry_components()
+                else:
+                    x, y, th = plant.x, plant.y, plant.th
                 if fast:
                     if noise is not None:
                         n_x, n_y, n_th = noise.next().tolist()
@@ -701,12 +855,9 @@ class _Loop:
                     if s.delay:
                         history.append(q_seen)
                         q_seen = history[0]
-                    r_x, r_y, r_th = seen.q[i].tolist()
-                    point = ReferencePoint(
-                        r_x, r_y, r_th, float(seen.v[i]), float(seen.omega[i])
-                    )
-                    v, w = one(float(true.t[i]), q_seen, point)
-                    u = (v, w)
+                    r_x, r_y, r_th = seen_q[i]
+                    point = ReferencePoint(r_x, r_y, r_th, seen_v[i], seen_w[i])
+                    v, w = u = one(t_list[i], q_seen, point)
                     if not (math.isfinite(v) and math.isfinite(w)):
                         self._stop(True, k, _NON_FINITE)
                         return k
@@ -738,16 +889,15 @@ class _Loop:
                         if not (math.isfinite(v) and math.isfinite(w)):
                             self._stop(True, k, _NON_FINITE)
                             return k
-                    else:
-                        finite = np.isfinite(u).all(axis=-1)
-                        if not all_alive or not finite.all():
-                            bad = ~finite & self.alive
-                            if bad.any():
-                                self._stop(bad, k, _NON_FINITE)
-                                if not self.alive.any():
-                                    return k
-                            all_alive = False
-                            u = np.where(self.alive[:, None], u, 0.0)
+                    # a reduction first: the per-robot check only if it flags
+                    elif not all_alive or not np.isfinite(u.sum()):
+                        bad = ~np.isfinite(u).all(axis=-1) & self.alive
+                        if bad.any():
+                            self._stop(bad, k, _NON_FINITE)
+                            if not self.alive.any():
+                                return k
+                        all_alive = False
+                        u = np.where(self.alive[:, None], u, 0.0)
                     if s.limits is not None:
                         u, hit = s.limits.apply(u, limited_before, hold * dt)
                         limited_before = u
@@ -762,8 +912,8 @@ class _Loop:
                     else:
                         plant.command(u[:, 0], u[:, 1])
             if k % every == 0:
-                self.u[k // every] = u
-                self.q_measured[k // every] = q_seen
+                rec_u.append(u)
+                rec_seen.append(q_seen)
             # to the next event: a sample, a record or a block of the reference
             steps = min(hold - k % hold, every - k % every, block_stop - k)
             if kinematic:
@@ -774,7 +924,10 @@ class _Loop:
                 status = plant.advance(steps)
             k += steps
             if k % every == 0:
-                self._record(self.q[k // every], (plant.x, plant.y, plant.th))
+                if single:
+                    rec_q.append((plant.x, plant.y, plant.th))
+                else:
+                    self._record(self.q[k // every], (plant.x, plant.y, plant.th))
                 if self.q_odometry is not None:
                     self._record(
                         self.q_odometry[k // every], plant.odometry_components()
@@ -789,16 +942,39 @@ class _Loop:
         if n_steps == block_stop:  # t_final starts a block of its own
             true, _ = self.blocks.block(n_steps)
             self._take(true, n_steps)
-            block_start, ref_q = n_steps, true.q
-        x_r, y_r = ref_q[n_steps - block_start, 0], ref_q[n_steps - block_start, 1]
-        x, y = plant.x, plant.y
-        if single:
-            last = max(abs(x - x_r), abs(y - y_r))
-            if not last <= bound and self.alive[0]:
-                self._stop(True, n_steps, _position(last, bound))
-        else:
-            self._stop_far(np.maximum(np.abs(x - x_r), np.abs(y - y_r)), n_steps)
+            block_start, ref_q = n_steps, true.q.tolist()
+        self._far(n_steps, *ref_q[n_steps - block_start])
         return n_steps
+
+
+class _Rows:
+    """The next rows of a record, from `first` on, in order.
+
+    A batch's rows (arrays) are written as they come; one robot's (floats)
+    are kept in a list and written in chunks: a numpy row assignment per
+    step costs more than the step's arithmetic.
+    """
+
+    CHUNK = 4096
+
+    def __init__(self, out: FloatArray, first: int, buffered: bool) -> None:
+        self.out, self.next, self.buffered = out, first, buffered
+        self.rows: list[Any] = []
+
+    def append(self, row: Any) -> None:
+        if not self.buffered:
+            self.out[self.next] = row
+            self.next += 1
+            return
+        self.rows.append(row)
+        if len(self.rows) == self.CHUNK:
+            self.flush()
+
+    def flush(self) -> None:
+        if self.rows:
+            self.out[self.next : self.next + len(self.rows)] = self.rows
+            self.next += len(self.rows)
+            self.rows = []
 
 
 _NON_FINITE = "the controller returned a non-finite input"

@@ -87,6 +87,7 @@ class Options:
     divergence_bound: float = 1e3
     feedback: str = "truth"
     memory_limit: float | None = None
+    workers: int = 1
 
     def __post_init__(self) -> None:
         put = functools.partial(object.__setattr__, self)
@@ -112,6 +113,7 @@ class Options:
             )
         if self.memory_limit is not None:
             put("memory_limit", check_positive(self.memory_limit, "memory_limit"))
+        put("workers", check_positive_int(self.workers, "workers"))
 
 
 @dataclass(frozen=True)
@@ -134,6 +136,7 @@ class Settings:
     bound: float
     capabilities: Capabilities
     feedback: str
+    workers: int = 1
 
     @property
     def batch(self) -> bool:
@@ -238,6 +241,7 @@ def make_settings(
         bound=options.divergence_bound,
         capabilities=capabilities,
         feedback=options.feedback,
+        workers=options.workers,
     )
 
 

@@ -1,0 +1,191 @@
+"""The hot path: fast paths equal the checked ones, workers equal one thread."""
+
+import numpy as np
+import pytest
+
+from tsfmpc import (
+    ActuatorLimits,
+    PlantMismatch,
+    SimulationResult,
+    TaylorMPC,
+    circle,
+    figure_eight,
+    from_waypoints,
+    limacon,
+    line,
+    simulate,
+    spin,
+    tsmpc_input,
+)
+
+REFERENCES = {
+    "figure_eight": figure_eight(),
+    "limacon": limacon(),
+    "circle": circle(),
+    "line": line(),
+    "spin": spin(),
+    "from_waypoints": from_waypoints([[0, 0], [1, 0], [1.5, 0.2], [1.6, 1]], speed=0.3),
+}
+
+
+@pytest.mark.parametrize("name", REFERENCES)
+def test_a_reference_at_one_time_is_its_array_path_bit_for_bit(name):
+    """ref(t) for a float t takes the float path: same fields, types, numbers."""
+    ref = REFERENCES[name]
+    t_end = getattr(ref, "t_max", None) or 10.0
+    times = np.linspace(0.0, t_end, 301)
+    for t in times.tolist():
+        one, array = ref(t), ref(np.array(t))
+        for field in ("t", "q", "v", "omega"):
+            a, b = getattr(one, field), getattr(array, field)
+            assert type(a) is type(b), (name, field)
+            assert np.shape(a) == np.shape(b), (name, field)
+            np.testing.assert_array_equal(a, b, err_msg=f"{name}.{field} at {t}")
+    np.testing.assert_array_equal(ref(3).q, ref(3.0).q)  # an int is a time too
+
+
+def test_the_float_path_of_a_reference_keeps_the_checks():
+    ref = REFERENCES["from_waypoints"]
+    with pytest.raises(ValueError, match="`t` must be <= t_max"):
+        ref(ref.t_max + 1.0)
+    with pytest.raises(ValueError, match="`t` must be finite"):
+        figure_eight()(float("nan"))
+    with pytest.raises(TypeError, match="`t` must be a number"):
+        figure_eight()(True)
+    with pytest.raises(ValueError, match="not finite"):
+        spin(rate=1e308)(1e10)
+
+
+def test_the_law_on_one_state_is_the_checked_law_bit_for_bit(rng):
+    """tsmpc_input's float fast path against its validating path (lists in)."""
+    for _ in range(200):
+        e = rng.normal(size=3)
+        v_ref, w_ref = float(rng.normal()), float(rng.choice([0.0, rng.normal()]))
+        kw = {"h": 0.2, "sign_at_zero": 0.5, "omega_deadband": 1e-3}
+        fast = tsmpc_input(e, v_ref, w_ref, **kw)
+        checked = tsmpc_input(e.tolist(), [v_ref][0:1][0], np.float64(w_ref), **kw)
+        np.testing.assert_array_equal(fast, checked)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"e": np.array([0.0, np.nan, 0.0])}, "`e` must be finite"),
+        ({"v_ref": float("inf")}, "`v_ref` must be finite"),
+        ({"omega_ref": float("nan")}, "`omega_ref` must be finite"),
+        ({"h": float("nan")}, "`h` must be positive"),
+        ({"h": 1e-9}, "`h` must be at least"),
+        ({"sign_at_zero": 2.0}, "`sign_at_zero` must be in"),
+        ({"omega_deadband": -1.0}, "`omega_deadband` must be >= 0"),
+        ({"sign_smoothing": float("inf")}, "`sign_smoothing` must be finite"),
+        ({"e": np.array([1e303, 0.0, 0.0]), "h": 1e-6}, "overflows"),
+    ],
+)
+def test_the_fast_path_of_the_law_refuses_what_the_checks_refuse(kwargs, match):
+    args = {"e": np.array([0.1, 0.2, 0.3]), "v_ref": 1.0, "omega_ref": 0.5, "h": 0.1}
+    args.update(kwargs)
+    e, v, w = args.pop("e"), args.pop("v_ref"), args.pop("omega_ref")
+    with pytest.raises(ValueError, match=match):
+        tsmpc_input(e, v, w, **args)
+
+
+def test_a_controller_call_on_a_bad_pose_still_refuses_it():
+    ref = figure_eight()(1.0)
+    with pytest.raises(ValueError, match="`q` must be finite"):
+        TaylorMPC(h=0.1)(0.0, np.array([0.0, np.inf, 0.0]), ref)
+
+
+def first_beyond(res, bound, hold):
+    """Return per robot the first sample whose position error exceeds `bound`.
+
+    The design that checks every robot at every sample, written out on the
+    record (kept at every step): the robot's pose against the reference's.
+    """
+    far = np.maximum(
+        np.abs(res.q[..., 0] - res.q_ref[:, None, 0]),
+        np.abs(res.q[..., 1] - res.q_ref[:, None, 1]),
+    )
+    samples = np.arange(len(res.t)) % hold == 0
+    samples[-1] = True  # the state at t_final counts too
+    beyond = ~(far <= bound) & samples[:, None]  # NaN (after a stop) counts
+    return [
+        float(res.t[np.argmax(beyond[:, i])]) if beyond[:, i].any() else None
+        for i in range(res.q.shape[1])
+    ]
+
+
+@pytest.mark.parametrize("hold", [1, 5])
+def test_the_same_robots_fail_at_the_same_sample_as_checking_every_one(hold):
+    """Divergence found by reductions stops exactly the every-sample check's robots."""
+    ref = circle(radius=2.0, speed=1.0)
+    n = 40
+    k_v = np.linspace(-3.0, 1.0, n)  # robots whose drive is reversed diverge
+    q0 = np.repeat(ref(0.0).q[None], n, axis=0) + [0.05, 0.0, 0.1]
+    bound, dt = 0.8, 0.01
+    res = simulate(
+        TaylorMPC(h=0.5), ref, q0, t_final=4.0, dt=dt, control_period=hold * dt,
+        plant=PlantMismatch(k_v=k_v), divergence_bound=bound, ignore_errors=True,
+    )  # fmt: skip
+    stopped = {f.robot: f.t for f in res.failures}
+    assert 5 < len(stopped) < n  # some fail, at different times, some do not
+    assert len(set(stopped.values())) > 3
+    expected = first_beyond(res, bound, hold)
+    for i in range(n):
+        if expected[i] is None:
+            assert i not in stopped, i
+        else:
+            assert stopped[i] == pytest.approx(expected[i], abs=1e-12), i
+
+
+def batch_kwargs():
+    ref = circle(radius=2.0, speed=0.4)
+    rng = np.random.default_rng(7)
+    q0 = ref(0.0).q + rng.normal(scale=0.3, size=(9, 3))
+    k_v = np.ones(9)
+    k_v[[2, 7]] = -2.0  # two robots diverge, in different workers' shares
+    return {
+        "controller": TaylorMPC(h=0.5),
+        "reference": ref,
+        "q0": q0,
+        "t_final": 2.0,
+        "dt": 0.01,
+        "plant": PlantMismatch(k_v=k_v),
+        "limits": ActuatorLimits(v_max=1.5, omega_max=4.0),
+        "divergence_bound": 3.0,
+        "record_every": 2,
+        "ignore_errors": True,
+    }
+
+
+@pytest.mark.parametrize("noise", ["none", "one generator", "one seed per robot"])
+@pytest.mark.parametrize("workers", [2, 4])
+def test_workers_give_the_one_thread_result_bit_for_bit(noise, workers):
+    kw = batch_kwargs()
+    if noise == "one generator":
+        kw.update(measurement_noise=1e-3, rng=5)
+    elif noise == "one seed per robot":
+        kw.update(measurement_noise=1e-3, rng=list(range(9)))
+    one = simulate(**kw)
+    many = simulate(**kw, workers=workers)
+    for name in SimulationResult._ARRAYS:
+        np.testing.assert_array_equal(getattr(many, name), getattr(one, name), name)
+    np.testing.assert_array_equal(many.success, one.success)
+    assert list(many.status) == list(one.status)
+    assert many.failures == one.failures
+    assert many.message == one.message
+    assert not one.success[[2, 7]].any()
+    assert many.metadata == one.metadata
+
+
+def test_workers_leave_the_callers_generator_where_one_thread_does():
+    kw = {**batch_kwargs(), "measurement_noise": 1e-3}
+    a, b = np.random.default_rng(3), np.random.default_rng(3)
+    simulate(**kw, rng=a)
+    simulate(**kw, rng=b, workers=3)
+    assert a.random() == b.random()
+
+
+def test_workers_must_be_a_positive_int():
+    with pytest.raises(ValueError, match="`workers` must be a positive integer"):
+        simulate(TaylorMPC(h=0.2), circle(), [1.0, 0.0, 1.6], t_final=1, dt=0.1,
+                 workers=0)  # fmt: skip
