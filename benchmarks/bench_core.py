@@ -2,10 +2,13 @@
 
 Run: ``python benchmarks/bench_core.py`` (``--quick`` for fewer repeats).
 Every figure is printed beside an *anchor*: the same computation written
-plainly (Python floats with :mod:`math` for one robot, a plain numpy loop for
-a batch), measured in the same run, and the ratio library / anchor. On a
-loaded machine the absolute times move, the ratio much less. Times are the
-best of several repeats (the machine's capability rather than its noise).
+plainly, as one would without the library (Python floats with :mod:`math` for
+one robot, a numpy loop for a batch; the law of Eqs. 18-19 and a classical RK4
+with its four evaluations of the unicycle, the divergence check), measured in
+the same run, and the ratio library / anchor. On a loaded machine the
+absolute times move, the ratio much less. Times are the best of several
+repeats (the machine's capability rather than its noise). The references'
+anchor is their own float path ``evaluate_one``.
 """
 
 from __future__ import annotations
@@ -65,6 +68,21 @@ def call_on_floats(q, q_ref, v_ref, w_ref, h):
                                   float(v_ref), float(w_ref), h))  # fmt: skip
 
 
+def rk4_unicycle(x, y, th, v, w, dt, cos, sin):
+    """Advance the unicycle by one classical RK4 step, four evaluations."""
+
+    def f(th_k):
+        return v * cos(th_k), v * sin(th_k), w
+
+    k1 = f(th)
+    k2 = f(th + 0.5 * dt * k1[2])
+    k3 = f(th + 0.5 * dt * k2[2])
+    k4 = f(th + dt * k3[2])
+    x = x + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+    y = y + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+    return x, y, th + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+
+
 def numpy_loop(ref, q0, h, dt, n_steps):
     """Anchor a batch: the law and the RK4 of a held input in numpy."""
     t = np.arange(n_steps + 1) * dt
@@ -84,11 +102,7 @@ def numpy_loop(ref, q0, h, dt, n_steps):
         worst = np.maximum(np.abs(dx), np.abs(dy))  # the divergence check
         if not (worst <= 1e3).all() or not np.isfinite(v).all():
             raise RuntimeError("diverged")
-        mid, end = th + 0.5 * dt * w, th + dt * w
-        g = dt * v / 6.0
-        x = x + g * (c + 4.0 * np.cos(mid) + np.cos(end))
-        y = y + g * (s + 4.0 * np.sin(mid) + np.sin(end))
-        th = end
+        x, y, th = rk4_unicycle(x, y, th, v, w, dt, np.cos, np.sin)
     return x, y, th
 
 
@@ -111,12 +125,8 @@ def float_loop(ref, q0, h, dt, n_steps):
         v, w = law_on_floats((c * dx + s * dy, c * dy - s * dx, eth),
                              ref_v[k], ref_w[k], h)  # fmt: skip
         u_rec[k] = v, w
-        mid, end = th + 0.5 * dt * w, th + dt * w
-        c_end, s_end = math.cos(end), math.sin(end)
-        g = dt * v / 6.0
-        x = x + g * (c + 4.0 * math.cos(mid) + c_end)
-        y = y + g * (s + 4.0 * math.sin(mid) + s_end)
-        th, c, s = end, c_end, s_end
+        x, y, th = rk4_unicycle(x, y, th, v, w, dt, math.cos, math.sin)
+        c, s = math.cos(th), math.sin(th)
         q_rec[k + 1] = x, y, th
     return q_rec, u_rec
 
@@ -169,6 +179,24 @@ def main(quick: bool = False) -> None:
         line(f"{name}(t), one time", f"{t_one * 1e6:.2f} us",
              f"{a_one * 1e6:.2f} us", t_one / a_one,
              "(target <= 5 us; anchor: evaluate_one)")  # fmt: skip
+
+    slow = T.figure_eight(amplitude=1.0, period=80.0)
+    law = T.TaylorMPC(h=0.2)
+    loop = T.ControlLoop(law, slow, limits=T.TURTLEBOT3_BURGER, t0=0.0, log_size=10**6)
+    pose = tuple((slow(0.5).q + [0.01, -0.01, 0.02]).tolist())
+    clock = iter(np.arange(10**7) * 1e-6 + 0.5)  # 1 us apart: a new stamp a step
+    t_loop = best(lambda: loop.step(next(clock), pose), n, repeat)
+    limits = T.TURTLEBOT3_BURGER
+
+    def pieces():
+        point = slow.evaluate_one(0.5)
+        v, w = law.evaluate_one(0.5, pose, point)
+        return limits.apply_one(v, w, (0.1, 0.2), 0.02)
+
+    a_loop = best(pieces, n, repeat)
+    line("ControlLoop.step, TaylorMPC", f"{t_loop * 1e6:.2f} us",
+         f"{a_loop * 1e6:.2f} us", t_loop / a_loop,
+         "(target <= 5 us; anchor: the calls it makes)")  # fmt: skip
 
     q0 = [0.0, 2.0, np.pi / 4]
     dt, steps = 1e-3, 20000
