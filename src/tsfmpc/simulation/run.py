@@ -825,20 +825,33 @@ class _Loop:
         all_alive = True
         k = 0
         n_steps = s.n_steps
+        unit = hold == 1 and every == 1  # every step is a sample and a record
         while k < n_steps:
             if k == block_stop:  # the next block of the reference
                 true, seen = self.blocks.block(k)
                 self._take(true, k)
                 block_start, block_stop = k, k + len(true.v)
-                # floats for one robot: a list index is ~10x cheaper than numpy's
-                ref_q: Any = true.q.tolist() if single else true.q
-                if fast:
-                    t_list = true.t.tolist()
-                    seen_q, seen_v = seen.q.tolist(), seen.v.tolist()
-                    seen_w = seen.omega.tolist()
+                window = (0, 0) if single else (0, block_stop - block_start)
+                ref_q: Any = true.q
             if k % hold == 0:
                 i = k - block_start
-                x_r, y_r, th_r = ref_q[i]
+                if i >= window[1]:  # one robot: the next steps of the block as
+                    # floats (a list index is ~10x cheaper than numpy's), and
+                    # its rows so far written: memory stays a block's
+                    window = (i, i + _WINDOW)
+                    part = slice(*window)
+                    ref_q = true.q[part].tolist()
+                    if fast:
+                        t_list = true.t[part].tolist()
+                        seen_q = ref_q if seen is true else seen.q[part].tolist()
+                        seen_v, seen_w = (
+                            seen.v[part].tolist(),
+                            seen.omega[part].tolist(),
+                        )
+                    for rows in (rec_q, rec_u, rec_seen):
+                        rows.flush()
+                j = i - window[0]
+                x_r, y_r, th_r = ref_q[j]
                 if self._far(k, x_r, y_r, th_r):
                     if single or not self.alive.any():
                         return k
@@ -855,9 +868,9 @@ class _Loop:
                     if s.delay:
                         history.append(q_seen)
                         q_seen = history[0]
-                    r_x, r_y, r_th = seen_q[i]
-                    point = ReferencePoint(r_x, r_y, r_th, seen_v[i], seen_w[i])
-                    v, w = u = one(t_list[i], q_seen, point)
+                    r_x, r_y, r_th = seen_q[j]
+                    point = ReferencePoint(r_x, r_y, r_th, seen_v[j], seen_w[j])
+                    v, w = u = one(t_list[j], q_seen, point)
                     if not (math.isfinite(v) and math.isfinite(w)):
                         self._stop(True, k, _NON_FINITE)
                         return k
@@ -915,7 +928,9 @@ class _Loop:
                 rec_u.append(u)
                 rec_seen.append(q_seen)
             # to the next event: a sample, a record or a block of the reference
-            steps = min(hold - k % hold, every - k % every, block_stop - k)
+            steps = (
+                1 if unit else min(hold - k % hold, every - k % every, block_stop - k)
+            )
             if kinematic:
                 for _ in range(steps):
                     plant.step()
@@ -942,9 +957,13 @@ class _Loop:
         if n_steps == block_stop:  # t_final starts a block of its own
             true, _ = self.blocks.block(n_steps)
             self._take(true, n_steps)
-            block_start, ref_q = n_steps, true.q.tolist()
-        self._far(n_steps, *ref_q[n_steps - block_start])
+            block_start = n_steps
+        self._far(n_steps, *true.q[n_steps - block_start].tolist())
         return n_steps
+
+
+#: Steps of a reference block that one robot's loop takes as floats at once.
+_WINDOW = 4096
 
 
 class _Rows:
@@ -955,26 +974,21 @@ class _Rows:
     step costs more than the step's arithmetic.
     """
 
-    CHUNK = 4096
-
     def __init__(self, out: FloatArray, first: int, buffered: bool) -> None:
-        self.out, self.next, self.buffered = out, first, buffered
+        self.out, self.next = out, first
         self.rows: list[Any] = []
+        # one robot: the list's own append (the loop flushes every _WINDOW steps)
+        self.append = self.rows.append if buffered else self._write
 
-    def append(self, row: Any) -> None:
-        if not self.buffered:
-            self.out[self.next] = row
-            self.next += 1
-            return
-        self.rows.append(row)
-        if len(self.rows) == self.CHUNK:
-            self.flush()
+    def _write(self, row: Any) -> None:
+        self.out[self.next] = row
+        self.next += 1
 
     def flush(self) -> None:
         if self.rows:
             self.out[self.next : self.next + len(self.rows)] = self.rows
             self.next += len(self.rows)
-            self.rows = []
+            self.rows.clear()
 
 
 _NON_FINITE = "the controller returned a non-finite input"
