@@ -574,9 +574,7 @@ class _ArrayRun:
     with :meth:`advance`, which returns the robots the plant reports failed.
     """
 
-    def __init__(
-        self, run: Any, state: PlantState, n: int, single: bool, dt: float
-    ) -> None:
+    def __init__(self, run: Any, state: PlantState, n: int, single: bool) -> None:
         self.run, self.n, self.single = run, n, single
         self.u = np.zeros((n, 2))
         self._read(state)
@@ -632,7 +630,7 @@ def _start_plant(settings: Settings) -> Any:
             raise TypeError(
                 f"`plant.start(q0, dt)` must return (run, state), got {started!r}"
             )
-        run = _ArrayRun(started[0], started[1], n, not settings.batch, settings.dt)
+        run = _ArrayRun(started[0], started[1], n, not settings.batch)
     if settings.feedback == "odometry" and run.odometry_components() is None:
         raise ValueError(
             "`feedback` = 'odometry' needs a plant that reports odometry, got "
