@@ -5,6 +5,8 @@
 * :mod:`~tsfmpc.controllers.lookahead`: the same design on a point ahead of
   the axle (converges on straight lines);
 * :mod:`~tsfmpc.controllers.baselines`: Kanayama (1990) and a scheduled LQR;
+* :mod:`~tsfmpc.controllers.pure_pursuit` and :mod:`~tsfmpc.controllers.mppi`:
+  Nav2's Regulated Pure Pursuit and MPPI path followers;
 * :mod:`~tsfmpc.controllers.nmpc`: a numerical NMPC (CasADi + IPOPT, an
   optional extra imported when one is built);
 * :mod:`~tsfmpc.controllers.midsample`: the mid-sample correction behind every
@@ -17,12 +19,15 @@ from .base import KernelController
 from .baselines import Kanayama, LQRTracker, lqr_cost_to_go, lqr_gain
 from .lookahead import LookaheadTaylorMPC
 from .midsample import MidSample, midsample
+from .mppi import MPPI
 from .nmpc import NMPC, SolveLog, SolveRecord
+from .pure_pursuit import RegulatedPurePursuit
 from .stability import max_stable_ratio
 from .taylor import SampledTaylorMPC, TaylorMPC, tsmpc_input, tsmpc_outputs
 from .tsfmpc import TSFMPC, FuzzyCompensator, output_rule_base
 
 __all__ = [
+    "MPPI",
     "NMPC",
     "TSFMPC",
     "FuzzyCompensator",
@@ -31,6 +36,7 @@ __all__ = [
     "LQRTracker",
     "LookaheadTaylorMPC",
     "MidSample",
+    "RegulatedPurePursuit",
     "SampledTaylorMPC",
     "SolveLog",
     "SolveRecord",
