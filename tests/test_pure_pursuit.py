@@ -64,7 +64,7 @@ def test_rotates_in_place_when_the_path_is_behind() -> None:
 
 
 def test_slows_on_the_approach_and_stops_at_the_goal() -> None:
-    """Within 0.6 m of plan the speed scales with the distance; in tolerance it stops."""
+    """Within 0.6 m of plan the speed scales with the distance; at the goal it stops."""
     ref = feasible_path([[0, 0], [1, 0], [2, 0]], TURTLEBOT3_BURGER, accel_max=0.5)
     ctrl = RegulatedPurePursuit(0.05, use_velocity_scaled_lookahead_dist=False)
     ctrl.reset(ref)
