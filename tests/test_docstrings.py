@@ -16,6 +16,10 @@ MODULES = [
         importlib.import_module(f"tsfmpc.{name}")
         for name in (
             "montecarlo",
+            "metrics",
+            "polyline",
+            "controllers.mppi",
+            "controllers.pure_pursuit",
             "paper",
             "studies",
             "studies.mismatch",

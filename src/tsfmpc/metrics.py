@@ -1,26 +1,42 @@
-"""Tracking metrics: RMSE, IAE, ISE, control energy and a summary."""
+"""Tracking metrics: time-indexed (RMSE, IAE, ISE, energy) and on the path.
+
+Time-indexed metrics judge a trajectory tracker: where the robot is against
+where the clock says it should be. A path follower (Regulated Pure Pursuit,
+MPPI) has no clock, and is judged on the path: :func:`path_errors` and
+:func:`path_metrics` measure the signed cross-track error to the path
+polyline, the heading error to its tangent, the along-track lag behind the
+timed reference, the time to complete, the length driven, the RMS jerk of the
+commands (what Nav2's controller benchmark reports) and success.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from ._typing import FloatArray
+from ._typing import BoolArray, FloatArray
 from ._validation import (
     as_finite_array,
     check_finite_float,
     check_positive,
     finite_output,
 )
+from .angles import wrap_angle
+from .polyline import Polyline, polyline_from_reference
 from .simulation import SimulationResult
 
 __all__ = [
     "Metrics",
+    "PathErrors",
+    "PathMetrics",
     "control_energy",
     "iae",
     "ise",
+    "path_errors",
+    "path_metrics",
     "rmse",
     "summarize",
     "time_to_tube",
@@ -217,6 +233,209 @@ def summarize(result: SimulationResult, *, t_start: float = 0.0) -> Metrics:
             else np.zeros(dist.shape[1:])
         ),
         control_energy=_plain(control_energy(result)),
+    )
+
+
+@dataclass(frozen=True)
+class PathErrors:
+    """Where robots were relative to a path, at every recorded time.
+
+    Attributes
+    ----------
+    s : ndarray, shape (n_t, N)
+        Arc length of the closest point of the path, m.
+    cross_track : ndarray, shape (n_t, N)
+        Signed distance to the path, m: positive to the left of its direction.
+    heading : ndarray, shape (n_t, N)
+        Heading minus the path tangent's at the closest point, rad, wrapped.
+    """
+
+    s: FloatArray
+    cross_track: FloatArray
+    heading: FloatArray
+
+
+def path_errors(q: npt.ArrayLike, path: Any, *, margin: float = 0.5) -> PathErrors:
+    """Return the cross-track and heading errors of pose series to a path.
+
+    The closest point is searched, sample after sample, only between the
+    last one and the length driven since plus `margin` further along the
+    path: a robot that cuts a U-turn is measured against the turn, not
+    against the leg beyond it (which may be nearer).
+
+    Parameters
+    ----------
+    q : array_like, shape (n_t, 3) or (n_t, N, 3)
+        Poses over time (a record's ``q``), finite.
+    path : Polyline or reference
+        The path, or a reference with an end whose path it is
+        (:func:`~tsfmpc.polyline.polyline_from_reference`).
+    margin : float, optional
+        How much further than the length driven the search reaches, m.
+
+    Returns
+    -------
+    PathErrors
+        Arc length, signed cross-track error and heading error, each
+        ``(n_t, N)`` (N = 1 for one robot).
+    """
+    poly = _as_polyline(path)
+    poses = as_finite_array(q, "q")
+    if poses.ndim not in (2, 3) or poses.shape[-1] != 3:
+        raise ValueError(
+            f"`q` must have shape (n_t, 3) or (n_t, N, 3), got {poses.shape}"
+        )
+    poses = poses.reshape(poses.shape[0], -1, 3)
+    reach = check_positive(margin, "margin")
+    n_t, n = poses.shape[:2]
+    s = np.empty((n_t, n))
+    lateral = np.empty((n_t, n))
+    tangent = np.empty((n_t, n))
+    first = poly.project(poses[0, :, :2], s_from=np.zeros(n), window=reach)
+    s[0], lateral[0], tangent[0] = first.s, first.lateral, first.tangent
+    step = np.hypot(*np.diff(poses[..., :2], axis=0).transpose(2, 0, 1))  # (n_t-1, N)
+    for k in range(1, n_t):
+        proj = poly.project(
+            poses[k, :, :2], s_from=s[k - 1], window=float(step[k - 1].max()) + reach
+        )
+        s[k], lateral[k], tangent[k] = proj.s, proj.lateral, proj.tangent
+    heading = wrap_angle(poses[..., 2] - tangent)
+    return PathErrors(s=s, cross_track=lateral, heading=heading)
+
+
+@dataclass(frozen=True)
+class PathMetrics:
+    """A run judged on its path: one entry per robot.
+
+    Attributes
+    ----------
+    t_start : float
+        Start of the window of the error statistics, s.
+    rms_cross_track : ndarray, shape (N,)
+        RMS cross-track error over the window, m.
+    max_cross_track : ndarray, shape (N,)
+        Largest ``|cross-track error|`` over the window, m.
+    rms_heading : ndarray, shape (N,)
+        RMS heading error to the path tangent over the window, rad.
+    lag : ndarray, shape (N,)
+        RMS along-track lag behind the timed reference over the window, m
+        (the reference's arc length minus the robot's; positive: behind).
+    time_to_complete : ndarray, shape (N,)
+        First time within `goal_tolerance` of the path's end, s (inf: never).
+    path_length : ndarray, shape (N,)
+        Length driven over the whole run, m.
+    rms_linear_jerk, rms_angular_jerk : ndarray, shape (N,)
+        RMS of the second difference of the commanded ``v`` and ``omega``
+        on the record's grid over its step squared, m/s^3 and rad/s^3.
+    success : ndarray of bool, shape (N,)
+        The run went on to its end (no robot stopped) and the robot reached
+        the goal within `goal_tolerance` by the end.
+    """
+
+    t_start: float
+    rms_cross_track: FloatArray
+    max_cross_track: FloatArray
+    rms_heading: FloatArray
+    lag: FloatArray
+    time_to_complete: FloatArray
+    path_length: FloatArray
+    rms_linear_jerk: FloatArray
+    rms_angular_jerk: FloatArray
+    success: BoolArray
+
+
+def path_metrics(
+    result: SimulationResult,
+    path: Any,
+    *,
+    goal_tolerance: float = 0.25,
+    t_start: float = 0.0,
+) -> PathMetrics:
+    """Return the path metrics of a run (one entry per robot).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulation record (one robot or a batch); robots that were stopped
+        get NaN errors, ``inf`` time and ``success = False``.
+    path : Polyline or reference
+        The path the robots were to follow (a reference with an end: its
+        path).
+    goal_tolerance : float, optional
+        Distance to the path's end that counts as arrived, m (0.25: Nav2's
+        ``xy_goal_tolerance`` in its TurtleBot configuration).
+    t_start : float, optional
+        Start of the window of the error statistics, s.
+
+    Returns
+    -------
+    PathMetrics
+        Cross-track, heading, lag, completion, length, jerk and success.
+
+    Raises
+    ------
+    ValueError
+        If the window holds no sample.
+    """
+    poly = _as_polyline(path)
+    tol = check_positive(goal_tolerance, "goal_tolerance")
+    t0 = check_finite_float(t_start, "t_start")
+    t = result.t
+    window = t >= t0 - 1e-12
+    if not window.any():
+        raise ValueError(
+            f"`t_start` must leave samples in the window, got {t0} > t_end = {t[-1]}"
+        )
+    q = result.q.reshape(len(t), -1, 3)
+    n = q.shape[1]
+    ok = np.broadcast_to(np.asarray(result.success, dtype=bool), (n,)).copy()
+    ok &= np.isfinite(q).all(axis=(0, 2))
+    nan = np.full(n, np.nan)
+    out = {name: nan.copy() for name in ("rms", "max", "heading", "lag", "length")}
+    jerk_v, jerk_w = nan.copy(), nan.copy()
+    completed = np.full(n, np.inf)
+    if ok.any():
+        qs = q[:, ok]
+        err = path_errors(qs, poly)
+        ref_s = path_errors(result.q_ref.reshape(len(t), -1, 3)[:, :1], poly).s
+        ct, hd = err.cross_track[window], err.heading[window]
+        out["rms"][ok] = np.sqrt(np.mean(ct**2, axis=0))
+        out["max"][ok] = np.abs(ct).max(axis=0)
+        out["heading"][ok] = np.sqrt(np.mean(hd**2, axis=0))
+        out["lag"][ok] = np.sqrt(np.mean((ref_s - err.s)[window] ** 2, axis=0))
+        out["length"][ok] = np.hypot(
+            *np.diff(qs[..., :2], axis=0).transpose(2, 0, 1)
+        ).sum(0)
+        arrived = np.hypot(*(qs[..., :2] - poly.goal).transpose(2, 0, 1)) <= tol
+        first = np.argmax(arrived, axis=0)
+        completed[ok] = np.where(arrived.any(axis=0), t[first], np.inf)
+        u = result.u.reshape(len(t) - 1, -1, 2)[:, ok]
+        if len(u) >= 3:
+            dt = float(np.mean(np.diff(t)))
+            jerk = np.diff(u, n=2, axis=0) / dt**2
+            jerk_v[ok] = np.sqrt(np.mean(jerk[..., 0] ** 2, axis=0))
+            jerk_w[ok] = np.sqrt(np.mean(jerk[..., 1] ** 2, axis=0))
+    return PathMetrics(
+        t_start=t0,
+        rms_cross_track=out["rms"],
+        max_cross_track=out["max"],
+        rms_heading=out["heading"],
+        lag=out["lag"],
+        time_to_complete=completed,
+        path_length=out["length"],
+        rms_linear_jerk=jerk_v,
+        rms_angular_jerk=jerk_w,
+        success=ok & np.isfinite(completed),
+    )
+
+
+def _as_polyline(path: Any) -> Polyline:
+    if isinstance(path, Polyline):
+        return path
+    if callable(path):
+        return polyline_from_reference(path)
+    raise TypeError(
+        f"`path` must be a Polyline or a reference with an end, got {path!r}"
     )
 
 
