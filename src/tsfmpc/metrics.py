@@ -255,7 +255,7 @@ class PathErrors:
     heading: FloatArray
 
 
-def path_errors(q: npt.ArrayLike, path: Any, *, margin: float = 0.5) -> PathErrors:
+def path_errors(q: npt.ArrayLike, path: Any, *, margin: float = 1.5) -> PathErrors:
     """Return the cross-track and heading errors of pose series to a path.
 
     The closest point is searched, sample after sample, only between the
@@ -271,7 +271,11 @@ def path_errors(q: npt.ArrayLike, path: Any, *, margin: float = 0.5) -> PathErro
         The path, or a reference with an end whose path it is
         (:func:`~tsfmpc.polyline.polyline_from_reference`).
     margin : float, optional
-        How much further than the length driven the search reaches, m.
+        How much further than the length driven the search reaches, m (1.5:
+        the window Nav2's path handler searches on a TurtleBot, half its 3 m
+        local costmap). Legs of a path closer in arc length than that (the
+        two sides of a U-turn are 1 to 2 m apart along it) are told apart
+        by the robot's distance to each.
 
     Returns
     -------

@@ -20,6 +20,7 @@ from ..montecarlo import StudyTable
 from .basin import basin
 from .compare import compare
 from .mismatch import mismatch
+from .nav2 import nav2
 from .noise import noise
 from .sampling import sampling
 from .saturation import saturation
@@ -31,6 +32,7 @@ __all__ = [
     "basin",
     "compare",
     "mismatch",
+    "nav2",
     "noise",
     "sampling",
     "saturation",
@@ -95,4 +97,9 @@ STUDIES: dict[str, Study] = {
         uses=frozenset({"n", "seed"}),  # one batched run per case
     ),
     "compare": Study(compare, "every controller (NMPC too) on the same scenarios"),
+    "nav2": Study(
+        nav2,
+        "Nav2's RPP and MPPI with the trackers on Nav2's hard paths, on the path",
+        uses=frozenset({"n", "seed", "executor"}),
+    ),
 }
