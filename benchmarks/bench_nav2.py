@@ -13,7 +13,6 @@ times do.
 
 from __future__ import annotations
 
-import time
 import warnings
 
 import numpy as np
@@ -61,14 +60,22 @@ def main() -> None:
         batch //= 2
         times = run(MPPI(PERIOD, batch_size=batch, vx_max=SPEED), seconds=10.0)
         median = float(np.median(times))
-    rows.append((f"MPPI(batch_size={batch}, fits {RATE} Hz here)", times if batch < 2000 else nav2))
+    rows.append(
+        (
+            f"MPPI(batch_size={batch}, fits {RATE} Hz here)",
+            times if batch < 2000 else nav2,
+        )
+    )
     anchor = float(np.median(rows[0][1]))
     print(f"one robot, {RATE} Hz, the U-turn of tsfmpc study nav2")
     print("| controller | calls | median [us] | p99 [us] | median / TS-FMPC's |")
     print("|---|---|---|---|---|")
     for name, t in rows:
         med, p99 = np.median(t) * 1e6, np.percentile(t, 99) * 1e6
-        print(f"| {name} | {len(t)} | {med:.3g} | {p99:.3g} | {med / (anchor * 1e6):.3g} |")
+        print(
+            f"| {name} | {len(t)} | {med:.3g} | {p99:.3g} "
+            f"| {med / (anchor * 1e6):.3g} |"
+        )
 
 
 if __name__ == "__main__":
