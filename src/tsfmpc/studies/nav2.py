@@ -83,7 +83,7 @@ __all__ = [
 PLANT_DT = 0.01
 
 #: MPPI's samples per robot and call in this study (Nav2's configuration: 2000).
-MPPI_BATCH = 100
+MPPI_BATCH = 50
 
 #: The followers' top speed [m/s]: the paths' cruise speed, below the Burger's.
 SPEED = 0.2
@@ -92,7 +92,7 @@ SPEED = 0.2
 #: points beyond the robot: Nav2's 20 (1 m) is set for its 0.5 m/s, and at
 #: 0.2 m/s the 2.8 s horizon reaches 0.56 m (11 points), so that the critic
 #: would never act and MPPI cut every turn (0.4 m inside the U-turn, measured
-#: with 100 samples). Scaled with the speed: 20 x 0.2 / 0.5 = 8.
+#: with 100 samples per robot). Scaled with the speed: 20 x 0.2 / 0.5 = 8.
 PATH_ALIGN_OFFSET = 8
 
 #: The paths' acceleration bound [m/s^2].
