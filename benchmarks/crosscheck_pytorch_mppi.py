@@ -3,8 +3,8 @@
 Run in an environment of its own (torch is too heavy for the project's):
 
     python -m venv /tmp/torchvenv
-    /tmp/torchvenv/bin/pip install torch pytorch_mppi numpy
-    /tmp/torchvenv/bin/pip install -e .   # tsfmpc itself (numpy, scipy, matplotlib)
+    /tmp/torchvenv/bin/pip install torch==2.13.0 pytorch_mppi numpy scipy matplotlib
+    /tmp/torchvenv/bin/pip install --no-deps -e .   # tsfmpc itself
     /tmp/torchvenv/bin/python benchmarks/crosscheck_pytorch_mppi.py
 
 pytorch-mppi (UM-ARM-Lab/pytorch_mppi, ``src/pytorch_mppi/mppi.py``, Williams
