@@ -71,6 +71,7 @@ from .compare import Timed
 __all__ = [
     "CONDITIONS",
     "CONTROLLERS",
+    "MPPI_50HZ_CONDITIONS",
     "MPPI_BATCH",
     "RATES",
     "SCENARIOS",
@@ -109,6 +110,11 @@ NOISE = (0.01, 0.01, 0.01)
 
 #: Std of the robots' own start offsets (m, m, rad).
 START_STD = (0.02, 0.02, 0.02)
+
+#: The conditions MPPI runs at 50 Hz (at 20 Hz: all). Its 50 Hz cells cost 2.5x
+#: its 20 Hz ones, which already take most of the grid's time; under pose
+#: noise and limits it is run at 20 Hz only.
+MPPI_50HZ_CONDITIONS = ("nominal",)
 
 #: The controllers, by the name the table uses.
 CONTROLLERS = (
@@ -350,9 +356,17 @@ def _grid(quick: bool) -> list[Cell]:
         for r in rates
         for c in conditions
         for ctrl in CONTROLLERS
+        if not (ctrl == "MPPI" and r == 50 and c not in MPPI_50HZ_CONDITIONS)
     ]
-    # MPPI's cells first (the longest): the pool stays busy to the end
-    return sorted(cells, key=lambda c: (c.controller != "MPPI", -c.rate))
+    durations = {s: t_final_of(SCENARIOS[s].build()) for s in scenarios}
+
+    def cost(c: Cell) -> float:  # MPPI's calls dominate; then the rest by length
+        return (
+            durations[c.scenario] * c.rate * (1000.0 if c.controller == "MPPI" else 1.0)
+        )
+
+    # the longest first: the pool stays busy to the end
+    return sorted(cells, key=lambda c: -cost(c))
 
 
 def nav2(
@@ -367,7 +381,8 @@ def nav2(
     """Compare Nav2's path followers with the trackers on Nav2's hard paths.
 
     The grid: :data:`SCENARIOS` x :data:`RATES` x :data:`CONDITIONS` x
-    :data:`CONTROLLERS`, each cell `n` seeded robots (``quick``: the U-turn
+    :data:`CONTROLLERS` (MPPI at 50 Hz in :data:`MPPI_50HZ_CONDITIONS` only),
+    each cell `n` seeded robots (``quick``: the U-turn
     and the straight, 20 Hz, nominal, 3 robots, MPPI with 32 samples). Writes
     ``nav2.csv`` (one row per robot and cell), ``nav2_summary.csv`` (per
     cell: mean and 95 % t-interval over the seeds), ``nav2.md`` and
@@ -425,6 +440,7 @@ def nav2(
         "speed": SPEED,
         "mppi_batch": batch,
         "mppi_path_align_offset": PATH_ALIGN_OFFSET,
+        "mppi_50hz_conditions": list(MPPI_50HZ_CONDITIONS),
         "noise_std": list(NOISE),
         "start_offset_std": list(START_STD),
         "t_final": {s: t_final_of(SCENARIOS[s].build()) for s in _scenarios(cells)},
@@ -582,7 +598,9 @@ def _markdown(summary: StudyTable) -> list[str]:
                     cells = []
                     for ctrl in controllers:
                         i = _index(summary, scenario, rate, condition, ctrl)
-                        cells.append("" if i is None else _mm(summary, metric, i))
+                        cells.append(
+                            "not run" if i is None else _mm(summary, metric, i)
+                        )
                     lines.append(f"| {scenario} | {rate} | " + " | ".join(cells) + " |")
             lines.append("")
     lines += _extras(summary, controllers)
