@@ -15,6 +15,7 @@ from tsfmpc.controllers.mppi import (
     savitzky_golay,
 )
 from tsfmpc.polyline import polyline_from_reference
+from tsfmpc.studies.nav2 import HeldAtEnd
 
 # A discretized double integrator (Ts = 0.1 s), its LQR, and a horizon of T
 # steps whose terminal cost is the Riccati solution: the finite-horizon
@@ -219,10 +220,8 @@ def test_reaches_the_goal_of_a_straight_from_an_offset() -> None:
     ctrl.reset(ref)
     q0 = np.array([0.0, 0.2, 0.0])
 
-    def held(t: object) -> object:
-        return ref(np.minimum(t, ref.t_max))  # type: ignore[attr-defined,operator]
-
-    res = simulate(ctrl, held, q0, t_final=18.0, dt=0.01)  # type: ignore[arg-type]
+    held = HeldAtEnd(ref)  # type: ignore[arg-type]
+    res = simulate(ctrl, held, q0, t_final=18.0, dt=0.01)
     path = polyline_from_reference(ref)
     assert np.hypot(*(res.q[-1, :2] - path.goal)) <= 0.25  # the goal checker's
     late = path.project(res.q[res.t > 10.0, :2]).lateral

@@ -8,13 +8,12 @@ import pytest
 from tsfmpc import TURTLEBOT3_BURGER, circle, feasible_path, simulate
 from tsfmpc.controllers import RegulatedPurePursuit
 from tsfmpc.polyline import Polyline, polyline_from_reference
+from tsfmpc.studies.nav2 import HeldAtEnd
 
 
-def _held(ref: object) -> object:
-    def held(t: object) -> object:
-        return ref(np.minimum(t, ref.t_max))  # type: ignore[attr-defined,operator]
-
-    return held
+def _held(ref: object) -> HeldAtEnd:
+    # the path's end held after t_max: the follower may arrive late
+    return HeldAtEnd(ref)  # type: ignore[arg-type]
 
 
 def test_projection_is_signed_and_searches_ahead() -> None:
