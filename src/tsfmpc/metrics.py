@@ -353,6 +353,7 @@ def path_metrics(
     path: Any,
     *,
     goal_tolerance: float = 0.25,
+    path_length_tolerance: float = 1.0,
     t_start: float = 0.0,
 ) -> PathMetrics:
     """Return the path metrics of a run (one entry per robot).
@@ -368,6 +369,10 @@ def path_metrics(
     goal_tolerance : float, optional
         Distance to the path's end that counts as arrived, m (0.25: Nav2's
         ``xy_goal_tolerance`` in its TurtleBot configuration).
+    path_length_tolerance : float, optional
+        The goal counts only with at most this much of the path left (m;
+        Nav2's goal checker's 1.0): a lap that ends where it starts is not
+        completed at its start.
     t_start : float, optional
         Start of the window of the error statistics, s.
 
@@ -383,6 +388,7 @@ def path_metrics(
     """
     poly = _as_polyline(path)
     tol = check_positive(goal_tolerance, "goal_tolerance")
+    left = check_positive(path_length_tolerance, "path_length_tolerance")
     t0 = check_finite_float(t_start, "t_start")
     t = result.t
     window = t >= t0 - 1e-12
@@ -410,7 +416,8 @@ def path_metrics(
         out["length"][ok] = np.hypot(
             *np.diff(qs[..., :2], axis=0).transpose(2, 0, 1)
         ).sum(0)
-        arrived = np.hypot(*(qs[..., :2] - poly.goal).transpose(2, 0, 1)) <= tol
+        near = np.hypot(*(qs[..., :2] - poly.goal).transpose(2, 0, 1)) <= tol
+        arrived = near & (poly.length - err.s <= left)
         first = np.argmax(arrived, axis=0)
         completed[ok] = np.where(arrived.any(axis=0), t[first], np.inf)
         u = result.u.reshape(len(t) - 1, -1, 2)[:, ok]

@@ -33,6 +33,10 @@ class Progress:
         Window ahead of the last progress for the closest point, m.
     xy_goal_tolerance, yaw_goal_tolerance : float
         The goal checker's tolerances in m and rad.
+    path_length_tolerance : float
+        The goal counts only with at most this much path left, m (Nav2's
+        ``path_length_tolerance``: a path that passes its goal early, a lap
+        ending where it starts, is not done at the start).
     """
 
     def __init__(
@@ -41,11 +45,13 @@ class Progress:
         search_distance: float,
         xy_goal_tolerance: float,
         yaw_goal_tolerance: float,
+        path_length_tolerance: float,
     ) -> None:
         self.spacing = spacing
         self.search_distance = search_distance
         self.xy_goal_tolerance = xy_goal_tolerance
         self.yaw_goal_tolerance = yaw_goal_tolerance
+        self.path_length_tolerance = path_length_tolerance
         self._path: Polyline | None = None
         self.s: FloatArray = np.zeros(0)
         self.xy_reached: BoolArray = np.zeros(0, dtype=bool)
@@ -85,7 +91,8 @@ class Progress:
     def check_goal(self, q: FloatArray) -> tuple[BoolArray, BoolArray]:
         """Return (position reached, pose reached) per robot, stateful."""
         d = np.hypot(*(q[:, :2] - self.path.goal).T)
-        self.xy_reached = self.xy_reached | (d <= self.xy_goal_tolerance)
+        near_end = self.path.length - self.s <= self.path_length_tolerance
+        self.xy_reached = self.xy_reached | ((d <= self.xy_goal_tolerance) & near_end)
         yaw_ok = np.abs(wrap_angle(q[:, 2] - self.path.goal_heading))
         self.done = self.done | (self.xy_reached & (yaw_ok <= self.yaw_goal_tolerance))
         return self.xy_reached, self.done

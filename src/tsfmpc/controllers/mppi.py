@@ -487,6 +487,9 @@ class MPPI:
         Length of the plan ahead of the robot the critics see, m (2.0).
     xy_goal_tolerance, yaw_goal_tolerance : float, optional
         The goal checker's tolerances, m and rad (0.25, 0.25).
+    path_length_tolerance : float, optional
+        The goal checker counts the goal only with at most this much path
+        left, m (1.0, ``nav2_bringup/params/nav2_params.yaml``).
     max_robot_pose_search_dist : float, optional
         Window ahead of the last closest point for the next one, m (1.5).
     path_resolution : float, optional
@@ -525,6 +528,7 @@ class MPPI:
         prune_distance: float = 2.0,
         xy_goal_tolerance: float = 0.25,
         yaw_goal_tolerance: float = 0.25,
+        path_length_tolerance: float = 1.0,
         max_robot_pose_search_dist: float = 1.5,
         path_resolution: float = 0.05,
         rng: int | np.random.SeedSequence = 0,
@@ -570,6 +574,7 @@ class MPPI:
             check_positive(max_robot_pose_search_dist, "max_robot_pose_search_dist"),
             check_positive(xy_goal_tolerance, "xy_goal_tolerance"),
             check_positive(yaw_goal_tolerance, "yaw_goal_tolerance"),
+            check_positive(path_length_tolerance, "path_length_tolerance"),
         )
         self._clear()
 

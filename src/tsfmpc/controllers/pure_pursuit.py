@@ -99,6 +99,9 @@ class RegulatedPurePursuit:
         Floor of the approach speed, m/s (0.05).
     xy_goal_tolerance, yaw_goal_tolerance : float, optional
         The goal checker's tolerances, m and rad (0.25, 0.25).
+    path_length_tolerance : float, optional
+        The goal checker counts the goal only with at most this much path
+        left, m (1.0, ``nav2_bringup/params/nav2_params.yaml``).
     max_robot_pose_search_dist : float, optional
         Window ahead of the robot's last closest point in which the next is
         searched, m (half the 3 m local costmap of Nav2's TurtleBot
@@ -135,6 +138,7 @@ class RegulatedPurePursuit:
         min_approach_linear_velocity: float = 0.05,
         xy_goal_tolerance: float = 0.25,
         yaw_goal_tolerance: float = 0.25,
+        path_length_tolerance: float = 1.0,
         max_robot_pose_search_dist: float = 1.5,
         path_resolution: float = 0.05,
     ) -> None:
@@ -195,6 +199,7 @@ class RegulatedPurePursuit:
             self.max_robot_pose_search_dist,
             self.xy_goal_tolerance,
             self.yaw_goal_tolerance,
+            check_positive(path_length_tolerance, "path_length_tolerance"),
         )
         self._last = np.zeros((0, 2))
 

@@ -5,7 +5,7 @@ TurtleBot3 Burger's limits (:func:`~tsfmpc.paths.feasible_path`, 10 %
 headroom: at most 0.198 m/s, 2.56 rad/s), from rest to rest:
 
 * ``u-turn``: out 1 m, a U-turn of 0.6 m diameter, back;
-* ``corner-60`` and ``corner-30``: two 1 m legs meeting at an acute corner of
+* ``corner-60`` and ``corner-30``: two 2 m legs meeting at an acute corner of
   60 and 30 degrees (the robot turns by 120 and 150 degrees);
 * ``straight-offset``: 3 m straight, the robots starting 0.3 m to its left;
 * ``slalom``: three half-waves of 0.3 m amplitude over 3 m;
@@ -28,9 +28,9 @@ and 6 s, so that the followers, who slow down on the approach, can arrive.
 Per robot (:func:`~tsfmpc.metrics.path_metrics` against the planned path):
 worst and RMS cross-track error over the run, the worst over the second half
 of the path (the error left after the start), the RMS heading error to the
-tangent, the time to complete, success (within 0.25 m of the goal by the
-end), the RMS linear and angular jerk of the commands, and per cell the
-compute time per robot and call.
+tangent, the time to complete, success (within :data:`SUCCESS_TOLERANCE` of
+the goal by the end), the RMS linear and angular jerk of the commands, and
+per cell the compute time per robot and call.
 
 MPPI runs with ``batch_size = MPPI_BATCH`` samples per robot here, not
 Nav2's 2000, so that the grid finishes on a laptop (its cost grows with the
@@ -95,6 +95,11 @@ SPEED = 0.2
 #: would never act and MPPI cut every turn (0.4 m inside the U-turn, measured
 #: with 100 samples per robot). Scaled with the speed: 20 x 0.2 / 0.5 = 8.
 PATH_ALIGN_OFFSET = 8
+
+#: Distance to the goal that counts as arrived in the table [m]: the goal
+#: checker's 0.25 m, plus 5 noise std, so that a follower stopped by its
+#: measured pose at 0.25 m is not a failure for a centimetre of noise.
+SUCCESS_TOLERANCE = 0.3
 
 #: The paths' acceleration bound [m/s^2].
 ACCEL = 0.5
@@ -184,10 +189,12 @@ def _u_turn() -> PathReference:
 
 
 def _corner(angle_deg: float) -> PathReference:
-    # legs of 1 m meeting at (1, 0) at an interior angle `angle_deg`
+    # legs of 2 m meeting at (2, 0) at an interior angle `angle_deg`: the
+    # corner is more than MPPI's 1.4 m from the goal, so its path-follow
+    # critic, not its goal critic, takes it
     turn = math.radians(180.0 - angle_deg)
-    end = np.array([1.0 + math.cos(turn), math.sin(turn)])
-    return _path(np.concatenate((_leg([0, 0], [1, 0]), _leg([1, 0], end), [end])))
+    end = np.array([2.0 + 2.0 * math.cos(turn), 2.0 * math.sin(turn)])
+    return _path(np.concatenate((_leg([0, 0], [2, 0]), _leg([2, 0], end), [end])))
 
 
 def _straight() -> PathReference:
@@ -307,7 +314,7 @@ def _run_cell(job: tuple[Cell, int, int, int]) -> dict[str, Any]:
             **kwargs,
         )
     path = polyline_from_reference(ref)
-    metrics = path_metrics(res, path)
+    metrics = path_metrics(res, path, goal_tolerance=SUCCESS_TOLERANCE)
     late = np.full(n, np.nan)
     ok = np.asarray(res.success, dtype=bool) & np.isfinite(res.q).all(axis=(0, 2))
     if ok.any():
@@ -439,6 +446,7 @@ def nav2(
         "h": H,
         "speed": SPEED,
         "mppi_batch": batch,
+        "success_tolerance": SUCCESS_TOLERANCE,
         "mppi_path_align_offset": PATH_ALIGN_OFFSET,
         "mppi_50hz_conditions": list(MPPI_50HZ_CONDITIONS),
         "noise_std": list(NOISE),
