@@ -116,3 +116,14 @@ def test_batch_equals_single_robots() -> None:
         q = q + 0.05 * np.stack(
             (ub[:, 0] * np.cos(q[:, 2]), ub[:, 0] * np.sin(q[:, 2]), ub[:, 1]), -1
         )
+
+
+def test_a_lap_is_not_done_at_its_start() -> None:
+    """On a path ending where it starts the goal counts only with 1 m of path left."""
+    s = np.linspace(0.0, 2.0 * np.pi, 41)
+    lap = np.stack((0.8 * np.sin(s), 0.8 * np.sin(s) * np.cos(s)), -1)
+    ref = feasible_path(lap, TURTLEBOT3_BURGER, accel_max=0.5)
+    ctrl = RegulatedPurePursuit(0.05)
+    ctrl.reset(ref)
+    u = ctrl(0.0, ref(0.0).q, ref(0.0))
+    assert u[0] > 0.0 or u[1] != 0.0  # under way, not stopped at the goal
