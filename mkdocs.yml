@@ -76,3 +76,4 @@ nav:
       - Saturation study: studies/saturation.md
       - Mismatch study: studies/mismatch.md
       - Comparison: studies/compare.md
+      - Nav2 study: studies/nav2.md

@@ -58,6 +58,7 @@ robot at the goal, as Nav2's controller server does.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -224,6 +225,7 @@ def savitzky_golay(u: npt.ArrayLike, history: npt.ArrayLike) -> FloatArray:
     return out
 
 
+@dataclass(frozen=True, kw_only=True)
 class Critics:
     """The path-tracking critics' weights and parameters (Nav2's TurtleBot values).
 
@@ -267,81 +269,33 @@ class Critics:
         Plan left (m) above which it acts (0.5).
     """
 
-    def __init__(
-        self,
-        *,
-        constraint_weight: float = 4.0,
-        path_follow_weight: float = 5.0,
-        path_follow_offset: int = 5,
-        path_follow_threshold: float = 1.4,
-        path_align_weight: float = 14.0,
-        path_align_offset: int = 20,
-        path_align_step: int = 4,
-        path_align_threshold: float = 0.5,
-        path_angle_weight: float = 2.0,
-        path_angle_offset: int = 4,
-        path_angle_threshold: float = 0.5,
-        path_angle_max_angle: float = 1.0,
-        goal_weight: float = 5.0,
-        goal_threshold: float = 1.4,
-        goal_angle_weight: float = 3.0,
-        goal_angle_threshold: float = 0.5,
-        prefer_forward_weight: float = 5.0,
-        prefer_forward_threshold: float = 0.5,
-    ) -> None:
-        self.constraint_weight = check_not_negative(
-            constraint_weight, "constraint_weight"
-        )
-        self.path_follow_weight = check_not_negative(
-            path_follow_weight, "path_follow_weight"
-        )
-        self.path_follow_offset = check_positive_int(
-            path_follow_offset, "path_follow_offset"
-        )
-        self.path_follow_threshold = check_not_negative(
-            path_follow_threshold, "path_follow_threshold"
-        )
-        self.path_align_weight = check_not_negative(
-            path_align_weight, "path_align_weight"
-        )
-        self.path_align_offset = check_positive_int(
-            path_align_offset, "path_align_offset"
-        )
-        self.path_align_step = check_positive_int(path_align_step, "path_align_step")
-        self.path_align_threshold = check_not_negative(
-            path_align_threshold, "path_align_threshold"
-        )
-        self.path_angle_weight = check_not_negative(
-            path_angle_weight, "path_angle_weight"
-        )
-        self.path_angle_offset = check_positive_int(
-            path_angle_offset, "path_angle_offset"
-        )
-        self.path_angle_threshold = check_not_negative(
-            path_angle_threshold, "path_angle_threshold"
-        )
-        self.path_angle_max_angle = check_not_negative(
-            path_angle_max_angle, "path_angle_max_angle"
-        )
-        self.goal_weight = check_not_negative(goal_weight, "goal_weight")
-        self.goal_threshold = check_not_negative(goal_threshold, "goal_threshold")
-        self.goal_angle_weight = check_not_negative(
-            goal_angle_weight, "goal_angle_weight"
-        )
-        self.goal_angle_threshold = check_not_negative(
-            goal_angle_threshold, "goal_angle_threshold"
-        )
-        self.prefer_forward_weight = check_not_negative(
-            prefer_forward_weight, "prefer_forward_weight"
-        )
-        self.prefer_forward_threshold = check_not_negative(
-            prefer_forward_threshold, "prefer_forward_threshold"
-        )
+    constraint_weight: float = 4.0
+    path_follow_weight: float = 5.0
+    path_follow_offset: int = 5
+    path_follow_threshold: float = 1.4
+    path_align_weight: float = 14.0
+    path_align_offset: int = 20
+    path_align_step: int = 4
+    path_align_threshold: float = 0.5
+    path_angle_weight: float = 2.0
+    path_angle_offset: int = 4
+    path_angle_threshold: float = 0.5
+    path_angle_max_angle: float = 1.0
+    goal_weight: float = 5.0
+    goal_threshold: float = 1.4
+    goal_angle_weight: float = 3.0
+    goal_angle_threshold: float = 0.5
+    prefer_forward_weight: float = 5.0
+    prefer_forward_threshold: float = 0.5
 
-    def __repr__(self) -> str:
-        """Show every weight and parameter."""
-        items = ", ".join(f"{k}={v!r}" for k, v in vars(self).items())
-        return f"Critics({items})"
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name.endswith(("_offset", "_step")):
+                checked: float | int = check_positive_int(value, f.name)
+            else:
+                checked = check_not_negative(value, f.name)
+            object.__setattr__(self, f.name, checked)
 
     def score(
         self,
