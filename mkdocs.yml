@@ -80,3 +80,4 @@ nav:
       - Comparison: studies/compare.md
       - Every path: studies/paths.md
       - Physics study: studies/physics.md
+      - Nav2 study: studies/nav2.md

@@ -6,6 +6,8 @@
   the axle (converges on straight lines; its sampled heading bound and the
   speed schedule of the look-ahead distance);
 * :mod:`~tsfmpc.controllers.baselines`: Kanayama (1990) and a scheduled LQR;
+* :mod:`~tsfmpc.controllers.pure_pursuit` and :mod:`~tsfmpc.controllers.mppi`:
+  Nav2's Regulated Pure Pursuit and MPPI path followers;
 * :mod:`~tsfmpc.controllers.nmpc`: a numerical NMPC (CasADi + IPOPT, an
   optional extra imported when one is built);
 * :mod:`~tsfmpc.controllers.midsample`: the mid-sample correction behind every
@@ -18,13 +20,16 @@ from .base import KernelController
 from .baselines import Kanayama, LQRTracker, lqr_cost_to_go, lqr_gain
 from .lookahead import LookaheadTaylorMPC, lookahead_time, max_heading_ratio
 from .midsample import MidSample, midsample
+from .mppi import MPPI
 from .nmpc import NMPC, SolveLog, SolveRecord
+from .pure_pursuit import RegulatedPurePursuit
 from .stability import max_stable_ratio
 from .taylor import SampledTaylorMPC, TaylorMPC, tsmpc_input, tsmpc_outputs
 from .tsfmpc import LOOKAHEAD_COMPENSATOR, TSFMPC, FuzzyCompensator, output_rule_base
 
 __all__ = [
     "LOOKAHEAD_COMPENSATOR",
+    "MPPI",
     "NMPC",
     "TSFMPC",
     "FuzzyCompensator",
@@ -33,6 +38,7 @@ __all__ = [
     "LQRTracker",
     "LookaheadTaylorMPC",
     "MidSample",
+    "RegulatedPurePursuit",
     "SampledTaylorMPC",
     "SolveLog",
     "SolveRecord",
