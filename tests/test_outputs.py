@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -420,26 +421,6 @@ def test_a_study_of_plain_runs_resumes_them(tmp_path, monkeypatch, name):
     assert not (out / f".{name}.partial").exists()
 
 
-def test_a_swap_killed_between_its_renames_is_finished_or_undone(tmp_path):
-    out = tmp_path / "out"
-    first = StagedFolder(out, {"a": 1}, overwrite=False)
-    first.path("one.txt").write_text("1")
-    first.commit(["one.txt"])
-    # killed after `out` became `.out.old`, before the new run took its place
-    second = StagedFolder(out, {"a": 2}, overwrite=True)
-    second.path("one.txt").write_text("2")
-    second.commit(["one.txt"])
-    out.rename(tmp_path / ".out.partial")
-    (tmp_path / ".out.partial" / ".journal.json").write_text("{}")
-    first_again = tmp_path / ".out.old"
-    first_again.mkdir()
-    (first_again / "one.txt").write_text("1")
-    # the next run finds the complete new run and finishes the swap
-    StagedFolder(out, {"a": 2}, overwrite=False)
-    assert read_manifest(out / MANIFEST)["configuration"] == {"a": 2}
-    assert not first_again.exists()
-
-
 def test_overwrite_never_replaces_what_tsfmpc_did_not_write(tmp_path):
     thesis = tmp_path / "thesis"
     thesis.mkdir()
@@ -455,3 +436,481 @@ def test_overwrite_never_replaces_what_tsfmpc_did_not_write(tmp_path):
         StagedFolder(out, {"a": 1}, overwrite=True)
     assert (out / "notes.md").exists()
     assert (thesis / "chapter1.tex").read_text() == "months of work"
+
+
+# --- safe outputs: what may be replaced (issue 21, item 4) --------------------
+
+T0 = 1_700_000_000_000_000_000  # ns
+
+
+def small_bag(out, offset=0.0, **kwargs):
+    """Write a bag as tsfmpc does: a 2 s timed path and its odometry."""
+    from tsfmpc import bags
+
+    t = np.linspace(0.0, 2.0, 21)
+    q = np.column_stack((0.1 * t + offset, 0 * t, 0 * t))
+    stamps = T0 + np.round(t * 1e9).astype(np.int64)
+    return bags.write_bag(
+        out,
+        path=bags.StampedPoses(stamps, q, "odom"),
+        odometry=bags.StampedPoses(stamps, q, "odom"),
+        **kwargs,
+    )
+
+
+def bag_path_x(out):
+    from tsfmpc import bags
+
+    return bags.read_bag(out, odom_topic=None, cmd_topic=None).path.poses[0, 0]
+
+
+def snapshot(folder):
+    """Return every entry under `folder`: mode and bytes (no FIFO is read)."""
+    import stat
+
+    seen = {}
+    for root, dirs, files in os.walk(folder):
+        for name in dirs + files:
+            path = os.path.join(root, name)
+            mode = os.lstat(path).st_mode
+            if stat.S_ISREG(mode):
+                with open(path, "rb") as f:
+                    value = f.read()
+            elif stat.S_ISLNK(mode):
+                value = os.readlink(path)
+            else:
+                value = None
+            seen[os.path.relpath(path, folder)] = (mode, value)
+    return seen
+
+
+def make_target(parent, what, name):
+    """Make what must survive at `parent/name`: a user's, or special."""
+    target = parent / name
+    if what == "fifo":  # a stand-in for a device: never the real /dev/null
+        os.mkfifo(target)
+    elif what == "user folder":
+        target.mkdir()
+        (target / "thesis.tex").write_text("months of work")
+    elif what == "user file":
+        target.write_text("a user's notes")
+    elif what == "link to a user file":
+        outside = parent.parent / "outside.txt"
+        outside.write_text("a file the link points to")
+        target.symlink_to(outside)
+    return target
+
+
+def cli(*argv):
+    from tsfmpc.cli import main
+
+    return main([str(a) for a in argv])
+
+
+SIMULATE = ("simulate", "--t-final", "0.04", "--dt", "0.01", "--controller", "lqr")
+WRITERS = {  # each writer, as asked to replace `target`; its file's suffix
+    "write_bag": (".bag", lambda p: small_bag(p, overwrite=True)),
+    "reproduce's folder": ("", lambda p: StagedFolder(p, {"a": 1}, overwrite=True)),
+    "simulate --out": ("", lambda p: cli(*SIMULATE, "--out", p, "--overwrite")),
+    "simulate --animate": (
+        ".gif",
+        lambda p: cli(*SIMULATE, "--animate", p, "--overwrite"),
+    ),
+    "SimulationResult.save": (".npz", lambda p: big_result(1).save(p)),
+    "StudyTable.to_csv": (
+        ".csv",
+        lambda p: StudyTable({"x": np.arange(2.0)}, {}).to_csv(p),
+    ),
+    "animate": (
+        ".gif",
+        lambda p: __import__("tsfmpc.plotting").plotting.animate(
+            big_result(1), p, frames=2
+        ),
+    ),
+}
+
+
+@pytest.mark.parametrize(
+    "what", ["fifo", "user folder", "user file", "link to a user file"]
+)
+@pytest.mark.parametrize("writer", list(WRITERS))
+def test_overwrite_never_replaces_a_users_or_a_special_file(tmp_path, writer, what):
+    """As root (this container's user), with --overwrite: refused, nothing changed."""
+    parent = tmp_path / "work"
+    parent.mkdir()
+    suffix, write = WRITERS[writer]
+    target = make_target(parent, what, "target" + suffix)
+    before = snapshot(tmp_path)
+    if writer.startswith("simulate"):  # the command line: a usage error, exit 2
+        assert write(target) == 2
+    else:
+        refused = (ValueError, FileExistsError, IsADirectoryError)
+        with pytest.raises(refused, match=re.escape(str(target))):
+            write(target)
+    assert snapshot(tmp_path) == before
+
+
+@pytest.mark.parametrize("writer", list(WRITERS))
+def test_overwrite_replaces_what_tsfmpc_wrote_and_leaves_nothing_else(tmp_path, writer):
+    suffix, write = WRITERS[writer]
+    target = tmp_path / ("target" + suffix)
+    if writer == "reproduce's folder":
+        StagedFolder(target, {"a": 0}, overwrite=False).commit([])
+        first = StagedFolder(target, {"a": 1}, overwrite=True)
+        first.path("one.txt").write_text("1")
+        first.commit(["one.txt"])
+    else:
+        assert write(target) in (target, 0)
+        assert write(target) in (target, 0)  # its own output: replaced
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no .old
+    expected = {"target" + suffix}
+    if writer == "StudyTable.to_csv":
+        expected.add("target.json")
+    assert {p.name for p in tmp_path.iterdir()} == expected
+
+
+def test_simulate_refuses_an_existing_out_or_animation_without_overwrite(
+    tmp_path, capsys
+):
+    out, gif = tmp_path / "run1", tmp_path / "run1.gif"
+    assert cli(*SIMULATE, "--out", out, "--animate", gif) == 0
+    before = snapshot(tmp_path)
+    assert read_manifest(out / MANIFEST) is not None
+    assert cli(*SIMULATE, "--out", out) == 2
+    assert "pass --overwrite" in capsys.readouterr().err
+    assert cli(*SIMULATE, "--animate", gif) == 2
+    assert "pass --overwrite" in capsys.readouterr().err
+    assert snapshot(tmp_path) == before
+    assert cli(*SIMULATE, "--out", out, "--animate", gif, "--overwrite") == 0
+    assert sorted(os.listdir(tmp_path)) == ["run1", "run1.gif"]
+
+
+def test_track_never_writes_over_its_input_bag(tmp_path, capsys):
+    source = small_bag(tmp_path / "recording")
+    (tmp_path / "notes.txt").write_text("a user's notes")
+    before = snapshot(tmp_path)
+    for out in (source, source / "inside", tmp_path / "notes.txt"):
+        assert cli("track", source, "--out", out, "--overwrite") == 2
+        err = capsys.readouterr().err
+        assert str(out) in err
+        assert "error" in err
+    assert snapshot(tmp_path) == before
+    from tsfmpc import TaylorMPC as Law
+    from tsfmpc import bags
+
+    with pytest.raises(ValueError, match="is the input"):
+        bags.track_bag(source, source, Law(h=0.2, period=0.02), overwrite=True)
+    assert snapshot(tmp_path) == before
+
+
+def test_an_animation_is_marked_as_tsfmpcs_and_still_a_gif(tmp_path):
+    from PIL import Image
+
+    from tsfmpc._outputs import written_by_tsfmpc
+    from tsfmpc.plotting import animate
+
+    path = animate(big_result(1), tmp_path / "a.gif", frames=3)
+    assert written_by_tsfmpc(path, "animation")
+    with Image.open(path) as image:  # a GIF89a comment block: readers skip it
+        assert image.n_frames == 3
+        for k in range(3):
+            image.seek(k)
+            image.load()
+    assert path.read_bytes()[-40:].endswith(b"\x00;")
+    (tmp_path / "b.gif").write_bytes(path.read_bytes().replace(b"tsfmpc", b"xxxxxx"))
+    assert not written_by_tsfmpc(tmp_path / "b.gif", "animation")
+
+
+# --- staged folders under faults: a kill at every file operation (issue 23) ---
+
+
+class Killed(BaseException):
+    """The process died here: raised by this and every later file operation."""
+
+
+FILE_OPERATIONS = [
+    (os, "replace"),
+    (os, "rename"),
+    (os, "unlink"),
+    (os, "rmdir"),
+    (os, "mkdir"),
+    (os, "fsync"),
+    (os, "chmod"),
+    (__import__("shutil"), "rmtree"),
+]
+
+
+def killed_at(k, action, monkeypatch):
+    """Run `action` with its `k`-th file operation and all later ones failing.
+
+    Return True if it completed before its k-th operation. Every operation
+    after the fault fails too, so no clean-up handler can tidy the disk: what
+    is left is what a SIGKILL at that point would leave.
+    """
+    calls = [0]
+
+    def failing(original):
+        def operation(*args, **kwargs):
+            calls[0] += 1
+            if calls[0] >= k:
+                raise Killed
+            return original(*args, **kwargs)
+
+        return operation
+
+    with monkeypatch.context() as patch:
+        for module, name in FILE_OPERATIONS:
+            patch.setattr(module, name, failing(getattr(module, name)))
+        try:
+            action()
+        except Killed:
+            return False
+    return True
+
+
+def every_fault(run_case, limit=400):
+    """Call ``run_case(k)`` for k = 1, 2, ... until the action completes."""
+    for k in range(1, limit):
+        if run_case(k):
+            return k
+    raise AssertionError(f"still faulted after {limit} operations")
+
+
+def test_a_bag_swap_killed_at_every_step_recovers(tmp_path, monkeypatch):
+    def case(k):
+        parent = tmp_path / f"k{k}"
+        parent.mkdir()
+        out = small_bag(parent / "run", offset=1.0)
+        done = killed_at(k, lambda: small_bag(out, offset=2.0, overwrite=True),
+                         monkeypatch)  # fmt: skip
+        if out.exists():  # whole: the old bag or the new one
+            assert bag_path_x(out) in (1.0, 2.0)
+        else:  # killed between the two renames: the next writer recovers
+            assert (parent / ".run.partial" / "run.old").exists()
+        small_bag(out, offset=2.0, overwrite=True)  # the same command again
+        assert bag_path_x(out) == 2.0
+        assert os.listdir(parent) == ["run"]
+        return done
+
+    assert every_fault(case) > 10  # as many file operations were faulted
+
+
+def staged_run(out, value):
+    """Run two resumable steps and a summary, as reproduce does."""
+    from tsfmpc._atomic import write_text
+
+    with StagedFolder(out, {"value": value}, overwrite=True) as staged:
+        for step in ("a", "b"):
+            if staged.finished(step) is None:
+                write_text(staged.path(f"{step}.txt"), f"{step}={value}")
+                staged.record(step, [f"{step}.txt"], value)
+        write_text(staged.path("summary.md"), f"value {value}")
+        staged.commit(["a.txt", "b.txt", "summary.md"])
+
+
+def test_a_staged_folder_killed_at_every_step_reruns_to_a_complete_output(
+    tmp_path, monkeypatch
+):
+    def case(k):
+        parent = tmp_path / f"k{k}"
+        parent.mkdir()
+        out = parent / "results"
+        staged_run(out, 1)
+        done = killed_at(k, lambda: staged_run(out, 2), monkeypatch)
+        manifest = read_manifest(out / MANIFEST)
+        if manifest is not None:  # the old run, or the new one: never a mix
+            value = manifest["configuration"]["value"]
+            assert (out / "a.txt").read_text() == f"a={value}"
+        else:
+            assert (parent / ".results.partial" / "results.old").exists()
+        staged_run(out, 2)  # the same command again: complete
+        manifest = read_manifest(out / MANIFEST)
+        assert manifest["configuration"] == {"value": 2}
+        assert sorted(os.listdir(out)) == sorted(
+            [MANIFEST, "a.txt", "b.txt", "summary.md"]
+        )
+        assert os.listdir(parent) == ["results"]
+        return done
+
+    assert every_fault(case) > 10
+
+
+def test_a_study_report_killed_at_every_step_keeps_its_manifest(tmp_path, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    from tsfmpc.studies._report import write_report
+
+    def report(out, value):
+        table = StudyTable({"x": np.arange(3.0) + value}, {"value": value})
+        write_report(out, "demo", table, [f"value {value}"], plt.figure(figsize=(1, 1)))
+
+    names = sorted(f"demo.{s}" for s in ("csv", "json", "png", "md", "manifest.json"))
+
+    def case(k):
+        out = tmp_path / f"k{k}"
+        out.mkdir()
+        (out / "notes.md").write_text("a user's file beside the study")
+        report(out, 1)
+        done = killed_at(k, lambda: report(out, 2), monkeypatch)
+        assert (out / "demo.manifest.json").exists()  # replaced, never removed
+        report(out, 2)
+        manifest = read_manifest(out / "demo.manifest.json")
+        assert manifest["configuration"] == {"value": 2}
+        assert StudyTable.from_csv(out / "demo.csv")["x"][0] == 2.0
+        assert sorted(os.listdir(out)) == sorted([*names, "notes.md"])
+        assert (out / "notes.md").read_text() == "a user's file beside the study"
+        return done
+
+    assert every_fault(case) > 10
+
+
+def test_a_study_never_replaces_a_users_file_of_its_name(tmp_path, capsys):
+    (tmp_path / "sampling.md").write_text("my own notes on sampling")
+    before = snapshot(tmp_path)
+    assert cli("study", "sampling", "--quick", "--quiet", "--out", tmp_path) == 2
+    assert "sampling.md is not a file tsfmpc wrote" in capsys.readouterr().err
+    assert snapshot(tmp_path) == before
+
+
+def test_temporary_files_of_a_killed_run_never_reach_out(tmp_path):
+    out = tmp_path / "results"
+    staged = StagedFolder(out, {"value": 1}, overwrite=False)
+    staged.path("a.txt").write_text("a")
+    staged.record("a", ["a.txt"], "done")
+    # what a kill inside a figure's save and inside the journal's leave
+    (staged.staging / ".fig1.png.abcd_123.tsfmpc-tmp").write_bytes(b"half a png")
+    (staged.holder / "..journal.json.x1y2z3w4.tsfmpc-tmp").write_text("{")
+    (staged.staging / ".fig1.png.tmp").write_bytes(b"not the library's name")
+    staged.close()  # killed
+    again = StagedFolder(out, {"value": 1}, overwrite=False)
+    assert again.finished("a") is not None  # resumed
+    assert sorted(os.listdir(again.staging)) == [".fig1.png.tmp", "a.txt"]
+    with pytest.raises(RuntimeError, match=r"\.fig1\.png\.tmp"):
+        again.commit(["a.txt"])  # a file the run did not list never reaches out
+    (again.staging / ".fig1.png.tmp").unlink()
+    again.commit(["a.txt"])
+    assert sorted(os.listdir(out)) == ["a.txt", MANIFEST]
+    assert os.listdir(tmp_path) == ["results"]
+
+
+# --- full disk, locks -------------------------------------------------------
+
+
+def test_a_full_disk_is_one_line_naming_the_path_and_errno(
+    tmp_path, monkeypatch, capsys
+):
+    import errno
+
+    from rosbags.rosbag2 import Writer
+
+    source = small_bag(tmp_path / "recording")
+    before = snapshot(tmp_path)
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    with monkeypatch.context() as patch:
+        patch.setattr(Writer, "write", full)
+        out = tmp_path / "out"
+        assert cli("track", source, "--out", out) == 1
+    err = capsys.readouterr().err.strip()
+    assert err == f"tsfmpc track: error: {out}: No space left on device (ENOSPC)"
+    assert snapshot(tmp_path) == before  # no .out.partial, nothing else
+
+    fsync = os.fsync
+    with monkeypatch.context() as patch:  # reproduce: its first write fails
+        patch.setattr(os, "fsync", lambda fd: full() if fd > 2 else fsync(fd))
+        out = tmp_path / "results"
+        assert cli("reproduce", "--quick", "--quiet", "--out", out) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"tsfmpc reproduce: error: {tmp_path / '.results.partial'}")
+    assert err.endswith(": No space left on device (ENOSPC)")
+    assert "\n" not in err
+    assert "unexpected" not in err
+    assert snapshot(tmp_path) == before
+
+
+def hold_lock(out, marker):
+    """Another process holding the lock of `out` until killed."""
+    code = f"""
+        import pathlib, time
+        from tsfmpc._outputs import output_lock
+        with output_lock(pathlib.Path({str(out)!r})):
+            pathlib.Path({str(marker)!r}).touch()
+            time.sleep(120)
+    """
+    import textwrap
+
+    proc = subprocess.Popen([sys.executable, "-c", textwrap.dedent(code)])
+    deadline = time.monotonic() + 60
+    while not marker.exists():
+        assert proc.poll() is None
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    return proc
+
+
+def test_two_writers_of_one_output_the_second_names_the_first(tmp_path, capsys):
+    from tsfmpc._outputs import OutputLockedError
+
+    source = small_bag(tmp_path / "recording")
+    for command in ("reproduce", "track"):
+        out = tmp_path / f"{command}-out"
+        holder = hold_lock(out, tmp_path / f"{command}.locked")
+        try:
+            argv = ["reproduce", "--quick", "--quiet"] if command == "reproduce" else [
+                "track", source]  # fmt: skip
+            assert cli(*argv, "--out", out) == 1
+            err = capsys.readouterr().err
+            assert f"is being written by another process (pid {holder.pid}: " in err
+            assert "python -c" in err
+            with pytest.raises(OutputLockedError, match=f"pid {holder.pid}"):
+                StagedFolder(out, {}, overwrite=False)
+        finally:
+            holder.kill()
+            holder.wait()
+        assert not out.exists()
+    staged_run(tmp_path / "reproduce-out", 1)  # the lock died with its holder
+    assert ".reproduce-out.lock" not in os.listdir(tmp_path)
+
+
+# --- workers die with their parent (issue 23) -------------------------------
+
+
+def session_processes(sid):
+    """Return the pids of the live processes of session `sid` (/proc)."""
+    pids = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # ended meanwhile
+        if fields[0] != "Z" and int(fields[3]) == sid:  # state, ..., session
+            pids.append(int(entry))
+    return pids
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_sigkilled_study_leaves_no_worker_behind(tmp_path):
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tsfmpc", "study", "basin", "--quick", "--quiet",
+         "--workers", "2", "--out", str(tmp_path)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        start_new_session=True,  # its session id is its pid: finds its workers
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    while len(session_processes(proc.pid)) < 3:  # the study and two workers
+        assert proc.poll() is None, "the study ended before it was killed"
+        assert time.monotonic() < deadline, "the workers never started"
+        time.sleep(0.05)
+    workers = set(session_processes(proc.pid)) - {proc.pid}
+    proc.send_signal(signal.SIGKILL)  # the parent only, not its group
+    proc.wait(timeout=30)
+    deadline = time.monotonic() + 30
+    while session_processes(proc.pid):
+        assert time.monotonic() < deadline, f"left behind: {workers}"
+        time.sleep(0.05)

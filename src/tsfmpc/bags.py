@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 import os
-import shutil
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from ._optional import import_optional
+from ._outputs import BAG_MARK, check_target, replacing_folder
 from ._typing import FloatArray
 from ._validation import check_positive, check_positive_int
 from .paths import feasible_path
@@ -465,7 +465,8 @@ def track_bag(
     storage : {'sqlite3', 'mcap'}, optional
         The output bag's storage.
     overwrite : bool, optional
-        Replace an existing output bag.
+        Replace an existing output bag that tsfmpc wrote (never the input,
+        nor anything else: see :func:`write_bag`).
 
     Returns
     -------
@@ -474,6 +475,7 @@ def track_bag(
     """
     hz = check_positive(rate, "rate")
     steps = check_positive_int(steps_per_sample, "steps_per_sample")
+    check_target(out, kind="bag", overwrite=overwrite, inputs=[bag])  # before the run
     run = read_bag(
         bag,
         path_topic=path_topic,
@@ -558,7 +560,9 @@ def write_bag(
     storage : {'sqlite3', 'mcap'}, optional
         The storage plugin.
     overwrite : bool, optional
-        Replace an existing `out`.
+        Replace an existing `out` if it is a bag that tsfmpc wrote (known by
+        the ``custom_data`` it writes into ``metadata.yaml``); a user's file
+        or folder, a link or a special file is never replaced.
 
     Returns
     -------
@@ -573,21 +577,10 @@ def write_bag(
     if storage not in plugins:
         raise ValueError(f"`storage` must be 'sqlite3' or 'mcap', got {storage!r}")
     target = Path(out)
-    if target.exists() and not overwrite:
-        raise FileExistsError(
-            f"`out` {str(target)!r} exists; pass overwrite=True (--overwrite) to "
-            "replace it"
-        )
     if not target.parent.is_dir():
         raise FileNotFoundError(
             f"the folder of `out` {str(target.parent)!r} does not exist"
         )
-    # written inside a hidden folder under the final name (the storage file
-    # is named after its bag folder), then renamed into place
-    holder = target.with_name(f".{target.name}.partial")
-    shutil.rmtree(holder, ignore_errors=True)
-    holder.mkdir()
-    staging = holder / target.name
     t = store.types
     messages: list[tuple[int, str, Any]] = []
     if path is not None:
@@ -626,7 +619,13 @@ def write_bag(
             messages.append((int(s), cmd_topic, _twist(t, v, w)))
     messages.sort(key=lambda m: m[0])
     types = {path_topic: PATH, odom_topic: ODOMETRY, cmd_topic: TWIST}
-    with rosbag2.Writer(staging, version=9, storage_plugin=plugins[storage]) as writer:
+    # written under the final name (the storage file is named after its bag
+    # folder) in a hidden folder, then swapped into place (tsfmpc._outputs)
+    with (
+        replacing_folder(target, kind="bag", overwrite=overwrite) as staging,
+        rosbag2.Writer(staging, version=9, storage_plugin=plugins[storage]) as writer,
+    ):
+        writer.set_custom_data(*BAG_MARK)  # how --overwrite knows the bag as ours
         conns: dict[str, Any] = {}
         for stamp, topic, msg in messages:
             if topic not in conns:
@@ -634,15 +633,6 @@ def write_bag(
                     topic, types[topic], typestore=store
                 )
             writer.write(conns[topic], stamp, store.serialize_cdr(msg, types[topic]))
-    if target.exists():
-        old = target.with_name(f".{target.name}.old")
-        shutil.rmtree(old, ignore_errors=True)
-        os.replace(target, old)
-        os.replace(staging, target)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(staging, target)
-    holder.rmdir()
     return target
 
 

@@ -8,6 +8,7 @@ before any work), 1 for a run that failed. ``--debug`` shows the traceback.
 from __future__ import annotations
 
 import argparse
+import errno
 import inspect
 import json
 import math
@@ -93,7 +94,8 @@ def _run(command: Callable[[argparse.Namespace], int], args: argparse.Namespace)
         if args.debug:
             raise
         if isinstance(exc, OSError) and exc.filename is not None:
-            message = f"{exc.filename}: {exc.strerror}"
+            code = errno.errorcode.get(exc.errno or 0)
+            message = f"{exc.filename}: {exc.strerror}" + (f" ({code})" if code else "")
         else:
             message = _with_flags(str(exc))
         print(f"tsfmpc {args.command}: error: {message}", file=sys.stderr)
@@ -366,6 +368,11 @@ def _parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="write an animation (.gif; .mp4 where ffmpeg is installed)",
     )
+    sim.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the --out folder or --animate file of an earlier simulate",
+    )
     _add_bag_commands(sub, common)
     return parser
 
@@ -417,8 +424,7 @@ def _draw_into_files() -> None:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from concurrent.futures import ProcessPoolExecutor
-
+    from .executors import process_pool
     from .paper import DEFAULT_DT, reproduce
 
     if args.quick and args.dt is not None:
@@ -427,7 +433,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     _draw_into_files()
     progress = ProgressReporter(enabled=not args.quiet)
     # the batches of other noise seeds run in a worker beside the main runs
-    with ProcessPoolExecutor(max(1, min(2, _cores() - 1))) as pool:
+    with process_pool(max(1, min(2, _cores() - 1))) as pool:
         table = reproduce(
             args.out,
             quick=args.quick,
@@ -447,8 +453,7 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _study(args: argparse.Namespace) -> int:
-    from concurrent.futures import ProcessPoolExecutor
-
+    from .executors import process_pool
     from .studies import STUDIES
 
     study = STUDIES[args.name]
@@ -491,7 +496,7 @@ def _study(args: argparse.Namespace) -> int:
         with Client(args.scheduler) as client:  # type: ignore[no-untyped-call]
             study.run(args.out, executor=client.get_executor(), **kwargs)
     elif workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
+        with process_pool(workers) as pool:
             study.run(args.out, executor=pool, **kwargs)
     else:
         study.run(args.out, **kwargs)
@@ -510,7 +515,9 @@ def _refuse_another_configuration(args: argparse.Namespace, seed: int) -> None:
     """Refuse to replace a complete study made with other settings (--overwrite)."""
     from ._outputs import read_manifest
     from .studies import STUDIES
+    from .studies._report import check_study_folder
 
+    check_study_folder(args.out, args.name)
     manifest = read_manifest(args.out / f"{args.name}.manifest.json")
     if manifest is None or args.overwrite:
         return
@@ -535,6 +542,7 @@ def _refuse_another_configuration(args: argparse.Namespace, seed: int) -> None:
 def _simulate(args: argparse.Namespace) -> int:
     from . import references
     from ._atomic import save_figure, write_text
+    from ._outputs import MANIFEST, check_target, replacing_folder, write_manifest
     from .controllers import TSFMPC, Kanayama, LQRTracker, TaylorMPC
     from .metrics import summarize
     from .simulation import PlantMismatch, simulate
@@ -549,8 +557,12 @@ def _simulate(args: argparse.Namespace) -> int:
         )
     if args.out is not None:
         _check_folder(args.out, "--out")
+        check_target(args.out, kind="folder", overwrite=args.overwrite, name="--out")
     if args.animate is not None:
         _check_file(args.animate, "--animate", (".gif", ".mp4"))
+        check_target(
+            args.animate, kind="animation", overwrite=args.overwrite, name="--animate"
+        )
         if args.animate.suffix.lower() == ".mp4":
             from matplotlib.animation import FFMpegWriter
 
@@ -594,18 +606,28 @@ def _simulate(args: argparse.Namespace) -> int:
         from . import plotting
     name = f"{args.controller} on {args.reference}"
     if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        res.save(args.out / "result.npz")
-        path = plotting.plot_path(res)
-        path.set_title(f"{name}: path")
-        errors = plotting.plot_errors(res)
-        errors[0].set_title(f"{name}: tracking errors")
-        inputs = plotting.plot_inputs(res)
-        inputs[0].set_title(f"{name}: inputs")
-        for file, ax in (("path", path), ("errors", errors[0]), ("inputs", inputs[0])):
-            figure: Any = ax.figure
-            save_figure(figure, args.out / f"{file}.png", dpi=110)
-        write_text(args.out / "metrics.json", json.dumps(report, indent=2) + "\n")
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        # the folder is swapped in whole, with a manifest (tsfmpc._outputs)
+        folder = replacing_folder(
+            args.out, kind="folder", overwrite=args.overwrite, name="--out"
+        )
+        with folder as staging:
+            staging.mkdir()
+            res.save(staging / "result.npz")
+            path = plotting.plot_path(res)
+            path.set_title(f"{name}: path")
+            errors = plotting.plot_errors(res)
+            errors[0].set_title(f"{name}: tracking errors")
+            inputs = plotting.plot_inputs(res)
+            inputs[0].set_title(f"{name}: inputs")
+            figures = (("path", path), ("errors", errors[0]), ("inputs", inputs[0]))
+            for file, ax in figures:
+                figure: Any = ax.figure
+                save_figure(figure, staging / f"{file}.png", dpi=110)
+            write_text(staging / "metrics.json", json.dumps(report, indent=2) + "\n")
+            files = ["result.npz", "metrics.json", *(f"{f}.png" for f, _ in figures)]
+            settings = {k: str(v) for k, v in sorted(vars(args).items())}
+            write_manifest(staging / MANIFEST, files, settings)
     if args.animate is not None:
         args.animate.parent.mkdir(parents=True, exist_ok=True)
         plotting.animate(res, args.animate, title=name)
@@ -735,6 +757,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _track(args: argparse.Namespace) -> int:
+    from ._outputs import check_target
     from .bags import track_bag
     from .controllers import (
         TSFMPC,
@@ -744,10 +767,9 @@ def _track(args: argparse.Namespace) -> int:
         TaylorMPC,
     )
 
-    if args.out.exists() and not args.overwrite:
-        raise _UsageError(
-            f"`--out` {str(args.out)!r} exists; pass --overwrite to replace it"
-        )
+    check_target(
+        args.out, kind="bag", overwrite=args.overwrite, inputs=[args.bag], name="--out"
+    )
     _check_writable(args.out.parent, "--out")
     if args.h is not None and args.controller in ("kanayama", "lqr"):
         raise _UsageError(f"`--h` does not apply to the {args.controller} controller")

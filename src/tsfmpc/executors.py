@@ -1,17 +1,25 @@
 """Executors beyond the standard library's, for :func:`~tsfmpc.montecarlo.monte_carlo`.
 
 Any :class:`concurrent.futures.Executor` runs a study's chunks: a process pool,
-a ``dask.distributed`` client's ``get_executor()``. :class:`RayExecutor` adapts
-Ray (the optional extra ``pip install 'tsfmpc[ray]'``) to that interface.
+a ``dask.distributed`` client's ``get_executor()``. :func:`process_pool` is
+the standard library's process pool whose workers never outlive the process
+that started them; :class:`RayExecutor` adapts Ray (the optional extra
+``pip install 'tsfmpc[ray]'``) to that interface.
 """
 
 from __future__ import annotations
 
+import os
+import threading
+import time
 from collections.abc import Callable
-from concurrent.futures import Executor, Future
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any, TypeVar
 
-__all__ = ["RayExecutor"]
+__all__ = ["PARENT_POLL", "RayExecutor", "process_pool"]
+
+#: How often [s] a worker of :func:`process_pool` checks that its parent lives.
+PARENT_POLL = 0.2
 
 R = TypeVar("R")
 
@@ -62,3 +70,55 @@ class RayExecutor(Executor):
         """Shut Ray down if this executor started it."""
         if self._owner and self._ray.is_initialized():
             self._ray.shutdown()
+
+
+def process_pool(max_workers: int) -> ProcessPoolExecutor:
+    """Return a process pool whose workers end when this process ends.
+
+    A worker of a plain :class:`~concurrent.futures.ProcessPoolExecutor`
+    outlives a parent killed by SIGKILL (it is adopted by init and keeps its
+    memory). Each worker of this pool runs a watchdog thread that checks its
+    parent's pid every :data:`PARENT_POLL` seconds and ends the worker
+    (``os._exit``) once the parent is gone, however it died. (Linux's
+    ``PR_SET_PDEATHSIG`` is not used: it fires when the *thread* that
+    started the worker ends, which need not be the parent's end.)
+
+    Parameters
+    ----------
+    max_workers : int
+        Worker processes.
+
+    Returns
+    -------
+    concurrent.futures.ProcessPoolExecutor
+        The pool (use it as a context manager).
+    """
+    return ProcessPoolExecutor(
+        max_workers, initializer=_die_with_parent, initargs=(os.getpid(),)
+    )
+
+
+def _die_with_parent(owner: int) -> None:
+    """Start the worker's watchdog (the pool's initializer).
+
+    The worker's parent is the pool's `owner` (``fork``) or the process that
+    forks for it (``forkserver``, which ends with the owner): either way the
+    worker ends once its parent has changed.
+    """
+    parent = os.getppid()
+    if parent != owner:
+        try:
+            os.kill(owner, 0)
+        except ProcessLookupError:  # the owner died before the worker got here
+            os._exit(1)
+        except PermissionError:  # pragma: no cover - alive, another user's pid
+            pass
+    threading.Thread(
+        target=_watch_parent, args=(parent,), name="tsfmpc-parent-watch", daemon=True
+    ).start()
+
+
+def _watch_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL)
+    os._exit(1)  # orphaned: nobody will read what this worker computes

@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._atomic import atomic_file, sha256_of, write_text
+from ._outputs import check_target
 from ._typing import FloatArray
 from ._validation import as_components, check_positive, check_positive_int
 from ._version import __version__
@@ -228,7 +229,8 @@ class StudyTable:
         CSV's SHA-256) replaces the old atomically, which commits the write,
         then the CSV is renamed into place; a read after a kill between the
         last two steps finishes the rename. A CSV edited by hand no longer
-        matches its JSON and is refused.
+        matches its JSON and is refused. An existing CSV or JSON is replaced
+        only if it is a table tsfmpc wrote (``FileExistsError`` otherwise).
 
         Parameters
         ----------
@@ -260,6 +262,8 @@ class StudyTable:
         # a two-file commit: the new CSV waits beside the old one; writing the
         # JSON (which names the new CSV's hash) is the commit point; the rename
         # after it is redone by `from_csv` if the process died in between
+        for target in (path, path.with_suffix(".json")):  # only a table of ours
+            check_target(target, kind="table", overwrite=True, name="path")
         pending = _pending(path)
         with atomic_file(pending, "w") as f:
             writer = csv.writer(f)

@@ -249,155 +249,164 @@ def reproduce(
         "Description": json.dumps(metadata),
     }
     # what makes two runs the same: the metadata and the run lengths of --quick
-    staged = StagedFolder(Path(out), {**metadata, "quick": quick}, overwrite=overwrite)
+    with StagedFolder(
+        Path(out), {**metadata, "quick": quick}, overwrite=overwrite
+    ) as staged:
 
-    def save(fig: Any, name: str) -> str:
-        save_figure(fig, staged.path(name), dpi=110, metadata=png_info)
-        plt.close(fig)
-        return name
+        def save(fig: Any, name: str) -> str:
+            save_figure(fig, staged.path(name), dpi=110, metadata=png_info)
+            plt.close(fig)
+            return name
 
-    seeds_done = staged.finished("seeds")
-    seed_jobs = [
-        (k, label, h, dt, quick) for k in range(len(MANEUVERS)) for label in CONTROLLERS
-    ]
-    pending = (
-        [executor.submit(_seed_batch, job) for job in seed_jobs]
-        if seeds_done is None and executor is not None
-        else None
-    )
-    rows: list[dict[str, Any]] = []
-    files: list[str] = []
-    for m in MANEUVERS:
-        done = staged.finished(m.name)
-        if done is not None:  # resumed: this maneuver's outputs are intact
-            say(f"{m.name}: done before, kept", len(CONTROLLERS) + 2)
-            rows += done["rows"]
-            files += done["files"]
-            continue
-        ref = m.reference()
-        maneuver_rows: list[dict[str, Any]] = []
-        first = len(files)
-        t_final = m.t_final / (2 if quick else 1)
-        t_steady = m.t_steady / (2 if quick else 1)
-        results: dict[str, SimulationResult] = {}
-        for label, build in CONTROLLERS.items():
-            say(f"{m.name}: {label}")
-            res = simulate(
-                build(h),
-                ref,
-                m.q0,
-                t_final=t_final,
-                dt=dt,
-                measurement_noise=NOISE_STD,
-                rng=SEED,
-            )
-            results[label] = res
-            maneuver_rows.append(_row(m, label, res, t_steady, mode))
-        say(f"{m.name}: figures")
-        main = results["TS-FMPC"]
-        f_pos, f_path, f_err = m.figures
-        positions, path, errors = figures.plot_maneuver(m, main, h, t_steady=t_steady)
-        inputs = figures.plot_maneuver_inputs(m, main, h, t_steady=t_steady)
-        files += [
-            save(positions, f"fig{f_pos}_{m.name}_positions.png"),
-            save(path, f"fig{f_path}_{m.name}_path.png"),
-            save(errors, f"fig{f_err}_{m.name}_errors.png"),
-            save(inputs, f"extra_{m.name}_inputs.png"),
+        seeds_done = staged.finished("seeds")
+        seed_jobs = [
+            (k, label, h, dt, quick)
+            for k in range(len(MANEUVERS))
+            for label in CONTROLLERS
         ]
-        files.append(save(figures.plot_activity(m, main, TSFMPC(h=h)), _activity(m)))
-        say(f"{m.name}: h sweep")
-        name = "fig7" if m.name == "maneuver1" else "extra"
-        sweep = figures.plot_h_sweep(m, _h_sweep(m, ref, dt, t_final))
-        files.append(save(sweep, f"{name}_{m.name}_h_sweep.png"))
-        staged.record(
-            m.name, files[first:], {"rows": maneuver_rows, "files": files[first:]}
+        pending = (
+            [executor.submit(_seed_batch, job) for job in seed_jobs]
+            if seeds_done is None and executor is not None
+            else None
         )
-        rows += maneuver_rows
-    fig11_files = ["fig11_maneuver2_initial_poses.png", "fig11_initial_poses.md"]
-    excursions = staged.finished("fig11")
-    if excursions is None:
-        say("maneuver2: initial poses near and far (Fig. 11)")
-        fig11, excursions = _initial_poses_figure(MANEUVERS[1], h, quick)
-        save(fig11, fig11_files[0])
-        lines = _excursion_table(excursions)
-        write_text(staged.path(fig11_files[1]), "\n".join(lines) + "\n")
-        staged.record("fig11", fig11_files, excursions)
-    files.append(fig11_files[0])
-    fig11_md = _excursion_table(excursions)
-    if seeds_done is None:
-        say(f"both maneuvers: {N_SEEDS} other noise seeds")
-        if pending is None:
-            per_seed = [_seed_batch(job) for job in seed_jobs]
-        else:
-            per_seed = [future.result() for future in pending]
-        seeds_done = {
-            "rmse": [
-                {"maneuver": MANEUVERS[k].name, "controller": label, "rmse": rmse}
-                for (k, label, *_), rmse in zip(seed_jobs, per_seed, strict=True)
+        rows: list[dict[str, Any]] = []
+        files: list[str] = []
+        for m in MANEUVERS:
+            done = staged.finished(m.name)
+            if done is not None:  # resumed: this maneuver's outputs are intact
+                say(f"{m.name}: done before, kept", len(CONTROLLERS) + 2)
+                rows += done["rows"]
+                files += done["files"]
+                continue
+            ref = m.reference()
+            maneuver_rows: list[dict[str, Any]] = []
+            first = len(files)
+            t_final = m.t_final / (2 if quick else 1)
+            t_steady = m.t_steady / (2 if quick else 1)
+            results: dict[str, SimulationResult] = {}
+            for label, build in CONTROLLERS.items():
+                say(f"{m.name}: {label}")
+                res = simulate(
+                    build(h),
+                    ref,
+                    m.q0,
+                    t_final=t_final,
+                    dt=dt,
+                    measurement_noise=NOISE_STD,
+                    rng=SEED,
+                )
+                results[label] = res
+                maneuver_rows.append(_row(m, label, res, t_steady, mode))
+            say(f"{m.name}: figures")
+            main = results["TS-FMPC"]
+            f_pos, f_path, f_err = m.figures
+            positions, path, errors = figures.plot_maneuver(
+                m, main, h, t_steady=t_steady
+            )
+            inputs = figures.plot_maneuver_inputs(m, main, h, t_steady=t_steady)
+            files += [
+                save(positions, f"fig{f_pos}_{m.name}_positions.png"),
+                save(path, f"fig{f_path}_{m.name}_path.png"),
+                save(errors, f"fig{f_err}_{m.name}_errors.png"),
+                save(inputs, f"extra_{m.name}_inputs.png"),
             ]
+            files.append(
+                save(figures.plot_activity(m, main, TSFMPC(h=h)), _activity(m))
+            )
+            say(f"{m.name}: h sweep")
+            name = "fig7" if m.name == "maneuver1" else "extra"
+            sweep = figures.plot_h_sweep(m, _h_sweep(m, ref, dt, t_final))
+            files.append(save(sweep, f"{name}_{m.name}_h_sweep.png"))
+            staged.record(
+                m.name, files[first:], {"rows": maneuver_rows, "files": files[first:]}
+            )
+            rows += maneuver_rows
+        fig11_files = ["fig11_maneuver2_initial_poses.png", "fig11_initial_poses.md"]
+        excursions = staged.finished("fig11")
+        if excursions is None:
+            say("maneuver2: initial poses near and far (Fig. 11)")
+            fig11, excursions = _initial_poses_figure(MANEUVERS[1], h, quick)
+            save(fig11, fig11_files[0])
+            lines = _excursion_table(excursions)
+            write_text(staged.path(fig11_files[1]), "\n".join(lines) + "\n")
+            staged.record("fig11", fig11_files, excursions)
+        files.append(fig11_files[0])
+        fig11_md = _excursion_table(excursions)
+        if seeds_done is None:
+            say(f"both maneuvers: {N_SEEDS} other noise seeds")
+            if pending is None:
+                per_seed = [_seed_batch(job) for job in seed_jobs]
+            else:
+                per_seed = [future.result() for future in pending]
+            seeds_done = {
+                "rmse": [
+                    {"maneuver": MANEUVERS[k].name, "controller": label, "rmse": rmse}
+                    for (k, label, *_), rmse in zip(seed_jobs, per_seed, strict=True)
+                ]
+            }
+            staged.record("seeds", [], seeds_done)
+        else:
+            say(f"both maneuvers: {N_SEEDS} other noise seeds: done before, kept")
+        intervals = _seed_intervals(seeds_done["rmse"], rows)
+        _write_seed_csv(staged.path("table1_seeds.csv"), seeds_done["rmse"], metadata)
+        seeds_md = _seed_table(intervals)
+        write_text(staged.path("table1_seeds.md"), "\n".join(seeds_md) + "\n")
+        checks = _check_bounds(rows, mode)
+        table = {
+            "rows": rows,
+            "metadata": metadata,
+            "bounds": checks,
+            "seed_intervals": intervals,
+            "fig11_initial_poses": excursions,
         }
-        staged.record("seeds", [], seeds_done)
-    else:
-        say(f"both maneuvers: {N_SEEDS} other noise seeds: done before, kept")
-    intervals = _seed_intervals(seeds_done["rmse"], rows)
-    _write_seed_csv(staged.path("table1_seeds.csv"), seeds_done["rmse"], metadata)
-    seeds_md = _seed_table(intervals)
-    write_text(staged.path("table1_seeds.md"), "\n".join(seeds_md) + "\n")
-    checks = _check_bounds(rows, mode)
-    table = {
-        "rows": rows,
-        "metadata": metadata,
-        "bounds": checks,
-        "seed_intervals": intervals,
-        "fig11_initial_poses": excursions,
-    }
-    write_text(staged.path("table1.json"), json.dumps(table, indent=2) + "\n")
-    _write_csv(staged.path("table1.csv"), rows, metadata)
-    md = _markdown_table(rows)
-    write_text(staged.path("table1.md"), "\n".join(md) + "\n")
-    summary = [
-        "# tsfmpc reproduction",
-        "",
-        f"tsfmpc {__version__}, {mode} run; h = {h} s, "
-        f"dt = control period = {dt} s, pose noise std {NOISE_STD}, seed {SEED}.",
-        "",
-        RMSE_DEFINITION + ". Paper: Table 1 of Yang et al. (2022), "
-        "'proposed' column; its methods [25] and [27] "
-        f"({PAPER_TABLE1['maneuver1']['[25]']} / {PAPER_TABLE1['maneuver2']['[25]']} "
-        f"and {PAPER_TABLE1['maneuver1']['[27]']} / "
-        f"{PAPER_TABLE1['maneuver2']['[27]']} m) are not described enough to "
-        "rebuild.",
-        "",
-        *md,
-        "",
-        f"Over {N_SEEDS} other noise seeds ({SEED + 1} to {SEED + N_SEEDS}; "
-        "the same runs otherwise, RMSE of the pose sampled every 10 steps):",
-        "",
-        *seeds_md,
-        "",
-        f"Bounds ({mode}): "
-        + (
-            "all met."
-            if all(c["ok"] for c in checks)
-            else "NOT ALL MET: see table1.json."
-        ),
-        "",
-        "## Fig. 11: from several initial poses (maneuver 2, no noise)",
-        "",
-        f"Run at dt = {FIG11_DT['quick' if quick else 'full']} s. Largest distance "
-        "from the reference during the run, per controller; the last column is "
-        "the largest final distance over every controller (the figure's titles "
-        "give TS-FMPC's):",
-        "",
-        *fig11_md,
-        "",
-        "## Figures",
-        "",
-    ]
-    summary += [f"![{f}]({f})" for f in files]
-    write_text(staged.path("summary.md"), "\n".join(summary) + "\n")
-    staged.commit(expected_files())
-    return table
+        write_text(staged.path("table1.json"), json.dumps(table, indent=2) + "\n")
+        _write_csv(staged.path("table1.csv"), rows, metadata)
+        md = _markdown_table(rows)
+        write_text(staged.path("table1.md"), "\n".join(md) + "\n")
+        summary = [
+            "# tsfmpc reproduction",
+            "",
+            f"tsfmpc {__version__}, {mode} run; h = {h} s, "
+            f"dt = control period = {dt} s, pose noise std {NOISE_STD}, seed {SEED}.",
+            "",
+            RMSE_DEFINITION + ". Paper: Table 1 of Yang et al. (2022), "
+            "'proposed' column; its methods [25] and [27] "
+            f"({PAPER_TABLE1['maneuver1']['[25]']} / "
+            f"{PAPER_TABLE1['maneuver2']['[25]']} "
+            f"and {PAPER_TABLE1['maneuver1']['[27]']} / "
+            f"{PAPER_TABLE1['maneuver2']['[27]']} m) are not described enough to "
+            "rebuild.",
+            "",
+            *md,
+            "",
+            f"Over {N_SEEDS} other noise seeds ({SEED + 1} to {SEED + N_SEEDS}; "
+            "the same runs otherwise, RMSE of the pose sampled every 10 steps):",
+            "",
+            *seeds_md,
+            "",
+            f"Bounds ({mode}): "
+            + (
+                "all met."
+                if all(c["ok"] for c in checks)
+                else "NOT ALL MET: see table1.json."
+            ),
+            "",
+            "## Fig. 11: from several initial poses (maneuver 2, no noise)",
+            "",
+            f"Run at dt = {FIG11_DT['quick' if quick else 'full']} s. Largest distance "
+            "from the reference during the run, per controller; the last column is "
+            "the largest final distance over every controller (the figure's titles "
+            "give TS-FMPC's):",
+            "",
+            *fig11_md,
+            "",
+            "## Figures",
+            "",
+        ]
+        summary += [f"![{f}]({f})" for f in files]
+        write_text(staged.path("summary.md"), "\n".join(summary) + "\n")
+        staged.commit(expected_files())
+        return table
 
 
 def _seed_batch(job: tuple[int, str, float, float, bool]) -> list[float]:

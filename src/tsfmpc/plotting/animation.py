@@ -18,6 +18,7 @@ from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 from matplotlib.collections import LineCollection, PolyCollection
 
 from .._atomic import atomic_path
+from .._outputs import MARK, check_target, mark_gif
 from .._typing import FloatArray
 from ..simulation import SimulationResult
 
@@ -47,7 +48,9 @@ def animate(
     over the last `trail` seconds; the reference's path is dashed and its
     current pose a hollow black triangle. The clock gives the simulated time.
     The file is written atomically (an interrupted write leaves no partial
-    file).
+    file); an existing one is replaced only if tsfmpc wrote it (the comment
+    it writes into the GIF, the tag into the MP4), never a user's file, a
+    link or a special file.
 
     Parameters
     ----------
@@ -99,6 +102,7 @@ def animate(
         raise ValueError(f"`size` must be positive and finite, got {size!r}")
     if not (math.isfinite(trail) and trail >= 0):
         raise ValueError(f"`trail` must be >= 0 and finite [s], got {trail!r}")
+    check_target(path, kind="animation", overwrite=True, name="path")
 
     t = result.t
     q = result.q.reshape(len(t), -1, 3)  # (time, robot, pose)
@@ -147,6 +151,8 @@ def animate(
         movie = FuncAnimation(fig, draw, frames=shown, blit=False, repeat=False)
         with atomic_path(path) as tmp:
             movie.save(tmp, writer=writer, dpi=dpi)
+            if path.suffix.lower() == ".gif":
+                mark_gif(tmp)  # so that --overwrite knows the file as tsfmpc's
     finally:
         plt.close(fig)
     return path
@@ -161,7 +167,7 @@ def _writer(path: Path, fps: int) -> Any:
             raise ValueError(
                 f"`path` {path}: writing MP4 needs ffmpeg on PATH; use a .gif name"
             )
-        return FFMpegWriter(fps=fps)
+        return FFMpegWriter(fps=fps, metadata={"comment": MARK})
     raise ValueError(f"`path` must end in .gif or .mp4, got {path.name!r}")
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from .._atomic import atomic_file
 from .._kernels import error_components, split
 from .._ops import ARRAY
+from .._outputs import check_target
 from .._typing import BoolArray, FloatArray
 from ..protocols import ReferenceSample
 
@@ -215,7 +216,10 @@ class SimulationResult:
         """Save the arrays and the JSON metadata to an ``.npz`` file, atomically.
 
         The file is written beside the target and renamed over it once
-        complete, so an interrupted save leaves any earlier file intact.
+        complete, so an interrupted save leaves any earlier file intact. An
+        existing file is replaced only if it is a result tsfmpc saved; a
+        user's file, a link or a special file is refused (``ValueError``,
+        ``FileExistsError``).
 
         Parameters
         ----------
@@ -246,6 +250,7 @@ class SimulationResult:
             "metadata": self.metadata,
         }
         arrays = {name: getattr(self, name) for name in self._ARRAYS}
+        check_target(path, kind="result", overwrite=True, name="path")
         with atomic_file(path) as f:
             np.savez(f, info=np.array(json.dumps(info)), **arrays)
         return path

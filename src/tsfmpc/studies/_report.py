@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._atomic import save_figure, write_text
-from .._outputs import write_manifest
+from .._outputs import FileSet
 from .._version import __version__
 from ..montecarlo import StudyTable, monte_carlo
 from ..references import ReferenceTrajectory, circle, figure_eight, line
@@ -41,6 +41,7 @@ __all__ = [
     "H",
     "Rows",
     "Runs",
+    "check_study_folder",
     "feed_forward_peaks",
     "partial_folder",
     "quiet",
@@ -196,8 +197,10 @@ class Runs:
         path = self.folder / f"{hashlib.sha256(text.encode()).hexdigest()[:32]}.npz"
         try:
             return SimulationResult.load(path)
+        except FileNotFoundError:
+            pass  # not run yet
         except (OSError, ValueError):
-            pass  # not run yet, or not whole
+            path.unlink()  # not whole (the study's own file): run again
         result = simulate(*args, **kwargs)
         self.folder.mkdir(parents=True, exist_ok=True)
         result.save(path)
@@ -310,15 +313,42 @@ def quiet(message: str) -> None:
     """
 
 
+def check_study_folder(out: Path, name: str) -> None:
+    """Finish a study's report that a killed run committed; refuse a user's files.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder.
+    name : str
+        The study's name.
+
+    Raises
+    ------
+    FileExistsError
+        If a file the study writes is in `out` and tsfmpc did not write it
+        (see :func:`write_report`).
+    """
+    FileSet(out, name, _report_files(name))
+
+
+def _report_files(name: str) -> list[str]:
+    return [f"{name}.{suffix}" for suffix in ("csv", "json", "png", "md")]
+
+
 def write_report(
     out: Path, name: str, table: StudyTable, markdown: list[str], figure: Figure
 ) -> None:
     """Write a study's table, figure and Markdown summary into `out`.
 
-    Each file is written atomically; ``name.manifest.json`` (the four files
-    with their SHA-256, the table's metadata, the version) is removed first
-    and written last, so the study's outputs are complete exactly when it is
-    there and its hashes match (:func:`tsfmpc._outputs.read_manifest`).
+    The four files are one :class:`~tsfmpc._outputs.FileSet`: written into
+    ``out/.NAME.partial/files/``, committed by their manifest there, then
+    moved into `out` and ``name.manifest.json`` (the four files with their
+    SHA-256, the table's metadata, the version) replaced last, never removed
+    first. Killed at any point, `out` holds the previous complete study or
+    the new one once the next run has finished the moves; the files of the
+    study already in `out` are replaced only if that manifest lists them
+    (never a user's file of the same name).
 
     Parameters
     ----------
@@ -336,13 +366,13 @@ def write_report(
     """
     import matplotlib.pyplot as plt
 
-    manifest = out / f"{name}.manifest.json"
-    manifest.unlink(missing_ok=True)
+    report = FileSet(out, name, _report_files(name))
+    try:
+        table.to_csv(report.path(f"{name}.csv"))
+        save_figure(figure, report.path(f"{name}.png"), dpi=110)
+    finally:
+        plt.close(figure)
+    write_text(report.path(f"{name}.md"), "\n".join(markdown) + "\n")
+    report.commit(table.metadata)
     # the finished chunks kept for a resume are not needed once the report is out
-    table.to_csv(out / f"{name}.csv")
-    save_figure(figure, out / f"{name}.png", dpi=110)
-    plt.close(figure)
-    write_text(out / f"{name}.md", "\n".join(markdown) + "\n")
-    files = [f"{name}.{suffix}" for suffix in ("csv", "json", "png", "md")]
-    write_manifest(manifest, files, table.metadata)
     shutil.rmtree(out / f".{name}.partial", ignore_errors=True)
