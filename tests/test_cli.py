@@ -59,7 +59,7 @@ WRONG = [
     (["evaluate", "{tmp}/no-bag", "--accel-max", "-1"], 2, "argument --accel-max"),
     (["evaluate", "{tmp}/no-bag", "--out", "{file}"], 2, "`--out`"),
     (["track", "{tmp}/no-bag", "--out", "{tmp}/o", "--rate", "0"], 2, "--rate"),
-    (["track", "{tmp}/no-bag", "--out", "{file}"], 2, "pass --overwrite"),
+    (["track", "{tmp}/no-bag", "--out", "{file}"], 2, "never replaces a file with"),
     (["track", "{tmp}/no-bag"], 2, "the following arguments are required: --out"),
     ([], 2, "usage: tsfmpc"),
 ]
@@ -137,6 +137,7 @@ def test_metrics_json_is_labelled(tmp_path):
     assert names == [
         "errors.png",
         "inputs.png",
+        "manifest.json",  # what --overwrite knows the folder by
         "metrics.json",
         "path.png",
         "result.npz",
