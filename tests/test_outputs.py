@@ -573,6 +573,7 @@ def test_simulate_refuses_an_existing_out_or_animation_without_overwrite(
     tmp_path, capsys
 ):
     out, gif = tmp_path / "run1", tmp_path / "run1.gif"
+    out.mkdir()  # an empty folder made for it is written into
     assert cli(*SIMULATE, "--out", out, "--animate", gif) == 0
     before = snapshot(tmp_path)
     assert read_manifest(out / MANIFEST) is not None
@@ -809,13 +810,19 @@ def test_a_full_disk_is_one_line_naming_the_path_and_errno(
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    with monkeypatch.context() as patch:
-        patch.setattr(Writer, "write", full)
-        out = tmp_path / "out"
-        assert cli("track", source, "--out", out) == 1
-    err = capsys.readouterr().err.strip()
-    assert err == f"tsfmpc track: error: {out}: No space left on device (ENOSPC)"
-    assert snapshot(tmp_path) == before  # no .out.partial, nothing else
+    def sqlite_full(*args, **kwargs):  # what SQLite raises on a full disk
+        import sqlite3
+
+        raise sqlite3.OperationalError("database or disk is full")
+
+    for fault in (full, sqlite_full):
+        with monkeypatch.context() as patch:
+            patch.setattr(Writer, "write", fault)
+            out = tmp_path / "out"
+            assert cli("track", source, "--out", out) == 1
+        err = capsys.readouterr().err.strip()
+        assert err == f"tsfmpc track: error: {out}: No space left on device (ENOSPC)"
+        assert snapshot(tmp_path) == before  # no .out.partial, nothing else
 
     fsync = os.fsync
     with monkeypatch.context() as patch:  # reproduce: its first write fails

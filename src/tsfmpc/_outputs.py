@@ -8,7 +8,8 @@ The one place that decides whether a writer may put its output at a path
   never replaced (as root, a rename over ``/dev/null`` replaces the device);
 * the input of the same command (a bag that ``track`` reads) is never its
   output, nor a folder inside it or around it;
-* an existing regular file or folder is replaced only when the caller says
+* an empty folder is written into (replaced by the output folder);
+* an existing regular file or other folder is replaced only when the caller says
   so (``overwrite=True``, ``--overwrite``) and only when tsfmpc wrote it:
   a folder by its complete ``manifest.json`` (every file listed with its
   SHA-256, nothing else in it), a bag by the ``custom_data`` tsfmpc writes
@@ -160,6 +161,8 @@ def check_target(
         )
     if kind in _FILES and stat.S_ISDIR(mode):
         raise IsADirectoryError(f"`{name}` must be a file, got the folder {path}")
+    if kind in _FOLDERS and not any(path.iterdir()):
+        return True  # an empty folder (made for the output): nothing is lost
     if not overwrite:
         raise FileExistsError(
             f"`{name}` {path} exists; pass --overwrite (overwrite=True) to replace it"
@@ -663,12 +666,6 @@ class StagedFolder:
         }
 
     def _check_target(self, overwrite: bool) -> None:
-        if (
-            self.out.is_dir()
-            and not self.out.is_symlink()
-            and not any(self.out.iterdir())
-        ):
-            return  # an empty folder is written into
         try:
             check_target(self.out, kind="folder", overwrite=True)
         except FileExistsError:
@@ -691,7 +688,7 @@ class StagedFolder:
             ) from None
         manifest = read_manifest(self.out / MANIFEST)
         if manifest is None:
-            return  # absent
+            return  # absent, or an empty folder
         old = manifest["configuration"]
         if old != self.configuration and not overwrite:
             changed = ", ".join(
