@@ -72,7 +72,9 @@ class RayExecutor(Executor):
             self._ray.shutdown()
 
 
-def process_pool(max_workers: int) -> ProcessPoolExecutor:
+def process_pool(
+    max_workers: int, *, initializer: Callable[[], object] | None = None
+) -> ProcessPoolExecutor:
     """Return a process pool whose workers end when this process ends.
 
     A worker of a plain :class:`~concurrent.futures.ProcessPoolExecutor`
@@ -87,6 +89,9 @@ def process_pool(max_workers: int) -> ProcessPoolExecutor:
     ----------
     max_workers : int
         Worker processes.
+    initializer : callable, optional
+        Called with no argument in each worker once its watchdog runs (a
+        module-level function: it is pickled for ``spawn``).
 
     Returns
     -------
@@ -94,11 +99,11 @@ def process_pool(max_workers: int) -> ProcessPoolExecutor:
         The pool (use it as a context manager).
     """
     return ProcessPoolExecutor(
-        max_workers, initializer=_die_with_parent, initargs=(os.getpid(),)
+        max_workers, initializer=_die_with_parent, initargs=(os.getpid(), initializer)
     )
 
 
-def _die_with_parent(owner: int) -> None:
+def _die_with_parent(owner: int, then: Callable[[], object] | None) -> None:
     """Start the worker's watchdog (the pool's initializer).
 
     The worker's parent is the pool's `owner` (``fork``) or the process that
@@ -116,6 +121,8 @@ def _die_with_parent(owner: int) -> None:
     threading.Thread(
         target=_watch_parent, args=(parent,), name="tsfmpc-parent-watch", daemon=True
     ).start()
+    if then is not None:
+        then()
 
 
 def _watch_parent(parent: int) -> None:
