@@ -134,6 +134,9 @@ FLAGS = {
     "`t_start`": "`--t-start`",
     "`seed`": "`--seed`",
     "`n`": "`--n`",
+    "`clock`": "`--clock`",
+    "`cmd_type`": "`--cmd-type`",
+    "overwrite=True (--overwrite)": "--overwrite",
 }
 
 

@@ -36,6 +36,12 @@ def add_arguments(track: argparse.ArgumentParser) -> None:
         "--storage", choices=("sqlite3", "mcap"), default="sqlite3", help="output"
     )
     track.add_argument(
+        "--cmd-type",
+        choices=("Twist", "TwistStamped"),
+        default="Twist",
+        help="the commands written (TwistStamped: Nav2 Jazzy's)",
+    )
+    track.add_argument(
         "--overwrite", action="store_true", help="replace an existing output bag"
     )
 
@@ -61,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
         odom_topic=args.odom_topic,
         cmd_topic=args.cmd_topic,
         path_index=args.path_index,
+        clock=args.clock,
+        cmd_type=args.cmd_type,
         storage=args.storage,
         overwrite=args.overwrite,
     )
