@@ -186,7 +186,10 @@ def reproduce(
     ``.OUT.partial`` beside it and moves that into place with a
     ``manifest.json`` (files, SHA-256, configuration, version) only when every
     output is written. Interrupted, it leaves `out` as it was; the same call
-    again resumes where it stopped (finished maneuvers are not rerun).
+    again resumes where it stopped (finished maneuvers are not rerun). While
+    it runs it holds the lock of `out` (:func:`tsfmpc._outputs.output_lock`):
+    a second run into the same folder is refused with this one's pid and
+    command.
 
     Parameters
     ----------

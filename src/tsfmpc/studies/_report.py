@@ -366,8 +366,8 @@ def write_report(
     """
     import matplotlib.pyplot as plt
 
-    report = FileSet(out, name, _report_files(name))
     try:
+        report = FileSet(out, name, _report_files(name))
         table.to_csv(report.path(f"{name}.csv"))
         save_figure(figure, report.path(f"{name}.png"), dpi=110)
     finally:
