@@ -921,3 +921,24 @@ def test_a_sigkilled_study_leaves_no_worker_behind(tmp_path):
     while session_processes(proc.pid):
         assert time.monotonic() < deadline, f"left behind: {workers}"
         time.sleep(0.05)
+
+
+@pytest.mark.filterwarnings("ignore:bag .* has no topic '/cmd_vel'")
+def test_a_damaged_bag_is_named_not_an_unexpected_error(tmp_path, capsys):
+    """40 flipped bytes in the db3 (the red team's case), 8 seeds: never raw."""
+    bag = small_bag(tmp_path / "b")
+    storage = bag / "b.db3"
+    good = storage.read_bytes()
+    rng = np.random.default_rng(40)
+    damaged = 0
+    for _ in range(8):
+        data = bytearray(good)
+        for i in rng.integers(len(data) // 2, len(data), 40):
+            data[i] ^= 0xFF
+        storage.write_bytes(bytes(data))
+        code = cli("evaluate", bag)
+        err = capsys.readouterr().err
+        assert "unexpected" not in err
+        assert code in (0, 1, 2)
+        damaged += "is damaged" in err
+    assert damaged > 0  # the case the message is for did occur

@@ -178,10 +178,19 @@ def read_bag(
             role["/clock"] = "clock"
         read: dict[str, list[tuple[int, Any]]] = {t: [] for t in role}
         connections = [c for c in reader.connections if c.topic in role]
-        for conn, timestamp, raw in reader.messages(connections=connections):
-            read[conn.topic].append(
-                (int(timestamp), store.deserialize_cdr(raw, conn.msgtype))
-            )
+        where = "its storage file"
+        try:  # a damaged bag: rosbags and sqlite raise many kinds of errors
+            for conn, timestamp, raw in reader.messages(connections=connections):
+                where = f"the {conn.msgtype} on {conn.topic} at {timestamp} ns"
+                read[conn.topic].append(
+                    (int(timestamp), store.deserialize_cdr(raw, conn.msgtype))
+                )
+                where = "its storage file"
+        except Exception as exc:  # named, never let through raw
+            raise ValueError(
+                f"`bag` {str(folder)!r} is damaged: {where} cannot be read "
+                f"({type(exc).__name__}: {exc})"
+            ) from None
     finally:
         reader.close()
     path = _path(read[path_topic], path_topic, path_index, clock)
