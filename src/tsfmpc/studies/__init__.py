@@ -21,6 +21,8 @@ from .basin import basin
 from .compare import compare
 from .mismatch import mismatch
 from .noise import noise
+from .path_table import path_table
+from .physics import physics
 from .sampling import sampling
 from .saturation import saturation
 
@@ -32,6 +34,8 @@ __all__ = [
     "compare",
     "mismatch",
     "noise",
+    "path_table",
+    "physics",
     "sampling",
     "saturation",
 ]
@@ -95,4 +99,10 @@ STUDIES: dict[str, Study] = {
         uses=frozenset({"n", "seed"}),  # one batched run per case
     ),
     "compare": Study(compare, "every controller (NMPC too) on the same scenarios"),
+    "paths": Study(
+        path_table,
+        "every controller on the paths a small robot drives (20 and 50 Hz)",
+        uses=frozenset({"n", "seed"}),  # one batched run per cell
+    ),
+    "physics": Study(physics, "every controller on MuJoCo robots (the mujoco extra)"),
 }
