@@ -5,13 +5,13 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-import shutil
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .._outputs import BAG_MARK, replacing_folder
 from .._typing import FloatArray
 from ._messages import ODOMETRY, PATH, TF, TWIST, TWIST_STAMPED, load_rosbags
 from .records import StampedCommands, StampedPoses, StampedTransforms, check_stamped
@@ -77,7 +77,9 @@ def write_bag(
     storage : {'sqlite3', 'mcap'}, optional
         The storage plugin.
     overwrite : bool, optional
-        Replace an existing `out`.
+        Replace an existing `out` if it is a bag that tsfmpc wrote (known by
+        the ``custom_data`` it writes into ``metadata.yaml``); a user's file
+        or folder, a link or a special file is never replaced.
 
     Returns
     -------
@@ -132,41 +134,25 @@ def write_bag(
             if topic not in conns:
                 conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
             writer.write(conns[topic], stamp, store.serialize_cdr(msg, msgtype))
+        writer.set_custom_data(*BAG_MARK)  # how --overwrite knows the bag as ours
     return Path(out)
 
 
 @contextlib.contextmanager
 def _staged_bag(target: Path, overwrite: bool) -> Iterator[Path]:
-    """Yield where to write the bag; move it onto `target` once complete.
+    """Yield where to write the bag; swap it onto `target` once complete.
 
-    Whether `target` may be replaced, and how, is decided here and only
-    here (the one call the output-safety rules of ``_outputs`` belong in).
-    The bag is written inside a hidden folder under its final name (the
-    storage file is named after its bag folder), then renamed into place.
+    Whether `target` may be replaced, and how, is decided by
+    :func:`tsfmpc._outputs.replacing_folder`: only a bag tsfmpc wrote (its
+    ``custom_data``), swapped in from ``.NAME.partial`` so that a kill at any
+    point leaves the old bag or the new one, and the next write recovers.
     """
-    if target.exists() and not overwrite:
-        raise FileExistsError(
-            f"`out` {str(target)!r} exists; pass overwrite=True (--overwrite) to "
-            "replace it"
-        )
     if not target.parent.is_dir():
         raise FileNotFoundError(
             f"the folder of `out` {str(target.parent)!r} does not exist"
         )
-    holder = target.with_name(f".{target.name}.partial")
-    shutil.rmtree(holder, ignore_errors=True)
-    holder.mkdir()
-    staging = holder / target.name
-    yield staging
-    if target.exists():
-        old = target.with_name(f".{target.name}.old")
-        shutil.rmtree(old, ignore_errors=True)
-        os.replace(target, old)
-        os.replace(staging, target)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(staging, target)
-    holder.rmdir()
+    with replacing_folder(target, kind="bag", overwrite=overwrite) as staging:
+        yield staging
 
 
 def _messages(

@@ -12,6 +12,7 @@ Each subcommand is its own module (its arguments and what it runs, a
 from __future__ import annotations
 
 import argparse
+import errno
 import sys
 import warnings
 from collections.abc import Sequence
@@ -110,7 +111,8 @@ def _run(command: Command, args: argparse.Namespace) -> int:
         if args.debug:
             raise
         if isinstance(exc, OSError) and exc.filename is not None:
-            message = f"{exc.filename}: {exc.strerror}"
+            code = errno.errorcode.get(exc.errno or 0)  # ENOSPC for a full disk
+            message = f"{exc.filename}: {exc.strerror}" + (f" ({code})" if code else "")
         else:
             message = with_flags(str(exc))
         print(f"tsfmpc {args.command}: error: {message}", file=sys.stderr)

@@ -245,6 +245,9 @@ def cores() -> int:
 def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
     """Yield a process pool whose workers leave Ctrl-C to this process.
 
+    Its workers end with this process, SIGKILL included
+    (:func:`tsfmpc.executors.process_pool`).
+
     A worker ignores SIGINT (Ctrl-C reaches the whole process group, and a
     worker's KeyboardInterrupt would print its traceback); when the block
     ends by an exception (Ctrl-C here), the queued chunks are dropped and the
@@ -259,7 +262,9 @@ def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
     ------
     concurrent.futures.ProcessPoolExecutor
     """
-    pool = ProcessPoolExecutor(workers, initializer=ignore_interrupts)
+    from ..executors import process_pool
+
+    pool = process_pool(workers, initializer=ignore_interrupts)
     try:
         yield pool
     except BaseException:

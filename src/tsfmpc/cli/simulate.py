@@ -119,12 +119,18 @@ def add_arguments(sim: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="write an animation (.gif; .mp4 where ffmpeg is installed)",
     )
+    sim.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the --out folder or --animate file of an earlier simulate",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``tsfmpc simulate``; return the exit code."""
     from .. import references
     from .._atomic import save_figure, write_text
+    from .._outputs import MANIFEST, check_target, replacing_folder, write_manifest
     from ..metrics import summarize
     from ..simulation import simulate
 
@@ -137,8 +143,12 @@ def run(args: argparse.Namespace) -> int:
         )
     if args.out is not None:
         check_folder(args.out, "--out")
+        check_target(args.out, kind="folder", overwrite=args.overwrite, name="--out")
     if args.animate is not None:
         check_file(args.animate, "--animate", (".gif", ".mp4"))
+        check_target(
+            args.animate, kind="animation", overwrite=args.overwrite, name="--animate"
+        )
         if args.animate.suffix.lower() == ".mp4":
             from matplotlib.animation import FFMpegWriter
 
@@ -180,18 +190,31 @@ def run(args: argparse.Namespace) -> int:
         "" if args.robot == "kinematic" else f", {args.robot} (MuJoCo)"
     )
     if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        res.save(args.out / "result.npz")
-        path = plotting.plot_path(res)
-        path.set_title(f"{name}: path")
-        errors = plotting.plot_errors(res)
-        errors[0].set_title(f"{name}: tracking errors")
-        inputs = plotting.plot_inputs(res)
-        inputs[0].set_title(f"{name}: inputs")
-        for file, ax in (("path", path), ("errors", errors[0]), ("inputs", inputs[0])):
-            figure: Any = ax.figure
-            save_figure(figure, args.out / f"{file}.png", dpi=110)
-        write_text(args.out / "metrics.json", json.dumps(report, indent=2) + "\n")
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        # the folder is swapped in whole, with a manifest (tsfmpc._outputs)
+        folder = replacing_folder(
+            args.out, kind="folder", overwrite=args.overwrite, name="--out"
+        )
+        with folder as staging:
+            staging.mkdir()
+            res.save(staging / "result.npz")
+            path = plotting.plot_path(res)
+            path.set_title(f"{name}: path")
+            errors = plotting.plot_errors(res)
+            errors[0].set_title(f"{name}: tracking errors")
+            inputs = plotting.plot_inputs(res)
+            inputs[0].set_title(f"{name}: inputs")
+            figures = (("path", path), ("errors", errors[0]), ("inputs", inputs[0]))
+            for file, ax in figures:
+                figure: Any = ax.figure
+                save_figure(figure, staging / f"{file}.png", dpi=110)
+            write_text(staging / "metrics.json", json.dumps(report, indent=2) + "\n")
+            files = ["result.npz", "metrics.json", *(f"{f}.png" for f, _ in figures)]
+            plain = (str, int, float, bool, Path, list, tuple, type(None))
+            settings = {
+                k: str(v) for k, v in sorted(vars(args).items()) if isinstance(v, plain)
+            }
+            write_manifest(staging / MANIFEST, files, settings)
     if args.animate is not None:
         args.animate.parent.mkdir(parents=True, exist_ok=True)
         plotting.animate(res, args.animate, title=name)

@@ -130,7 +130,9 @@ def _refuse_another_configuration(args: argparse.Namespace, seed: int) -> None:
     """Refuse to replace a complete study made with other settings (--overwrite)."""
     from .._outputs import read_manifest
     from ..studies import STUDIES
+    from ..studies._report import check_study_folder
 
+    check_study_folder(args.out, args.name)  # a killed report finished; no user file
     manifest = read_manifest(args.out / f"{args.name}.manifest.json")
     if manifest is None or args.overwrite:
         return
