@@ -7,6 +7,7 @@ import os
 
 import numpy as np
 
+from .._outputs import check_target
 from .._validation import check_positive, check_positive_int
 from ..protocols import Controller
 from ..simulation import ActuatorLimits, SimulationResult, simulate
@@ -79,7 +80,8 @@ def track_bag(
     storage : {'sqlite3', 'mcap'}, optional
         The output bag's storage.
     overwrite : bool, optional
-        Replace an existing output bag.
+        Replace an existing output bag that tsfmpc wrote (never the input,
+        nor anything else: see :func:`~tsfmpc.bags.write_bag`).
 
     Returns
     -------
@@ -96,6 +98,7 @@ def track_bag(
     """
     hz = check_positive(rate, "rate")
     steps = check_positive_int(steps_per_sample, "steps_per_sample")
+    check_target(out, kind="bag", overwrite=overwrite, inputs=[bag])  # before the run
     check_clock(clock)
     run = read_bag(
         bag,

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from .common import Command, UsageError, check_writable, positive
+from .common import Command, check_writable, positive
 from .controllers import CONTROLLERS, build, describe
 from .rosbag import add_bag_arguments, bag_limits, bag_report
 
@@ -48,12 +48,12 @@ def add_arguments(track: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``tsfmpc track``; return the exit code."""
+    from .._outputs import check_target
     from ..bags import track_bag
 
-    if args.out.exists() and not args.overwrite:
-        raise UsageError(
-            f"`--out` {str(args.out)!r} exists; pass --overwrite to replace it"
-        )
+    check_target(
+        args.out, kind="bag", overwrite=args.overwrite, inputs=[args.bag], name="--out"
+    )
     check_writable(args.out.parent, "--out")
     ctrl = build(args.controller, args.h, 1.0 / args.rate)
     result = track_bag(

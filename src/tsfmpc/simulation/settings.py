@@ -88,6 +88,7 @@ class Options:
     divergence_bound: float = 1e3
     feedback: str = "truth"
     memory_limit: float | None = None
+    workers: int = 1
 
     def __post_init__(self) -> None:
         put = functools.partial(object.__setattr__, self)
@@ -113,6 +114,7 @@ class Options:
             )
         if self.memory_limit is not None:
             put("memory_limit", check_positive(self.memory_limit, "memory_limit"))
+        put("workers", check_positive_int(self.workers, "workers"))
 
 
 @dataclass(frozen=True)
@@ -135,6 +137,7 @@ class Settings:
     bound: float
     capabilities: Capabilities
     feedback: str
+    workers: int = 1
 
     @property
     def batch(self) -> bool:
@@ -241,6 +244,7 @@ def make_settings(
         bound=options.divergence_bound,
         capabilities=capabilities,
         feedback=options.feedback,
+        workers=options.workers,
     )
 
 

@@ -20,6 +20,7 @@ from ..montecarlo import StudyTable
 from .basin import basin
 from .compare import compare
 from .mismatch import mismatch
+from .nav2 import nav2
 from .noise import noise
 from .path_table import path_table
 from .physics import physics
@@ -33,6 +34,7 @@ __all__ = [
     "basin",
     "compare",
     "mismatch",
+    "nav2",
     "noise",
     "path_table",
     "physics",
@@ -105,4 +107,9 @@ STUDIES: dict[str, Study] = {
         uses=frozenset({"n", "seed"}),  # one batched run per cell
     ),
     "physics": Study(physics, "every controller on MuJoCo robots (the mujoco extra)"),
+    "nav2": Study(
+        nav2,
+        "Nav2's RPP and MPPI with the trackers on Nav2's hard paths, on the path",
+        uses=frozenset({"n", "seed", "executor"}),
+    ),
 }
