@@ -129,7 +129,9 @@ class ReferenceTrajectory:
         ValueError
             If `t` is non-finite, beyond `t_max`, or where the speed vanishes.
         """
-        if isinstance(t, (float, int)) and not isinstance(t, bool):
+        if isinstance(t, float) or (  # an int beyond float range: as_finite_array
+            isinstance(t, int) and not isinstance(t, bool) and abs(t) < 2**1023
+        ):
             one = self._sample_one(float(t))
             if one is not None:
                 return one

@@ -146,7 +146,11 @@ class KernelController:
         ndarray, shape (2,) or (N, 2)
             Input ``(v, omega)``.
         """
-        rq = ref.q  # a ReferenceSample is valid by construction
+        try:
+            rq = ref.q  # a ReferenceSample is valid by construction
+        except AttributeError:
+            check_sample(ref, ())  # not a sample: names `ref`
+            raise
         if (  # one well-formed pose: the checks of as_components, inline
             type(q) is np.ndarray
             and q.shape == (3,)
@@ -160,12 +164,7 @@ class KernelController:
                     self._one((x, y, th), q_r, float(ref.v), float(ref.omega))
                 )
         q = as_components(q, "q", 3, POSE)
-        try:
-            single = q.ndim == 1 and ref.q.ndim == 1
-        except AttributeError:
-            check_sample(ref, q.shape)  # names `ref`
-            raise
-        if single:
+        if q.ndim == 1 and rq.ndim == 1:
             # One robot: plain floats through math are ~10x faster than numpy.
             x, y, th = q.tolist()
             x_r, y_r, th_r = ref.q.tolist()
