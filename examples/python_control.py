@@ -21,8 +21,14 @@ import itertools
 import sys
 from pathlib import Path
 
-import control
 import numpy as np
+
+try:
+    import control
+except ImportError:  # the control extra missing: one line that says so
+    sys.exit(
+        "examples/python_control.py needs python-control: pip install '.[control]'"
+    )
 
 import tsfmpc
 from tsfmpc.control_systems import closed_loop, linearized_error_dynamics

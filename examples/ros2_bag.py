@@ -95,4 +95,7 @@ def _run(folder: Path, figure: bool) -> dict[str, float]:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else None)
+    try:
+        main(Path(sys.argv[1]) if len(sys.argv) > 1 else None)
+    except ImportError as exc:  # the ros extra missing: one line that says so
+        sys.exit(f"examples/ros2_bag.py: {exc}")

@@ -168,19 +168,6 @@ def test_the_run_is_not_started_when_its_output_is_blocked(blocked, tmp_path):
     assert done.stdout == ""  # no metrics printed: the run never started
 
 
-def test_no_matplotlib_at_import():
-    code = "import sys, tsfmpc; print('matplotlib' in sys.modules)"
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True
-    )
-    assert out.stdout.strip() == "False"
-    code = "import tsfmpc; print(tsfmpc.plotting.animate.__name__)"
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True
-    )
-    assert out.stdout.strip() == "animate"
-
-
 def test_examples_create_their_output_folder(tmp_path):
     import runpy
 

@@ -135,14 +135,7 @@ def test_importing_the_library_does_not_import_pyplot_or_choose_a_backend():
         "import tsfmpc, tsfmpc.studies, tsfmpc.paper, tsfmpc.montecarlo\n"
         "print('matplotlib.pyplot' in sys.modules)\n"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=120,
-    ).stdout
-    assert out.strip() == "False"
+    assert python_prints(code) == ["False"]
     sources = sorted(SRC.rglob("*.py"))
     assert len(sources) > 20  # the check reads the library
     switching = [
@@ -161,15 +154,22 @@ def test_import_tsfmpc_imports_no_heavy_dependency():
         f"print([m for m in {heavy!r} if m in sys.modules])\n"
         "tsfmpc.simulate, tsfmpc.figure_eight  # first use imports them\n"
         "print('scipy.interpolate' in sys.modules)\n"
+        "print(tsfmpc.plotting.animate.__name__)  # a submodule, on first use\n"
     )
-    out = subprocess.run(
+    # the second line: the check sees the import when it happens
+    assert python_prints(code) == ["[]", "True", "animate"]
+
+
+def python_prints(code):
+    """Return the lines a fresh interpreter running `code` prints."""
+    done = subprocess.run(
         [sys.executable, "-c", code],
         capture_output=True,
         text=True,
         check=True,
         timeout=120,
-    ).stdout.split("\n")
-    assert out[:2] == ["[]", "True"]  # the check sees the import when it happens
+    )
+    return done.stdout.splitlines()
 
 
 def test_each_public_name_is_declared_once_for_types_and_runtime():
