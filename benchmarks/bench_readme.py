@@ -4,14 +4,15 @@ Run: ``python benchmarks/bench_readme.py`` (a few minutes: it runs the full
 ``tsfmpc reproduce`` once), or ``python benchmarks/bench_readme.py --suite`` to
 time the test suite as well (``python -m pytest``, as CI runs it; about a
 quarter of an hour under load). Each command runs in a fresh interpreter, in
-a temporary folder, timed on the wall clock; the machine's load average (1 min)
-and core count are printed before and after each, since other work on the
-machine slows every figure alike.
+a temporary folder, timed on the wall clock and in CPU seconds; the machine's
+load average (1 min) and core count are printed before and after each, since
+other work on the machine slows the wall time of every figure alike.
 """
 
 from __future__ import annotations
 
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -36,12 +37,25 @@ def load() -> str:
 
 
 def timed(name: str, argv: list[str], cwd: Path) -> None:
-    """Run `argv` in `cwd`; print its wall time and the load around it."""
+    """Run `argv` in `cwd`; print its wall and CPU time and the load around it.
+
+    The CPU time (user + system, of the command and its worker processes) is
+    what the load does not change much: on an idle machine with 2 cores, the
+    wall time lies between it and half of it.
+    """
     before = load()
+    cpu_before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     subprocess.run(argv, cwd=cwd, check=True, capture_output=True)
     seconds = time.perf_counter() - start
-    print(f"{name:44s} {seconds:8.1f} s   ({before} before, {load()} after)")
+    cpu_after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (cpu_after.ru_utime - cpu_before.ru_utime) + (
+        cpu_after.ru_stime - cpu_before.ru_stime
+    )
+    print(
+        f"{name:40s} wall {seconds:7.1f} s, CPU {cpu:7.1f} s "
+        f"({before} before, {load()} after)"
+    )
 
 
 def main() -> None:
