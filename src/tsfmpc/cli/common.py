@@ -258,6 +258,7 @@ def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
     """
     pool = ProcessPoolExecutor(workers, initializer=ignore_interrupts)
     try:
+        _start_workers(pool)
         yield pool
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
@@ -267,6 +268,24 @@ def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
         raise
     finally:
         pool.shutdown(wait=True)
+
+
+def _start_workers(pool: ProcessPoolExecutor) -> None:
+    """Start the pool's workers now, with Ctrl-C held back while they fork.
+
+    A SIGINT that lands in a fork's bookkeeping (the parent's at-fork hooks)
+    is printed and dropped by Python, and a worker forked before its
+    initializer ran would take it: held back, it is raised right after.
+    """
+    mask = getattr(signal, "pthread_sigmask", None)
+    if mask is None:  # no signal masks (Windows): start the workers anyway
+        pool.submit(int).result()
+        return
+    held = mask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        pool.submit(int).result()  # a fork pool starts every worker at once
+    finally:
+        mask(signal.SIG_SETMASK, held)
 
 
 def ignore_interrupts() -> None:
