@@ -14,7 +14,7 @@ from typing import Any
 
 from .common import UsageError
 
-__all__ = ["CONTROLLERS", "ControllerChoice", "build", "describe"]
+__all__ = ["CONTROLLERS", "DEFAULT_CONTROLLER", "ControllerChoice", "build", "describe"]
 
 
 @dataclass(frozen=True)
@@ -97,6 +97,13 @@ CONTROLLERS: dict[str, ControllerChoice] = {
 }
 
 
+#: The default of ``--controller``: the controller that won ``tsfmpc study paths``
+#: (lowest mean error in every nominal, mismatch and TurtleBot3-limits cell;
+#: docs/studies/paths.md). Under cm-level pose noise ``lookahead`` (the same law
+#: without the compensator) does better (docs/controllers.md).
+DEFAULT_CONTROLLER = "tsfmpc-lookahead"
+
+
 def build(name: str, h: float | None, period: float | None) -> Any:
     """Return the controller `name` with prediction time `h` (``--h``) or its default.
 
@@ -133,5 +140,6 @@ def describe() -> str:
     lines = ["controllers (--controller):"]
     for name, choice in CONTROLLERS.items():
         h = "no --h" if choice.h is None else f"--h {choice.h:g} s"
-        lines.append(f"  {name:10s} {choice.summary}; {h}")
+        default = " (the default)" if name == DEFAULT_CONTROLLER else ""
+        lines.append(f"  {name:16s} {choice.summary}; {h}{default}")
     return "\n".join(lines)

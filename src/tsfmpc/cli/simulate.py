@@ -20,7 +20,7 @@ from .common import (
     nonzero,
     positive,
 )
-from .controllers import CONTROLLERS, build, describe
+from .controllers import CONTROLLERS, DEFAULT_CONTROLLER, build, describe
 
 __all__ = ["COMMAND"]
 
@@ -39,7 +39,7 @@ def add_arguments(sim: argparse.ArgumentParser) -> None:
     sim.add_argument(
         "--controller",
         choices=tuple(CONTROLLERS),
-        default="tsmpc",
+        default=DEFAULT_CONTROLLER,
         help="the control law (listed below)",
     )
     sim.add_argument(
@@ -134,7 +134,9 @@ def run(args: argparse.Namespace) -> int:
     from ..metrics import summarize
     from ..simulation import simulate
 
-    ctrl = build(args.controller, args.h, None)
+    # a controller built for the period runs its mid-sample law (and, with a
+    # look-ahead, the period's schedule of the look-ahead distance)
+    ctrl = build(args.controller, args.h, args.control_period)
     plant, dt = _plant(args)
     if args.t_start is not None and args.t_start >= args.t_final:
         raise UsageError(

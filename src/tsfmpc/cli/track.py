@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .common import Command, check_writable, positive
-from .controllers import CONTROLLERS, build, describe
+from .controllers import CONTROLLERS, DEFAULT_CONTROLLER, build, describe
 from .rosbag import add_bag_arguments, bag_limits, bag_report
 
 __all__ = ["COMMAND"]
@@ -21,7 +21,7 @@ def add_arguments(track: argparse.ArgumentParser) -> None:
     track.add_argument(
         "--controller",
         choices=tuple(CONTROLLERS),
-        default="tsmpc",
+        default=DEFAULT_CONTROLLER,
         help="the control law (listed below), built with period = 1/rate "
         "(the mid-sample law)",
     )
