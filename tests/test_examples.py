@@ -35,6 +35,22 @@ def test_readme_usage_runs_as_written():
     assert "(1001, 100, 3)" in out
 
 
+def test_readme_first_example_runs_as_written(tmp_path):
+    text = (ROOT / "README.md").read_text()
+    block = text.split("## A first example", 1)[1].split("```python", 1)[1]
+    out = subprocess.run(
+        [sys.executable, "-c", block.split("```", 1)[0]],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+        cwd=tmp_path,
+    ).stdout
+    # the whole run from 20 cm off, transient included (printed by the example)
+    assert out.strip() == "position RMSE 0.026 m over 41.3 s"
+    assert not list(tmp_path.iterdir())  # it writes nothing
+
+
 @pytest.mark.parametrize("controller", list(CONTROLLERS))  # every name the CLI has
 def test_cli_simulate_every_controller(controller, tmp_path, capsys):
     from tsfmpc.cli import main
