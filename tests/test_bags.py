@@ -253,6 +253,7 @@ def test_cli_evaluate_and_track(
         "all its topics: /odom, /plan, /tf): no commands read"
     ]
     assert {p.name for p in (tmp_path / "report").iterdir()} == {
+        "manifest.json",
         "metrics.json",
         "path.png",
         "errors.png",

@@ -586,6 +586,36 @@ def test_simulate_refuses_an_existing_out_or_animation_without_overwrite(
     assert sorted(os.listdir(tmp_path)) == ["run1", "run1.gif"]
 
 
+@pytest.mark.parametrize(
+    "what", ["fifo", "user folder", "user file", "link to a user file"]
+)
+def test_evaluate_out_never_replaces_a_users_or_a_special_file(tmp_path, what, capsys):
+    source = small_bag(tmp_path / "recording")
+    target = make_target(tmp_path, what, "report")
+    before = snapshot(tmp_path)
+    assert cli("evaluate", source, "--out", target, "--overwrite") == 2
+    assert str(target) in capsys.readouterr().err
+    assert snapshot(tmp_path) == before
+
+
+# the small bag has no /cmd_vel: evaluate warns (a warning, not the test's error)
+@pytest.mark.filterwarnings("always::UserWarning")
+def test_evaluate_out_replaces_its_own_report_and_never_its_input(tmp_path, capsys):
+    source = small_bag(tmp_path / "recording")
+    out = tmp_path / "report"
+    assert cli("evaluate", source, "--out", out) == 0
+    assert read_manifest(out / MANIFEST) is not None
+    before = snapshot(tmp_path)
+    assert cli("evaluate", source, "--out", out) == 2  # exists: --overwrite asked
+    assert "pass --overwrite" in capsys.readouterr().err
+    for into in (source, source / "inside"):  # the recording is never the output
+        assert cli("evaluate", source, "--out", into, "--overwrite") == 2
+        assert str(into) in capsys.readouterr().err
+    assert snapshot(tmp_path) == before
+    assert cli("evaluate", source, "--out", out, "--overwrite") == 0
+    assert sorted(os.listdir(tmp_path)) == ["recording", "report"]  # no .old
+
+
 def test_track_never_writes_over_its_input_bag(tmp_path, capsys):
     source = small_bag(tmp_path / "recording")
     (tmp_path / "notes.txt").write_text("a user's notes")

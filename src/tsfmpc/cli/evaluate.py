@@ -18,15 +18,28 @@ def add_arguments(evaluate: argparse.ArgumentParser) -> None:
     evaluate.add_argument(
         "--out", type=Path, default=None, help="folder for metrics.json and figures"
     )
+    evaluate.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the --out folder of an earlier evaluate",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``tsfmpc evaluate``; return the exit code."""
     from .._atomic import save_figure, write_text
+    from .._outputs import MANIFEST, check_target, replacing_folder, write_manifest
     from ..bags import evaluate_bag
 
-    if args.out is not None:
+    if args.out is not None:  # refused before the bag is read, as simulate's
         check_folder(args.out, "--out")
+        check_target(
+            args.out,
+            kind="folder",
+            overwrite=args.overwrite,
+            inputs=[args.bag],
+            name="--out",
+        )
     result = evaluate_bag(
         args.bag,
         path_topic=args.path_topic,
@@ -43,16 +56,29 @@ def run(args: argparse.Namespace) -> int:
         draw_into_files()
         from .. import plotting
 
-        args.out.mkdir(parents=True, exist_ok=True)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
         figures = [
             ("path", plotting.plot_path(result)),
             ("errors", plotting.plot_errors(result)[0]),
         ]
         if result.metadata["commands"]:  # no flat zero for commands not recorded
             figures.append(("inputs", plotting.plot_inputs(result)[0]))
-        for name, ax in figures:
-            save_figure(ax.figure, args.out / f"{name}.png", dpi=110)
-        write_text(args.out / "metrics.json", json.dumps(report, indent=2) + "\n")
+        # the folder is swapped in whole, with a manifest (tsfmpc._outputs): a
+        # user's folder or files of the same names are never written over
+        folder = replacing_folder(
+            args.out,
+            kind="folder",
+            overwrite=args.overwrite,
+            inputs=[args.bag],
+            name="--out",
+        )
+        with folder as staging:
+            staging.mkdir()
+            for name, ax in figures:
+                save_figure(ax.figure, staging / f"{name}.png", dpi=110)
+            write_text(staging / "metrics.json", json.dumps(report, indent=2) + "\n")
+            files = ["metrics.json", *(f"{name}.png" for name, _ in figures)]
+            write_manifest(staging / MANIFEST, files, {"bag": str(args.bag)})
     return 0
 
 
