@@ -911,6 +911,27 @@ def test_two_writers_of_one_output_the_second_names_the_first(tmp_path, capsys):
     assert ".reproduce-out.lock" not in os.listdir(tmp_path)
 
 
+# the basin study's straight line warns about the paper's law (a warning here)
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_two_studies_into_one_folder_the_second_names_the_first(tmp_path, capsys):
+    out = tmp_path / "studies"
+    out.mkdir()
+    holder = hold_lock(out / "basin", tmp_path / "basin.locked")
+    try:
+        assert cli("study", "basin", "--quick", "--quiet", "--out", out) == 1
+        err = capsys.readouterr().err
+        assert f"is being written by another process (pid {holder.pid}: " in err
+    finally:
+        holder.kill()
+        holder.wait()
+    # nothing written by the refused one; the killed holder's lock file stays
+    # (its lock died with it: the kernel releases a flock with its process)
+    assert os.listdir(out) == [".basin.lock"]
+    assert cli("study", "basin", "--quick", "--quiet", "--out", out) == 0
+    assert ".basin.lock" not in os.listdir(out)  # taken, then released
+
+
 # --- workers die with their parent (issue 23) -------------------------------
 
 

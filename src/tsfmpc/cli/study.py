@@ -75,6 +75,7 @@ def epilog() -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``tsfmpc study``; return the exit code."""
+    from .._outputs import output_lock
     from ..studies import STUDIES
 
     study = STUDIES[args.name]
@@ -107,20 +108,23 @@ def run(args: argparse.Namespace) -> int:
         kwargs["n"] = args.n
     # each study writes its CSV, JSON, figure and a Markdown summary, printed here;
     # the table is the same whatever runs the chunks (one noise stream per robot)
-    if args.scheduler is not None:
-        try:
-            from distributed import Client
-        except ImportError:
-            raise UsageError(
-                "`--scheduler` needs dask.distributed: pip install 'tsfmpc[dask]'"
-            ) from None
-        with Client(args.scheduler) as client:  # type: ignore[no-untyped-call]
-            study.run(args.out, executor=client.get_executor(), **kwargs)
-    elif workers > 1:
-        with worker_pool(workers) as pool:
-            study.run(args.out, executor=pool, **kwargs)
-    else:
-        study.run(args.out, **kwargs)
+    # one writer per study in a folder: a second is refused naming the first
+    args.out.mkdir(parents=True, exist_ok=True)
+    with output_lock(args.out / args.name):
+        if args.scheduler is not None:
+            try:
+                from distributed import Client
+            except ImportError:
+                raise UsageError(
+                    "`--scheduler` needs dask.distributed: pip install 'tsfmpc[dask]'"
+                ) from None
+            with Client(args.scheduler) as client:  # type: ignore[no-untyped-call]
+                study.run(args.out, executor=client.get_executor(), **kwargs)
+        elif workers > 1:
+            with worker_pool(workers) as pool:
+                study.run(args.out, executor=pool, **kwargs)
+        else:
+            study.run(args.out, **kwargs)
     print((args.out / f"{args.name}.md").read_text(), end="")
     print(f"wrote {args.out / args.name}.csv, .json, .md and .png")
     return 0
