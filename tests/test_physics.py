@@ -435,12 +435,13 @@ def test_study_physics_quick(tmp_path: Path) -> None:
 
     table = physics_study(tmp_path, quick=True)
     c = table.columns
-    # 2 robots x 5 controllers x 2 seeds, on the circle at 50 Hz
-    assert len(c["rmse"]) == 20
+    # 2 robots x 6 controllers x 2 seeds, on the circle at 50 Hz
+    assert len(c["rmse"]) == 24
     assert set(c["controller"]) == {
         "TaylorMPC",
         "TS-FMPC",
         "Lookahead",
+        "TS-FMPC look-ahead",
         "Kanayama",
         "LQR",
     }
@@ -450,6 +451,8 @@ def test_study_physics_quick(tmp_path: Path) -> None:
     text = (tmp_path / "physics.md").read_text()
     assert "TS-FMPC against TaylorMPC" in text
     assert "TS-FMPC against Kanayama" in text
+    assert "TS-FMPC look-ahead against Lookahead" in text
+    assert "TS-FMPC look-ahead against TS-FMPC" in text
     assert (tmp_path / "physics.png").exists()
 
 

@@ -26,9 +26,13 @@ clamps ``|v|`` and ``|omega|`` to its published limits, as the real one does.
 Per robot: the steady RMSE of the true position against the reference over
 the second half of the run, its peak there, and whether the plant stopped it
 (tipped over, left the floor). Per cell: mean and 95 % t-interval over the
-seeds. The verdict compares TS-FMPC with the same law without compensator
-(TaylorMPC) and with Kanayama robot by robot (the same seeds): the mean ratio
-of their RMSEs and its interval.
+seeds. The verdict (:data:`VERDICTS`) compares each fuzzy-compensated
+controller robot by robot (the same seeds) with the same law without
+compensator and with Kanayama: TS-FMPC (the paper's) with TaylorMPC, and
+TS-FMPC look-ahead (``TSFMPC(h, lookahead=0.2)``, the compensator on the
+look-ahead point's outputs) with Lookahead (``LookaheadTaylorMPC``, the same
+0.2 m point) and with TS-FMPC; the mean ratio of their RMSEs and its
+interval.
 """
 
 from __future__ import annotations
@@ -60,6 +64,7 @@ __all__ = [
     "RATES",
     "REFERENCES",
     "ROBOTS",
+    "VERDICTS",
     "physics",
     "scenario",
     "write_physics_report",
@@ -106,7 +111,24 @@ REFERENCES = ("figure-eight", "limacon", "square", "u-turn", "circle")
 RATES = (50, 20)
 
 #: The controllers, by the name the table uses.
-CONTROLLERS = ("TaylorMPC", "TS-FMPC", "Lookahead", "Kanayama", "LQR")
+CONTROLLERS = (
+    "TaylorMPC",
+    "TS-FMPC",
+    "Lookahead",
+    "TS-FMPC look-ahead",
+    "Kanayama",
+    "LQR",
+)
+
+#: The verdict's pairs: a controller with a fuzzy compensator, and what it is
+#: compared with robot by robot (the law without it, and Kanayama).
+VERDICTS = (
+    ("TS-FMPC", "TaylorMPC"),
+    ("TS-FMPC", "Kanayama"),
+    ("TS-FMPC look-ahead", "Lookahead"),
+    ("TS-FMPC look-ahead", "TS-FMPC"),
+    ("TS-FMPC look-ahead", "Kanayama"),
+)
 
 #: Duration of a run on the Burger, s (scaled by the robot's time factor;
 #: a timed path runs to its end if that is sooner).
@@ -164,6 +186,7 @@ def _controller(name: str, period: float) -> Any:
         "TaylorMPC": lambda: TaylorMPC(h=H, period=period),
         "TS-FMPC": lambda: TSFMPC(h=H, period=period),
         "Lookahead": lambda: LookaheadTaylorMPC(h=H, period=period),
+        "TS-FMPC look-ahead": lambda: TSFMPC(h=H, lookahead=0.2, period=period),
         "Kanayama": lambda: Kanayama(period=period),
         "LQR": lambda: LQRTracker(period=period),
     }
@@ -449,15 +472,15 @@ def _markdown(table: StudyTable) -> list[str]:
         lines.append(f"| {robot} | {ref} | {rate} Hz | " + " | ".join(row) + " |")
     lines += ["", "## Does the compensator help on a plant it was not built for?", ""]
     c = table.columns
-    for other in ("TaylorMPC", "Kanayama"):
-        if "TS-FMPC" not in controllers or other not in controllers:
+    for fuzzy, other in VERDICTS:
+        if fuzzy not in controllers or other not in controllers:
             continue
         for robot in dict.fromkeys(r for r, _, _ in cells):
             counts = {"lower": 0, "higher": 0, "same": 0}
             ratios = []
             for _, ref, rate in (cell for cell in cells if cell[0] == robot):
                 found = _ratio(
-                    _rmse(table, robot, ref, rate, "TS-FMPC"),
+                    _rmse(table, robot, ref, rate, fuzzy),
                     _rmse(table, robot, ref, rate, other),
                 )
                 if found is None:
@@ -471,8 +494,8 @@ def _markdown(table: StudyTable) -> list[str]:
             lo, hi = min(ratios), max(ratios)
             partial = sum(1 for r in ratios if r[3] < n)
             lines.append(
-                f"- {robot}, TS-FMPC against {other}: of {len(ratios)} cells, "
-                f"TS-FMPC's RMSE is lower (the 95 % interval of the per-robot ratio "
+                f"- {robot}, {fuzzy} against {other}: of {len(ratios)} cells, "
+                f"{fuzzy}'s RMSE is lower (the 95 % interval of the per-robot ratio "
                 f"below 1) in {counts['lower']}, higher in {counts['higher']}, not "
                 f"distinguishable in {counts['same']}; the mean ratio ranges from "
                 f"{lo[0]:.3f} ({lo[1]}, {lo[2]} Hz) to {hi[0]:.3f} ({hi[1]}, "
@@ -553,5 +576,5 @@ def _figure(table: StudyTable) -> Any:
             f"{robot} (MuJoCo): mean and 95 % interval over seeds "
             "(hatched: over the robots not stopped)"
         )
-        ax.legend(fontsize=7, ncol=len(controllers))
+        ax.legend(fontsize=7, ncol=3)
     return fig
