@@ -11,11 +11,13 @@ headroom: at most 0.198 m/s, 2.56 rad/s), from rest to rest:
 * ``slalom``: three half-waves of 0.3 m amplitude over 3 m;
 * ``figure-eight``: one lap of a 1.6 m by 0.8 m lemniscate at TurtleBot speed.
 
-Controllers: the trajectory trackers TS-FMPC (as derived, and with
-``period=``), the look-ahead Taylor law and Kanayama (``period=``) track the
-path's timed reference; Regulated Pure Pursuit and MPPI (Nav2's defaults,
-their top speed 0.2 m/s, MPPI's ``wz_max`` 1.9 rad/s and its path-align
-critic's offset scaled to that speed, :data:`PATH_ALIGN_OFFSET`) follow its geometry,
+Controllers: the trajectory trackers TS-FMPC (as derived, with ``period=``,
+and the library's recommended ``TSFMPC(lookahead=0.2, period=...)``, the fuzzy
+compensator on the look-ahead point's outputs), the look-ahead Taylor law and
+Kanayama (``period=``) track the path's timed reference; Regulated Pure
+Pursuit and MPPI (Nav2's defaults, their top speed 0.2 m/s, MPPI's ``wz_max``
+1.9 rad/s and its path-align critic's offset scaled to that speed,
+:data:`PATH_ALIGN_OFFSET`) follow its geometry,
 each with its own goal checker (0.25 m, 0.25 rad). Rates 20 Hz (Nav2's
 default ``controller_frequency``) and 50 Hz; conditions nominal, pose noise
 (1 cm, 1 cm, 0.01 rad, white, per sample), and the Burger's limits on every
@@ -125,6 +127,7 @@ MPPI_50HZ_CONDITIONS = ("nominal",)
 CONTROLLERS = (
     "TS-FMPC",
     "TS-FMPC(period)",
+    "TS-FMPC look-ahead(period)",
     "Lookahead",
     "Kanayama(period)",
     "RPP",
@@ -245,6 +248,7 @@ def _controller(name: str, period: float, seed: int, batch: int) -> Any:
     builders: dict[str, Callable[[], Any]] = {
         "TS-FMPC": lambda: TSFMPC(h=H),
         "TS-FMPC(period)": lambda: TSFMPC(h=H, period=period),
+        "TS-FMPC look-ahead(period)": lambda: TSFMPC(h=H, lookahead=0.2, period=period),
         "Lookahead": lambda: LookaheadTaylorMPC(h=H),
         "Kanayama(period)": lambda: Kanayama(period=period),
         "RPP": lambda: RegulatedPurePursuit(period, max_linear_vel=SPEED),
