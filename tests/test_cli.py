@@ -37,7 +37,21 @@ WRONG = [
     (["simulate", *SHORT, "--out", "{file}/sub"], 2, "`--out`"),
     (["simulate", *SHORT, "--animate", "{tmp}/a.png"], 2, "`--animate` must end"),
     (["simulate", *SHORT, "--animate", "{file}/a.gif"], 2, "`--animate`"),
-    (["simulate", "--kv", "-1", "--t-final", "2", "--dt", "0.01"], 1, "diverged"),
+    (
+        [
+            "simulate",
+            "--controller",
+            "tsmpc",
+            "--kv",
+            "-1",
+            "--t-final",
+            "2",
+            "--dt",
+            "0.01",
+        ],
+        1,
+        "diverged",
+    ),
     (["simulate", "--bogus"], 2, "--bogus (see tsfmpc simulate --help)"),
     (["simulate", "--t-final", "1e6"], 2, "give `--t-final` "),
     (["simulate", "--controller", "kanayama", "--h", "1"], 2, "`--h` does not"),
@@ -112,7 +126,17 @@ def test_a_wrong_invocation_fails_in_one_line(args, code, message, tmp_path, blo
 
 
 def test_debug_shows_the_traceback(tmp_path):
-    args = ["simulate", "--kv", "-1", "--t-final", "2", "--dt", "0.01"]
+    args = [
+        "simulate",
+        "--controller",
+        "tsmpc",
+        "--kv",
+        "-1",
+        "--t-final",
+        "2",
+        "--dt",
+        "0.01",
+    ]
     done = _tsfmpc(["--debug", *args], tmp_path)
     assert done.returncode == 1
     assert "Traceback" in done.stderr
