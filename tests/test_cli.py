@@ -237,12 +237,13 @@ def test_the_registry_serves_both_commands_and_their_help(tmp_path):
 
 def test_the_straight_line_warning_names_the_controller_that_fixes_it(tmp_path):
     args = ["simulate", "--reference", "line", "--t-final", "10", "--dt", "0.01"]
-    done = _tsfmpc(args, tmp_path)
+    done = _tsfmpc([*args, "--controller", "tsmpc"], tmp_path)  # the paper's law
     assert done.returncode == 0
     assert "`--controller lookahead`" in done.stderr
-    fixed = _tsfmpc([*args, "--controller", "lookahead"], tmp_path)
-    assert "warning" not in fixed.stderr
-    assert json.loads(fixed.stdout)["rmse_position_m"] < 0.01  # vs 2 m above
+    for fixed_by in (["--controller", "lookahead"], []):  # the default fixes it too
+        fixed = _tsfmpc([*args, *fixed_by], tmp_path)
+        assert "warning" not in fixed.stderr
+        assert json.loads(fixed.stdout)["rmse_position_m"] < 0.01  # vs 2 m above
 
 
 #: (arguments, whether Ctrl-C reaches the whole process group, as from a

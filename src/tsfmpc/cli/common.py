@@ -10,6 +10,7 @@ import os
 import signal
 import sys
 import tempfile
+import warnings
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -242,7 +243,9 @@ def cores() -> int:
 
 
 @contextlib.contextmanager
-def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
+def worker_pool(
+    workers: int, *, quiet_warnings: bool = False
+) -> Iterator[ProcessPoolExecutor]:
     """Yield a process pool whose workers leave Ctrl-C to this process.
 
     Its workers end with this process, SIGKILL included
@@ -257,6 +260,10 @@ def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
     ----------
     workers : int
         Worker processes.
+    quiet_warnings : bool, optional
+        The workers ignore ``UserWarning`` (a study's runs: each study ignores
+        its runs' warnings where it starts them, but the workers are forked
+        when the pool opens, before that, and keep the filters of then).
 
     Yields
     ------
@@ -264,7 +271,8 @@ def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
     """
     from ..executors import process_pool
 
-    pool = process_pool(workers, initializer=ignore_interrupts)
+    init = ignore_interrupts_and_warnings if quiet_warnings else ignore_interrupts
+    pool = process_pool(workers, initializer=init)
     try:
         _start_workers(pool)
         yield pool
@@ -299,3 +307,9 @@ def _start_workers(pool: ProcessPoolExecutor) -> None:
 def ignore_interrupts() -> None:
     """Ignore SIGINT in this process (a worker's initializer)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def ignore_interrupts_and_warnings() -> None:
+    """Ignore SIGINT and ``UserWarning`` in this process (a study's worker)."""
+    ignore_interrupts()
+    warnings.simplefilter("ignore", UserWarning)

@@ -121,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
             with Client(args.scheduler) as client:  # type: ignore[no-untyped-call]
                 study.run(args.out, executor=client.get_executor(), **kwargs)
         elif workers > 1:
-            with worker_pool(workers) as pool:
+            with worker_pool(workers, quiet_warnings=True) as pool:
                 study.run(args.out, executor=pool, **kwargs)
         else:
             study.run(args.out, **kwargs)
