@@ -271,6 +271,9 @@ def test_ctrl_c_is_one_line_and_exit_130(args, group, tmp_path):
         cwd=tmp_path,
         env=env,
         start_new_session=True,  # its own process group, as a shell's job
+        # Ctrl-C's default action, as a terminal's job has it: a suite started as
+        # a background job (no job control) inherits SIGINT ignored
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         first = proc.stderr.readline()  # the first progress line: work is running
