@@ -23,6 +23,7 @@ __all__ = [
     "arc",
     "check_law_options",
     "check_smoothing",
+    "error_and_heading",
     "error_components",
     "error_one",
     "split",
@@ -44,6 +45,23 @@ def error_components(
     return c * dx + s * dy, c * dy - s * dx, ops.wrap(theta_ref - theta)
 
 
+def error_and_heading(
+    x: Any, y: Any, theta: Any, x_ref: Any, y_ref: Any, theta_ref: Any, ops: Ops
+) -> tuple[Any, Any, Any, tuple[Any, Any]]:
+    """Eq. (3), and ``(cos e_theta, sin e_theta)`` without trigonometry of it.
+
+    The angle-difference identities on the pose's ``cos, sin`` (which Eq. (3)
+    needs anyway) and the reference heading's: for a batch tracking one
+    reference, two array trigonometric calls instead of four (they dominate
+    the law's cost). Equal to ``cos, sin`` of ``e_theta`` to round-off.
+    """
+    dx, dy = x_ref - x, y_ref - y
+    c, s = ops.cos(theta), ops.sin(theta)
+    c_r, s_r = ops.cos(theta_ref), ops.sin(theta_ref)
+    heading = (c_r * c + s_r * s, s_r * c - c_r * s)
+    return c * dx + s * dy, c * dy - s * dx, ops.wrap(theta_ref - theta), heading
+
+
 def error_one(q: FloatArray, q_ref: FloatArray) -> tuple[float, float, float]:
     """Eq. (3) for one robot ``q (3,)`` and reference pose ``q_ref (3,)``, on floats."""
     x, y, th = q.tolist()
@@ -63,19 +81,18 @@ def taylor_input(
     ops: Ops,
     phi1: Any = 0.0,
     phi2: Any = 0.0,
+    heading: tuple[Any, Any] | None = None,
 ) -> tuple[Any, Any]:
     """Eqs. (18)-(19) on components, with output-space compensation ``phi``.
 
     ``omega`` solves ``e_theta' = -e_theta/h - phi2``; ``v`` solves
     ``y1' = -y1/h - phi1`` given that ``omega`` (Eq. 20 for ``y1'``).
+    `heading` is ``(cos e_theta, sin e_theta)`` when the caller has it
+    (:func:`error_and_heading`); else they are computed here.
     """
+    cos_e, sin_e = (ops.cos(eth), ops.sin(eth)) if heading is None else heading
     omega = omega_ref + eth / h + phi2
-    v = (
-        (ex - s * ey) / h
-        + (ey + s * ex) * omega
-        + v_ref * (ops.cos(eth) - s * ops.sin(eth))
-        + phi1
-    )
+    v = (ex - s * ey) / h + (ey + s * ex) * omega + v_ref * (cos_e - s * sin_e) + phi1
     return v, omega
 
 

@@ -31,7 +31,7 @@ from .._kernels import (
     MIN_H,
     check_law_options,
     check_smoothing,
-    error_components,
+    error_and_heading,
     split,
     taylor_input,
 )
@@ -296,9 +296,9 @@ class TaylorMPC(KernelController):
 
     def kernel(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:
         """Return Eqs. (18)-(19) at pose `q`, on components."""
-        ex, ey, eth = error_components(*q, *q_r, ops)
+        ex, ey, eth, heading = error_and_heading(*q, *q_r, ops)
         s = ops.sign(w_r, self.omega_deadband, self.sign_at_zero, self.sign_smoothing)
-        return taylor_input(ex, ey, eth, v_r, w_r, s, self.h, ops)
+        return taylor_input(ex, ey, eth, v_r, w_r, s, self.h, ops, heading=heading)
 
 
 def SampledTaylorMPC(  # CamelCase: the name of the class it replaces

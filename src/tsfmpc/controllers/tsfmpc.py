@@ -32,7 +32,7 @@ import numpy.typing as npt
 from .._kernels import (
     check_law_options,
     check_smoothing,
-    error_components,
+    error_and_heading,
     split,
     taylor_input,
 )
@@ -540,10 +540,10 @@ class TSFMPC(KernelController):
             z1, z2, f1, f2 = lookahead_terms(q, q_r, v_r, w_r, b, ops)
             psi = (0.0, 0.0) if comp is None else comp.output_phi(z1, z2, 0.0, v_r)
             return lookahead_input(z1, z2, f1, f2, b, self.h, *psi)
-        ex, ey, eth = error_components(*q, *q_r, ops)
+        ex, ey, eth, heading = error_and_heading(*q, *q_r, ops)
         s = self.law.sign(w_r, ops)
         phi = (0.0, 0.0) if comp is None else comp.phi(ex, ey, eth, s, v_r)
-        return taylor_input(ex, ey, eth, v_r, w_r, s, self.h, ops, *phi)
+        return taylor_input(ex, ey, eth, v_r, w_r, s, self.h, ops, *phi, heading)
 
     def compensation(
         self,

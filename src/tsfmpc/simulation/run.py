@@ -14,7 +14,7 @@ from __future__ import annotations
 import collections
 import copy
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, replace
 from typing import Any
@@ -41,6 +41,7 @@ from .diagnostics import (
     warn_sign_chatter,
     warn_straight_segments,
 )
+from .forked import Arena, can_fork, run_forked
 from .limits import ActuatorLimits
 from .plant import KinematicPlant, KinematicRun, Plant, PlantMismatch, PlantState
 from .result import (
@@ -348,55 +349,78 @@ def simulate_options(
     return result
 
 
+#: What a worker's loop records (large arrays: shared memory when forked) and
+#: the rest of its state that the merge reads.
+_RECORDS = ("q", "u", "q_measured", "q_odometry")
+_REST = (
+    "q_ref", "v_ref", "omega_ref", "sign_flips", "failures", "status_of",
+    "stopped_at", "hits", "samples", "saturated", "commands",
+)  # fmt: skip
+
+
+def _outcome(loop: _Loop) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Run a worker's loop; return its records and the rest of its state."""
+    n_done = loop.run()
+    rest = {name: getattr(loop, name) for name in _REST}
+    return {name: getattr(loop, name) for name in _RECORDS}, {**rest, "n_done": n_done}
+
+
 class _Merged:
     """The loops of a batch's workers seen as one loop (their robots in order)."""
 
-    def __init__(self, loops: list[_Loop], starts: list[int], done: list[int]):
+    def __init__(
+        self, outcomes: list[tuple[dict[str, Any], dict[str, Any]]], starts: list[int]
+    ) -> None:
+        loops = [{**records, **rest} for records, rest in outcomes]
+        done = [w["n_done"] for w in loops]
         self.n_done = max(done)
         last = loops[done.index(self.n_done)]  # it kept the reference to the end
-        self.q_ref, self.v_ref, self.omega_ref = last.q_ref, last.v_ref, last.omega_ref
-        self.sign_flips = last.sign_flips
-        self.q = np.concatenate([w.q for w in loops], axis=1)
-        self.u = np.concatenate([w.u for w in loops], axis=1)
-        self.q_measured = np.concatenate([w.q_measured for w in loops], axis=1)
-        odometry = [w.q_odometry for w in loops if w.q_odometry is not None]
+        self.q_ref, self.v_ref = last["q_ref"], last["v_ref"]
+        self.omega_ref, self.sign_flips = last["omega_ref"], last["sign_flips"]
+        self.q = np.concatenate([w["q"] for w in loops], axis=1)
+        self.u = np.concatenate([w["u"] for w in loops], axis=1)
+        self.q_measured = np.concatenate([w["q_measured"] for w in loops], axis=1)
+        odometry = [w["q_odometry"] for w in loops if w["q_odometry"] is not None]
         self.q_odometry: FloatArray | None = (
             np.concatenate(odometry, axis=1) if odometry else None
         )
         self.failures = [
             Failure(f.robot + start, f.t, f.reason)
             for w, start in zip(loops, starts, strict=True)
-            for f in w.failures
+            for f in w["failures"]
         ]
         self.status_of = {
             i + start: status
             for w, start in zip(loops, starts, strict=True)
-            for i, status in w.status_of.items()
+            for i, status in w["status_of"].items()
         }
-        self.stopped_at = np.concatenate([w.stopped_at for w in loops])
-        self.hits = np.concatenate([w.hits for w in loops])
-        self.samples = np.concatenate([w.samples for w in loops])
-        self.saturated = sum(w.saturated for w in loops)
-        self.commands = sum(w.commands for w in loops)
+        self.stopped_at = np.concatenate([w["stopped_at"] for w in loops])
+        self.hits = np.concatenate([w["hits"] for w in loops])
+        self.samples = np.concatenate([w["samples"] for w in loops])
+        self.saturated = sum(w["saturated"] for w in loops)
+        self.commands = sum(w["commands"] for w in loops)
 
 
 def _run_shared(
     controller: Any, reference: Any, settings: Settings, blocks: _ReferenceBlocks
 ) -> _Merged:
-    """Run a batch as `settings.workers` loops over its robots, one thread each.
+    """Run a batch as `settings.workers` loops over its robots.
 
     Each robot's arithmetic is its own (the kernels are elementwise), so the
     robots split into contiguous shares give the one loop's numbers bit for
     bit. Each worker gets its own copy of the controller (reset), its own
     run of the plant, its robots' noise (its seeds, or its columns of the
-    whole batch's draws from a copy of the one generator); numpy releases
-    the GIL over each array operation, so the threads share the cores.
+    whole batch's draws from a copy of the one generator). With the
+    kinematic plant, where the platform forks, the shares beyond the first
+    run in forked processes (:mod:`.forked`); other plants (which may hold
+    threads or handles a fork would not carry) share threads, which numpy
+    lets overlap only inside its array operations.
     """
     n = len(settings.q0)
     workers = min(settings.workers, n)
     starts = [n * j // workers for j in range(workers + 1)]
-    loops: list[_Loop] = []
-    for j in range(workers):
+
+    def build(j: int, empty: Callable[[tuple[int, ...]], FloatArray]) -> _Loop:
         robots = slice(starts[j], starts[j + 1])
         rng: Any = settings.rng
         if isinstance(rng, list):
@@ -411,17 +435,24 @@ def _run_shared(
         )
         own = controller if j == 0 else copy.deepcopy(controller)
         reset_controller(own, reference)
-        loop = _Loop(
-            own,
-            share,
-            blocks,
-            settings.capabilities.omega_deadband,
-            (settings.q0.shape, robots),
+        deadband = settings.capabilities.omega_deadband
+        return _Loop(own, share, blocks, deadband, (settings.q0.shape, robots), empty)
+
+    if can_fork() and isinstance(settings.plant, KinematicPlant):
+        n_rec = settings.n_steps // settings.every
+        sizes = []
+        for j in range(workers):
+            m = starts[j + 1] - starts[j]
+            rows, cols = (n_rec + 1, m, 3), (n_rec, m, 3)
+            sizes.append(Arena.bytes_for(rows, (n_rec, m, 2), cols, rows))
+        outcomes = run_forked(
+            lambda j, empty: _outcome(build(j, empty)), workers, sizes
         )
-        loops.append(loop)
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        done = list(pool.map(_Loop.run, loops))
-    return _Merged(loops, starts[:-1], done)
+    else:
+        loops = [build(j, np.empty) for j in range(workers)]
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            outcomes = list(pool.map(_outcome, loops))
+    return _Merged(outcomes, starts[:-1])
 
 
 def _plant_share(plant: Any, robots: slice) -> Any:
@@ -655,7 +686,9 @@ class _Loop:
         blocks: _ReferenceBlocks,
         deadband: float,
         share: tuple[tuple[int, ...], slice] | None = None,
+        empty: Callable[[tuple[int, ...]], FloatArray] = np.empty,
     ) -> None:
+        # `empty` allocates the records (shared memory in a forked worker)
         self.controller, self.s, self.blocks, self.deadband = (
             controller,
             settings,
@@ -670,14 +703,14 @@ class _Loop:
         self._scratch = np.empty(len(settings.q0) if self.batch else 0)
         batch = settings.q0.shape[:-1]
         n_rec = settings.n_steps // settings.every
-        self.q = np.empty((n_rec + 1, *batch, 3))
-        self.u = np.empty((n_rec, *batch, 2))
-        self.q_measured = np.empty((n_rec, *batch, 3))
+        self.q = empty((n_rec + 1, *batch, 3))
+        self.u = empty((n_rec, *batch, 2))
+        self.q_measured = empty((n_rec, *batch, 3))
         self.q[0] = settings.q0
         self.q_odometry: FloatArray | None = None
         odo = self.plant.odometry_components()
         if odo is not None:
-            self.q_odometry = np.empty((n_rec + 1, *batch, 3))
+            self.q_odometry = empty((n_rec + 1, *batch, 3))
             self._record(self.q_odometry[0], odo)
         self.q_ref = np.empty((n_rec + 1, 3))
         self.v_ref = np.empty(n_rec + 1)
