@@ -1,5 +1,9 @@
 """The hot path: fast paths equal the checked ones, workers equal one thread."""
 
+import glob
+import os
+import signal
+
 import numpy as np
 import pytest
 
@@ -189,3 +193,52 @@ def test_workers_must_be_a_positive_int():
     with pytest.raises(ValueError, match="`workers` must be a positive integer"):
         simulate(TaylorMPC(h=0.2), circle(), [1.0, 0.0, 1.6], t_final=1, dt=0.1,
                  workers=0)  # fmt: skip
+
+
+class FailsInAShare:
+    """TaylorMPC, except for the robots past x = 100 m: a fault injected there."""
+
+    def __init__(self, fault):
+        self.law, self.fault = TaylorMPC(h=0.5), fault
+
+    def __call__(self, t, q, ref):
+        if t > 0.5 and (np.asarray(q)[..., 0] > 100.0).any():
+            if self.fault == "raise":
+                raise ValueError("the injected fault of share 1")
+            os.kill(os.getpid(), signal.SIGKILL)  # the worker dies, as if OOM-killed
+        return self.law(t, q, ref)
+
+
+def far_share_kwargs(fault):
+    kw = batch_kwargs()
+    kw.pop("plant")
+    kw["q0"][5:, 0] += 200.0  # the last robots: the second worker's share
+    kw.update(controller=FailsInAShare(fault), divergence_bound=1e3)
+    return kw
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="workers fork only on POSIX")
+def test_a_workers_exception_reaches_the_caller():
+    with pytest.raises(ValueError, match="the injected fault of share 1"):
+        simulate(**far_share_kwargs("raise"), workers=2)
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="workers fork only on POSIX")
+def test_a_killed_worker_is_an_error_naming_its_signal():
+    with pytest.raises(RuntimeError, match="killed by SIGKILL"):
+        simulate(**far_share_kwargs("kill"), workers=2)
+    assert not zombies_of(os.getpid())  # it was reaped
+
+
+def zombies_of(pid):
+    """Return the zombie children of `pid` (from /proc; none where it is absent)."""
+    found = []
+    for stat in glob.glob("/proc/[0-9]*/stat"):
+        try:
+            with open(stat) as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:  # the process ended meanwhile
+            continue
+        if fields[0] == "Z" and int(fields[1]) == pid:
+            found.append(stat)
+    return found

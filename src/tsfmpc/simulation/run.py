@@ -156,12 +156,16 @@ def simulate(
         `record_every` steps; the reference is evaluated in blocks); a run
         whose estimate exceeds the limit is refused before any work.
     workers : int, optional
-        Threads that share a batch's robots (contiguous shares; numpy releases
-        the interpreter lock over each array operation, so they use several
-        cores). The result is the one thread's, bit for bit. Each worker runs
-        its own copy of the controller (reset, if it resets) and its own
+        Workers that share a batch's robots in contiguous shares. With the
+        kinematic plant on a platform that forks (Linux, macOS), the shares
+        beyond the first run in forked processes that write their records
+        into shared memory; with other plants, in threads (numpy releases the
+        interpreter lock over each array operation). The result is the one
+        worker's, bit for bit. Each worker runs its own copy of the
+        controller (reset, if it resets) and its own
         :meth:`~tsfmpc.simulation.plant.Plant.start` of the plant with its
-        robots; the reference is shared (the built-ins are pure).
+        robots; the reference is shared (the built-ins are pure). A worker's
+        exception is raised here; a worker that dies is a RuntimeError.
 
     Returns
     -------
