@@ -10,9 +10,11 @@ import pytest
 from tsfmpc import (
     ActuatorLimits,
     PlantMismatch,
+    TURTLEBOT3_BURGER,
     SimulationResult,
     TaylorMPC,
     circle,
+    feasible_path,
     figure_eight,
     from_waypoints,
     limacon,
@@ -29,6 +31,9 @@ REFERENCES = {
     "line": line(),
     "spin": spin(),
     "from_waypoints": from_waypoints([[0, 0], [1, 0], [1.5, 0.2], [1.6, 1]], speed=0.3),
+    "feasible_path": feasible_path(
+        [[0, 0], [1, 0], [1.5, 0.2], [1.6, 1]], TURTLEBOT3_BURGER, accel_max=0.5
+    ),
 }
 
 

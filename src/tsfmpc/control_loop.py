@@ -255,15 +255,26 @@ class ControlLoop:
         Command
             ``(v, omega, status)``; never raises on what it is given.
         """
-        try:
-            stamp = _number(stamp)
-            clock = None if now is None else _number(now)
-            if isinstance(pose, (str, bytes)):
-                raise TypeError("a pose is 3 numbers, not a string")
-            x, y, th = (_number(c) for c in pose)  # type: ignore[union-attr]
-        except Exception as error:  # anything at all (10**400, a str, an object)
-            self.last_error = f"unreadable stamp, pose or now: {error}"
-            return self._stop(math.nan, math.nan, (math.nan,) * 3, LoopStatus.INVALID)
+        if (  # a driver's usual call: floats, and the pose as a tuple of them
+            type(stamp) is float
+            and now is None
+            and isinstance(pose, tuple)
+            and len(pose) == 3
+            and type(pose[0]) is type(pose[1]) is type(pose[2]) is float
+        ):
+            clock, (x, y, th) = None, pose
+        else:
+            try:
+                stamp = _number(stamp)
+                clock = None if now is None else _number(now)
+                if isinstance(pose, (str, bytes)):
+                    raise TypeError("a pose is 3 numbers, not a string")
+                x, y, th = (_number(c) for c in pose)  # type: ignore[union-attr]
+            except Exception as error:  # anything (10**400, a str, an object)
+                self.last_error = f"unreadable stamp, pose or now: {error}"
+                return self._stop(
+                    math.nan, math.nan, (math.nan,) * 3, LoopStatus.INVALID
+                )
         if clock is None:
             # no clock given: the newest plausible stamp stands for it
             clock = stamp if stamp > self._stamp else self._stamp

@@ -104,6 +104,7 @@ class PathReference:
     _du_ds: FloatArray = field(init=False, repr=False)
     _rows: list[tuple[float, ...]] = field(init=False, repr=False)
     _times: list[float] = field(init=False, repr=False)
+    _arc: list[float] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         v, ds = self.grid_v, np.diff(self.grid_s)
@@ -140,6 +141,7 @@ class PathReference:
         rows = np.stack(columns, axis=1).tolist()
         object.__setattr__(self, "_rows", [tuple(row) for row in rows])
         object.__setattr__(self, "_times", self.grid_t[:-1].tolist())
+        object.__setattr__(self, "_arc", self.grid_s[:-1].tolist())
 
     def __call__(self, t: npt.ArrayLike, /) -> ReferenceSample:
         """Evaluate the reference at time(s) `t` in ``[0, t_max]`` (s).
@@ -152,6 +154,12 @@ class PathReference:
         ValueError
             If `t` is non-finite or beyond `t_max`.
         """
+        if isinstance(t, float) or (  # an int beyond float range: as_finite_array
+            isinstance(t, int) and not isinstance(t, bool) and abs(t) < 2**1023
+        ):
+            one = self._sample_one(float(t))
+            if one is not None:
+                return one
         t = as_finite_array(t, "t")
         self._check_end(float(t.max()) if t.size else 0.0)
         tc = np.clip(t, 0.0, self.t_max)  # (round-off past the end is the end)
@@ -176,6 +184,34 @@ class PathReference:
         q = np.stack((x, y, np.arctan2(dy, dx)), -1)
         omega = (dx * ddy - dy * ddx) / speed_u**2 * du_ds * v
         return ReferenceSample.trusted(t, q, speed_u * du_ds * v, omega)
+
+    def _sample_one(self, t: float) -> ReferenceSample | None:
+        """Return the sample at one time `t` on floats, or None (array path).
+
+        The array path's operations in its order, on the interval's row of
+        floats (numpy's ``arctan2``; C's ``hypot`` and ``pow``, which numpy
+        calls), so that the fields are the array path's bit for bit.
+        """
+        if not math.isfinite(t) or past_end(t, self.t_max):
+            return None  # the array path raises its message
+        tc = min(max(t, 0.0), self.t_max)
+        j = max(bisect.bisect_right(self._times, tc) - 1, 0)
+        t_j, v_j, a, ds, u0, m0, u1, m1 = self._rows[j][:8]
+        tau = tc - t_j
+        v = max(v_j + a * tau, 0.0)
+        s_j = self._arc[j]
+        s = s_j + (v_j + 0.5 * a * tau) * tau
+        u, du_ds = _hermite((s - s_j) / ds, ds, u0, m0, u1, m1)
+        x, y, dx, dy, ddx, ddy = self.geometry(u, SCALAR)
+        speed_u = abs(complex(dx, dy))
+        theta = float(np.arctan2(dy, dx))
+        omega = (dx * ddy - dy * ddx) / speed_u**2 * du_ds * v
+        return ReferenceSample.trusted(
+            np.array(t),
+            np.array((x, y, theta)),
+            np.float64(speed_u * du_ds * v),
+            np.float64(omega),
+        )
 
     def evaluate_one(self, t: float, /) -> ReferencePoint:
         """Return the reference at one time `t` (s) as floats."""

@@ -113,8 +113,9 @@ class ReferenceSample:
         anything else should go through the validating constructor.
         """
         sample = object.__new__(cls)
-        # the instance's fields set at once (what four object.__setattr__ do)
-        sample.__dict__.update(t=t, q=q, v=v, omega=omega)
+        # the instance's fields set in its dict (what object.__setattr__ does)
+        fields = sample.__dict__
+        fields["t"], fields["q"], fields["v"], fields["omega"] = t, q, v, omega
         return sample
 
     def __getitem__(self, index: Any) -> ReferenceSample:

@@ -186,16 +186,16 @@ class ReferenceTrajectory:
             x, y, dx, dy, ddx, ddy = self.kernel(t, SCALAR)
         except (OverflowError, ValueError, ZeroDivisionError):
             return None
-        speed = np.hypot(dx, dy)
+        speed = abs(complex(dx, dy))  # C's hypot, as numpy's hypot calls it
         if not MIN_SPEED <= speed <= 1e150:  # beyond, speed**2 would overflow
             return None
-        theta = np.arctan2(dy, dx)
-        # the 0-d array path's power, then a float division (silent overflow)
-        omega = np.float64((dx * ddy - dy * ddx) / float(speed**2))
+        # numpy's own arctan2 (it differs from math.atan2 in the last bit)
+        theta = float(np.arctan2(dy, dx))
+        omega = (dx * ddy - dy * ddx) / speed**2  # C pow, as numpy scalars
         if not math.isfinite(x + y + omega):
             return None
         return ReferenceSample.trusted(
-            np.array(t), np.array((x, y, theta)), speed, omega
+            np.array(t), np.array((x, y, theta)), np.float64(speed), np.float64(omega)
         )
 
     def _evaluate(self, t: FloatArray) -> ReferenceSample:

@@ -159,9 +159,8 @@ class KernelController:
         ):
             x, y, th = q.tolist()
             if math.isfinite(x + y + th):  # all three finite
-                q_r = tuple(rq.tolist())
                 return np.array(
-                    self._one((x, y, th), q_r, float(ref.v), float(ref.omega))
+                    self._one((x, y, th), rq.tolist(), float(ref.v), float(ref.omega))
                 )
         q = as_components(q, "q", 3, POSE)
         if q.ndim == 1 and rq.ndim == 1:

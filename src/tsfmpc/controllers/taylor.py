@@ -298,7 +298,7 @@ class TaylorMPC(KernelController):
         """Return Eqs. (18)-(19) at pose `q`, on components."""
         ex, ey, eth, heading = error_and_heading(*q, *q_r, ops)
         s = ops.sign(w_r, self.omega_deadband, self.sign_at_zero, self.sign_smoothing)
-        return taylor_input(ex, ey, eth, v_r, w_r, s, self.h, ops, heading=heading)
+        return taylor_input(ex, ey, eth, v_r, w_r, s, self.h, ops, 0.0, 0.0, heading)
 
 
 def SampledTaylorMPC(  # CamelCase: the name of the class it replaces

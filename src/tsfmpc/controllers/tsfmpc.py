@@ -543,7 +543,9 @@ class TSFMPC(KernelController):
         ex, ey, eth, heading = error_and_heading(*q, *q_r, ops)
         s = self.law.sign(w_r, ops)
         phi = (0.0, 0.0) if comp is None else comp.phi(ex, ey, eth, s, v_r)
-        return taylor_input(ex, ey, eth, v_r, w_r, s, self.h, ops, *phi, heading)
+        return taylor_input(
+            ex, ey, eth, v_r, w_r, s, self.h, ops, phi[0], phi[1], heading
+        )
 
     def compensation(
         self,
