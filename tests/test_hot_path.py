@@ -3,14 +3,15 @@
 import glob
 import os
 import signal
+import time
 
 import numpy as np
 import pytest
 
 from tsfmpc import (
+    TURTLEBOT3_BURGER,
     ActuatorLimits,
     PlantMismatch,
-    TURTLEBOT3_BURGER,
     SimulationResult,
     TaylorMPC,
     circle,
@@ -207,10 +208,15 @@ class FailsInAShare:
         self.law, self.fault = TaylorMPC(h=0.5), fault
 
     def __call__(self, t, q, ref):
-        if t > 0.5 and (np.asarray(q)[..., 0] > 100.0).any():
+        far = (np.asarray(q)[..., 0] > 100.0).any()
+        if t > 0.5 and far:
             if self.fault == "raise":
                 raise ValueError("the injected fault of share 1")
-            os.kill(os.getpid(), signal.SIGKILL)  # the worker dies, as if OOM-killed
+            if self.fault == "kill":
+                os.kill(os.getpid(), signal.SIGKILL)  # dies, as if OOM-killed
+            time.sleep(60)  # "interrupt": share 1 is still running when ...
+        if t > 0.5 and not far and self.fault == "interrupt":
+            raise KeyboardInterrupt  # ... share 0, in the caller, is interrupted
         return self.law(t, q, ref)
 
 
@@ -230,20 +236,32 @@ def test_a_workers_exception_reaches_the_caller():
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="workers fork only on POSIX")
 def test_a_killed_worker_is_an_error_naming_its_signal():
+    before = children_of(os.getpid(), zombies=True)  # (other tests' leftovers)
     with pytest.raises(RuntimeError, match="killed by SIGKILL"):
         simulate(**far_share_kwargs("kill"), workers=2)
-    assert not zombies_of(os.getpid())  # it was reaped
+    assert children_of(os.getpid(), zombies=True) <= before  # it was reaped
 
 
-def zombies_of(pid):
-    """Return the zombie children of `pid` (from /proc; none where it is absent)."""
-    found = []
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="workers fork only on POSIX")
+def test_an_interrupted_caller_leaves_no_worker_running():
+    before = children_of(os.getpid())  # (other tests' processes)
+    with pytest.raises(KeyboardInterrupt):
+        simulate(**far_share_kwargs("interrupt"), workers=2)
+    assert children_of(os.getpid()) <= before  # the sleeping worker: killed, reaped
+
+
+def children_of(pid, zombies=False):
+    """Return the child processes of `pid` (zombies only with `zombies`).
+
+    Read from /proc (none where it is absent).
+    """
+    found = set()
     for stat in glob.glob("/proc/[0-9]*/stat"):
         try:
             with open(stat) as f:
                 fields = f.read().rsplit(")", 1)[1].split()
         except OSError:  # the process ended meanwhile
             continue
-        if fields[0] == "Z" and int(fields[1]) == pid:
-            found.append(stat)
+        if int(fields[1]) == pid and (fields[0] == "Z" or not zombies):
+            found.add(stat)
     return found

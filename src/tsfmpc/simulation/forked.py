@@ -147,9 +147,11 @@ def run_forked(
         outcomes = [work(0, np.empty)]
         failure: BaseException | None = None
         for j in range(1, shares):
-            pid, read = children.pop(0)
+            pid, read = children[0]
             report = _read_all(read)
+            children[0] = (pid, -1)  # read and closed; not yet reaped
             _, code = os.waitpid(pid, 0)
+            children.pop(0)
             try:
                 kind, payload = pickle.loads(report)
             except Exception:
@@ -170,7 +172,8 @@ def run_forked(
                 os.waitpid(pid, 0)
             except (ProcessLookupError, ChildProcessError):
                 pass
-            os.close(read)
+            if read >= 0:
+                os.close(read)
 
 
 def _child(work: ShareWork, j: int, arena: Arena, write: int, owner: int) -> None:
