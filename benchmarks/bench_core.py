@@ -161,8 +161,16 @@ def main(quick: bool = False) -> None:
          f"{a_ctrl * 1e6:.2f} us", t_ctrl / a_ctrl, "(target <= 2.5 us)")  # fmt: skip
     for name, baseline in (("Kanayama", T.Kanayama()), ("LQRTracker", T.LQRTracker())):
         t_base = best(lambda c=baseline: c(0.0, q, sample), 5000, repeat)
+        memo = name == "LQRTracker"  # the same sample each call: its gain memoized
+        note = "(baseline; gain memoized)" if memo else "(baseline)"
         line(f"{name} call, one robot", f"{t_base * 1e6:.2f} us",
-             f"{a_ctrl * 1e6:.2f} us", t_base / a_ctrl, "(baseline)")  # fmt: skip
+             f"{a_ctrl * 1e6:.2f} us", t_base / a_ctrl, note)  # fmt: skip
+    fresh = iter(T.figure_eight()(np.arange(5000 * (repeat + 1)) * 1e-3))
+    lqr = T.LQRTracker()
+    t_miss = best(lambda: lqr(0.0, q, next(fresh)), 5000, repeat)
+    line("LQRTracker call, new v_r, omega_r", f"{t_miss * 1e6:.2f} us",
+         f"{a_ctrl * 1e6:.2f} us", t_miss / a_ctrl,
+         "(baseline; a Riccati solve a call)")  # fmt: skip
 
     references = {
         "figure_eight": T.figure_eight(),

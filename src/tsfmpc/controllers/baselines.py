@@ -15,7 +15,8 @@ both control the lateral error on straight segments (unlike the paper's law).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import functools
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -206,6 +207,22 @@ def _lqr_gain(v_r: float, w_r: float, q: FloatArray, r_inv: FloatArray) -> Float
     return np.stack([-r_inv[0] * p[0], -r_inv[1] * p[2]])
 
 
+@functools.lru_cache(maxsize=4096)
+def _scheduled_gain(
+    v_r: float, w_r: float, q: tuple[float, ...], r: tuple[float, ...]
+) -> FloatArray:
+    """Return :func:`_lqr_gain` at ``(v_r, w_r)``, read-only, memoized.
+
+    A gain depends on the reference's ``(v_r, w_r)`` only: constant segments
+    and the stability check's repeated surveys of one reference solve each
+    Riccati equation once (the same numbers: the same function of the same
+    floats).
+    """
+    gain = _lqr_gain(v_r, w_r, np.array(q), 1.0 / np.array(r))
+    gain.flags.writeable = False
+    return gain
+
+
 @dataclass(frozen=True, repr=False)
 class LQRTracker(KernelController):
     """Gain-scheduled LQR on the linearized error model, ``u = ctrl(t, q, ref)``.
@@ -241,7 +258,6 @@ class LQRTracker(KernelController):
     q_weights: tuple[float, float, float] = (100.0, 100.0, 100.0)
     r_weights: tuple[float, float] = (1.0, 1.0)
     min_speed: float = 0.05
-    _weights: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -263,14 +279,16 @@ class LQRTracker(KernelController):
         object.__setattr__(
             self, "min_speed", check_positive(self.min_speed, "min_speed")
         )
-        object.__setattr__(self, "_weights", (np.array(q), 1.0 / np.array(r)))
 
     def gain(self, v_ref: float, omega_ref: float) -> FloatArray:
         """Return the scheduled gain ``K (2, 3)`` at ``(v_ref, omega_ref)``."""
+        return self._gain(v_ref, omega_ref).copy()
+
+    def _gain(self, v_ref: float, omega_ref: float) -> FloatArray:
         v = float(v_ref)
         if abs(v) < self.min_speed:
             v = self.min_speed if v >= 0.0 else -self.min_speed
-        return _lqr_gain(v, float(omega_ref), *self._weights)
+        return _scheduled_gain(v, float(omega_ref), self.q_weights, self.r_weights)
 
     def kernel(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:
         """Return the scheduled LQR law at pose `q`, on components.
@@ -279,17 +297,17 @@ class LQRTracker(KernelController):
         """
         ex, ey, eth = error_components(*q, *q_r, ops)
         if ops is SCALAR:
-            (k1, k2) = self.gain(v_r, w_r).tolist()
+            (k1, k2) = self._gain(v_r, w_r).tolist()
             v = v_r * ops.cos(eth) - (k1[0] * ex + k1[1] * ey + k1[2] * eth)
             omega = w_r - (k2[0] * ex + k2[1] * ey + k2[2] * eth)
             return v, omega
         e = np.stack(np.broadcast_arrays(ex, ey, eth), -1)
         v_all, w_all = np.broadcast_arrays(v_r, w_r)
         if v_all.ndim == 0:
-            feedback = e @ self.gain(float(v_all), float(w_all)).T
+            feedback = e @ self._gain(float(v_all), float(w_all)).T
         else:  # a reference sample per robot: one gain each
             pairs = zip(v_all.ravel().tolist(), w_all.ravel().tolist(), strict=True)
-            gains = np.stack([self.gain(v, w) for v, w in pairs])
+            gains = np.stack([self._gain(v, w) for v, w in pairs])
             feedback = np.einsum(
                 "...ij,...j->...i", gains.reshape(*v_all.shape, 2, 3), e
             )
