@@ -22,6 +22,20 @@ settings.register_profile(
 settings.load_profile("ci")
 
 
+@pytest.fixture(scope="session")
+def quick_reproduction(tmp_path_factory):
+    """One ``tsfmpc reproduce --quick`` folder for the tests that read it.
+
+    Shared by the session (the run is the suite's longest setup): tests copy
+    it before they change anything in it.
+    """
+    from tsfmpc.cli import main
+
+    out = tmp_path_factory.mktemp("quick") / "results"
+    assert main(["reproduce", "--quick", "--quiet", "--out", str(out)]) == 0
+    return out
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20221234)

@@ -3,6 +3,7 @@
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -150,11 +151,11 @@ def run_cli(*args):
 
 
 @pytest.mark.slow
-def test_sigint_during_reproduce_keeps_the_old_folder_and_the_rerun_finishes(tmp_path):
+def test_sigint_during_reproduce_keeps_the_old_folder_and_the_rerun_finishes(
+    tmp_path, quick_reproduction
+):
     out = tmp_path / "results"
-    first = run_cli("--out", out)
-    first.communicate(timeout=300)
-    assert first.returncode == 0
+    shutil.copytree(quick_reproduction, out)  # a complete folder, as run_cli("--out")
     before = read_manifest(out / MANIFEST)
     assert before is not None
     files = {p.name: p.read_bytes() for p in out.iterdir()}

@@ -9,11 +9,9 @@ from tsfmpc.cli import main
 from tsfmpc.paper import BOUNDS, CONTROLLERS, MANEUVERS, expected_files
 
 
-@pytest.fixture(scope="module")
-def quick_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("quick")
-    assert main(["reproduce", "--quick", "--quiet", "--out", str(out)]) == 0
-    return out
+@pytest.fixture
+def quick_run(quick_reproduction):
+    return quick_reproduction
 
 
 def check_run(out, mode):

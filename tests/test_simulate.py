@@ -338,26 +338,27 @@ def test_a_run_that_would_not_fit_is_refused_before_any_work():
         simulate(TaylorMPC(h=0.1), ref, q0[:1], t_final=1.0, dt=0.1, memory_limit=-1)
 
 
-@pytest.mark.slow
-def test_memory_follows_what_is_kept_not_the_number_of_steps():
-    """2e5 steps of one robot keeping one record: peak set by one block.
+def test_memory_follows_what_is_kept_not_the_number_of_steps(monkeypatch):
+    """4e4 steps of one robot keeping one record: peak set by one block.
 
-    The reference is evaluated in blocks; before, the whole grid was built
-    (measured 105 MB for 2e5 steps).
+    The reference is evaluated in blocks (here of 4,096 steps, ten of them);
+    the whole grid at once (one block of 4e4 steps) measured a 6.2 MB peak,
+    blocks 2.2 MB (the float window of 4,096 steps included).
     """
     import tracemalloc
 
+    import tsfmpc.simulation.run as run
+
+    monkeypatch.setattr(run, "REFERENCE_BLOCK", 4096)
     tracemalloc.start()
     res = simulate(
         TaylorMPC(h=0.1), figure_eight(), [0.0, 2.0, np.pi / 4],
-        t_final=200.0, dt=1e-3, record_every=200_000,
+        t_final=40.0, dt=1e-3, record_every=40_000,
     )  # fmt: skip
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     assert res.q.shape == (2, 3)
-    # one reference block (65,536 steps, true and seen, with the curve's
-    # temporaries) is ~21 MB by the estimate; measured peak ~12 MB
-    assert peak < 40e6, peak
+    assert peak < 4e6, peak
 
 
 def test_the_record_is_the_same_whatever_the_reference_block(monkeypatch):
