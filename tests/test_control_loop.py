@@ -22,24 +22,45 @@ def _drive(loop, q0, times, *, rng=None, drop=0.0, jitter=0.0):
     Returns the true poses at `times` and the statuses. The command is held
     until the next step; the plant is RK4 at DT.
     """
-    q = np.array(q0, dtype=float)
-    t_now, u = times[0], np.zeros(2)
+    q = tuple(np.asarray(q0, dtype=float).tolist())
+    t_now, u = times[0], (0.0, 0.0)
     poses, statuses = [], []
     last_stamp, last_pose = None, None
     for k, t_tick in enumerate(times):
         # integrate from the last tick to this one, with the held command
         while t_now < t_tick - 1e-12:
             step = min(DT, t_tick - t_now)
-            q = rk4_step(tsfmpc.unicycle, 0.0, q, u, step)
+            q = _rk4_held(q, u, step)
             t_now += step
-        poses.append(q.copy())
+        poses.append(q)
         stamp = t_tick + (rng.uniform(-jitter, jitter) if jitter else 0.0)
         if k == 0 or rng is None or rng.uniform() >= drop:
-            last_stamp, last_pose = stamp, q.copy()
+            last_stamp, last_pose = stamp, q
         v, w, status = loop.step(last_stamp, last_pose, now=t_tick)
-        u = np.array([v, w])
+        u = (v, w)
         statuses.append(status)
     return np.array(poses), statuses
+
+
+def _rk4_held(q, u, dt):
+    """One RK4 step of the unicycle under a held input, on floats.
+
+    The heading rate is constant, so the stages sit at ``th``, ``th + w dt/2``
+    (twice) and ``th + w dt``: RK4 is ``x + dt v (cos th0 + 4 cos th_mid +
+    cos th1) / 6`` (checked against the generic ``rk4_step`` below).
+    """
+    (x, y, th), (v, w) = q, u
+    mid, end = th + 0.5 * dt * w, th + dt * w
+    g = dt * v / 6.0
+    x += g * (math.cos(th) + 4.0 * math.cos(mid) + math.cos(end))
+    y += g * (math.sin(th) + 4.0 * math.sin(mid) + math.sin(end))
+    return x, y, end
+
+
+def test_the_test_plant_is_rk4() -> None:
+    q, u = (0.3, -0.2, 2.0), (0.7, -1.3)
+    expected = rk4_step(tsfmpc.unicycle, 0.0, np.array(q), np.array(u), DT)
+    np.testing.assert_allclose(_rk4_held(q, u, DT), expected, rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize(
