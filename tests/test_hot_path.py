@@ -265,3 +265,15 @@ def children_of(pid, zombies=False):
         if int(fields[1]) == pid and (fields[0] == "Z" or not zombies):
             found.add(stat)
     return found
+
+
+def test_a_float64_array_of_other_byte_order_takes_the_checked_path_to_the_same_input():
+    e = np.array([0.1, -0.2, 0.3])
+    swapped = e.astype(">f8")  # float64, but not numpy's native dtype object
+    np.testing.assert_array_equal(
+        tsmpc_input(swapped, 1.5, 0.3, h=0.1), tsmpc_input(e, 1.5, 0.3, h=0.1)
+    )
+    ref = figure_eight()(1.0)
+    q = ref.q + e
+    ctrl = TaylorMPC(h=0.1)
+    np.testing.assert_array_equal(ctrl(0.0, q.astype(">f8"), ref), ctrl(0.0, q, ref))

@@ -19,6 +19,7 @@ import numpy.typing as npt
 from ._typing import FloatArray
 
 __all__ = [
+    "FLOAT64",
     "as_components",
     "as_finite_array",
     "check_finite_float",
@@ -26,6 +27,11 @@ __all__ = [
     "check_positive_int",
     "finite_output",
 ]
+
+
+#: numpy's float64 dtype: the one object an array of its floats carries (an
+#: identity test is a third of the cost of ``dtype == np.float64``).
+FLOAT64 = np.dtype(np.float64)
 
 
 def as_finite_array(value: npt.ArrayLike, name: str) -> FloatArray:
@@ -69,7 +75,7 @@ def as_components(
     if (  # fast path for one pose/input (hot loops): finiteness via math
         type(value) is np.ndarray
         and value.shape == (size,)
-        and value.dtype == np.float64
+        and value.dtype is FLOAT64
         and all(map(math.isfinite, value.tolist()))
     ):
         return value

@@ -22,7 +22,12 @@ from .._kernels import split
 from .._kinds import check_sample
 from .._ops import ARRAY, SCALAR, Ops
 from .._typing import FloatArray
-from .._validation import as_components, check_positive, check_positive_int
+from .._validation import (
+    FLOAT64,
+    as_components,
+    check_positive,
+    check_positive_int,
+)
 from ..models import POSE
 from ..protocols import Capabilities, ReferencePoint, ReferenceSample
 from .midsample import midsample
@@ -154,7 +159,7 @@ class KernelController:
         if (  # one well-formed pose: the checks of as_components, inline
             type(q) is np.ndarray
             and q.shape == (3,)
-            and q.dtype == np.float64
+            and q.dtype is FLOAT64
             and rq.shape == (3,)
         ):
             x, y, th = q.tolist()

@@ -37,7 +37,7 @@ from .._kernels import (
 )
 from .._ops import ARRAY, SCALAR, Ops
 from .._typing import FloatArray
-from .._validation import as_components, as_finite_array
+from .._validation import FLOAT64, as_components, as_finite_array
 from ..models import ERROR
 from ..protocols import Capabilities, ReferenceSample
 from .base import Input, KernelController, Pose
@@ -119,7 +119,7 @@ def tsmpc_input(
     if (  # one well-formed state on floats: the checks below, done inline
         type(e) is np.ndarray
         and e.shape == (3,)
-        and e.dtype == np.float64
+        and e.dtype is FLOAT64
         and type(v_ref) is float
         and type(omega_ref) is float
         and type(h) is float
