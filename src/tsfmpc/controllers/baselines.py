@@ -282,7 +282,8 @@ class LQRTracker(KernelController):
 
     def gain(self, v_ref: float, omega_ref: float) -> FloatArray:
         """Return the scheduled gain ``K (2, 3)`` at ``(v_ref, omega_ref)``."""
-        return self._gain(v_ref, omega_ref).copy()
+        gain: FloatArray = self._gain(v_ref, omega_ref).copy()
+        return gain
 
     def _gain(self, v_ref: float, omega_ref: float) -> FloatArray:
         v = float(v_ref)
