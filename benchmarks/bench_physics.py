@@ -22,6 +22,7 @@ figure that transfers.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 
@@ -129,8 +130,15 @@ def circle_accuracy(t_final: float) -> None:
         )
 
 
+def load() -> str:
+    """Return the 1-minute load average and the cores (how shared the machine was)."""
+    avg = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return f"load average {avg:.2f} on {os.cpu_count()} cores"
+
+
 def main(quick: bool = False) -> None:
     periods = 5 if quick else 25
+    print(f"bench_physics: {load()}")
     print("Physics steps of a TurtleBot3 batch (2 ms steps, 20 ms period):")
     for n in (1, 1000):
         fast = plant_rate(n, periods if n > 1 else 20 * periods)
@@ -144,7 +152,7 @@ def main(quick: bool = False) -> None:
     wall, rmse = study_time(n, t_final)
     print(
         f"{n}-robot TurtleBot3 closed loop, {t_final:.0f} s at 50 Hz: {wall:.1f} s "
-        f"wall (median steady RMSE {1e3 * rmse:.2f} mm)"
+        f"wall (median steady RMSE {1e3 * rmse:.2f} mm; {load()} at its end)"
     )
     circle_accuracy(10.0 if quick else 40.0)
 

@@ -27,9 +27,12 @@ def encoder_ticks(angle: FloatArray, robot: Robot) -> FloatArray:
     """
     ticks = np.floor(angle / robot.tick)
     n = len(robot.left_wheels)
-    return np.stack(
-        (ticks[..., :n].mean(axis=-1), ticks[..., n:].mean(axis=-1)), axis=-1
-    )
+    if n == 1:  # a differential drive: one wheel a side
+        return ticks
+    sides = np.empty((*ticks.shape[:-1], 2))
+    sides[..., 0] = ticks[..., :n].mean(axis=-1)
+    sides[..., 1] = ticks[..., n:].mean(axis=-1)
+    return sides
 
 
 def integrate_odometry(q: FloatArray, d_ticks: FloatArray, robot: Robot) -> FloatArray:
@@ -56,11 +59,8 @@ def integrate_odometry(q: FloatArray, d_ticks: FloatArray, robot: Robot) -> Floa
     """
     ds, dtheta = robot.unicycle_from_ticks(d_ticks[..., 0], d_ticks[..., 1])
     mid = q[..., 2] + 0.5 * dtheta
-    return np.stack(
-        (
-            q[..., 0] + ds * np.cos(mid),
-            q[..., 1] + ds * np.sin(mid),
-            q[..., 2] + dtheta,
-        ),
-        axis=-1,
-    )
+    out = np.empty(np.broadcast_shapes(q.shape, (*np.shape(ds), 3)))
+    out[..., 0] = q[..., 0] + ds * np.cos(mid)
+    out[..., 1] = q[..., 1] + ds * np.sin(mid)
+    out[..., 2] = q[..., 2] + dtheta
+    return out

@@ -269,6 +269,9 @@ class PhysicsRun:
             self.physics_state[:, self.layout.wheels], self.robot
         )
         self._status: npt.NDArray[np.str_] = np.full(n, OK, dtype="<U20")
+        self._stopped = 0  # robots not OK: the state's status is None while 0
+        self._mujoco = mujoco
+        self._rollout_module: Any = None  # mujoco.rollout, imported on first use
         self.t = 0.0
 
     def __repr__(self) -> str:
@@ -306,10 +309,10 @@ class PhysicsRun:
         PlantState
             True pose, odometry, and per robot None (running) or its status.
         """
+        if not self._stopped:
+            return PlantState(self.pose, self.odometry, None)
         status = [None if s == OK else str(s) for s in self._status.tolist()]
-        return PlantState(
-            self.pose, self.odometry, None if all(s is None for s in status) else status
-        )
+        return PlantState(self.pose, self.odometry, status)
 
     def advance(self, u: npt.ArrayLike, steps: int, /) -> PlantState:
         """Advance every running robot by `steps` steps under held commands `u`.
@@ -338,26 +341,35 @@ class PhysicsRun:
         u = np.asarray(u, dtype=float)
         if u.shape != (self.n_robots, 2):
             raise ValueError(f"`u` must have shape ({self.n_robots}, 2), got {u.shape}")
-        running = self._status == OK
-        bad = running & ~np.isfinite(u).all(axis=1)
-        self._status[bad] = NON_FINITE_COMMAND
-        running &= ~bad
-        index = np.flatnonzero(running)
         n_steps = steps * self.steps_per_dt
-        if index.size:
-            self._advance(index, u[index], n_steps)
+        finite_u = np.isfinite(u).all(axis=1)
+        if not self._stopped and finite_u.all():  # the common case: all running
+            self._advance(None, u, n_steps)
+        else:
+            running = self._status == OK
+            bad = running & ~finite_u
+            self._stop(np.flatnonzero(bad), NON_FINITE_COMMAND)
+            index = np.flatnonzero(running & ~bad)
+            if index.size:
+                self._advance(index, u[index], n_steps)
         self.t += n_steps * self.plant.dt
         return self.state()
 
     # -- internals ----------------------------------------------------------
+    def _stop(self, index: npt.NDArray[np.intp], why: str) -> None:
+        """Stop the robots `index` (running ones) with status `why`."""
+        if index.size:
+            self._status[index] = why
+            self._stopped = int(np.count_nonzero(self._status != OK))
+
     def _step_each(
-        self, index: npt.NDArray[np.intp], ctrl: FloatArray, n_steps: int
+        self, index: list[int], ctrl: FloatArray, n_steps: int
     ) -> FloatArray:
         """Step the robots one after the other in this thread: a small batch."""
-        mujoco = import_optional("mujoco", "mujoco", "tsfmpc.physics")
-        data, spec = self.datas[0], mujoco.mjtState.mjSTATE_FULLPHYSICS
+        mujoco, data = self._mujoco, self.datas[0]
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         final = np.empty((len(index), self.physics_state.shape[1]))
-        for j, i in enumerate(index.tolist()):
+        for j, i in enumerate(index):
             model = self.models[i]
             mujoco.mj_setState(model, data, self.physics_state[i], spec)
             data.qacc_warmstart[:] = 0.0  # as a rollout starts: no carry-over
@@ -366,62 +378,76 @@ class PhysicsRun:
             mujoco.mj_getState(model, data, final[j], spec)
         return final
 
-    def _rollout(
-        self, index: npt.NDArray[np.intp], ctrl: FloatArray, n_steps: int
-    ) -> FloatArray:
+    def _rollout(self, index: list[int], ctrl: FloatArray, n_steps: int) -> FloatArray:
         """Step the robots in MuJoCo's rollout threads: a large batch."""
-        rollout = import_optional("mujoco.rollout", "mujoco", "tsfmpc.physics")
+        if self._rollout_module is None:
+            self._rollout_module = import_optional(
+                "mujoco.rollout", "mujoco", "tsfmpc.physics"
+            )
+        n = len(index)
         # the set points held over the period (rollout takes one per step)
         control = np.ascontiguousarray(
-            np.broadcast_to(ctrl[:, None, :], (len(index), n_steps, ctrl.shape[1]))
+            np.broadcast_to(ctrl[:, None, :], (n, n_steps, ctrl.shape[1]))
         )
-        trajectory = np.empty((len(index), n_steps, self.physics_state.shape[1]))
-        rollout.rollout(
-            [self.models[i] for i in index],
+        trajectory = np.empty((n, n_steps, self.physics_state.shape[1]))
+        everyone = n == self.n_robots
+        self._rollout_module.rollout(
+            self.models if everyone else [self.models[i] for i in index],
             self.datas,
-            np.ascontiguousarray(self.physics_state[index]),
+            self.physics_state if everyone else self.physics_state[index],
             control,
             nstep=n_steps,
             skip_checks=True,  # the shapes are built here
             state=trajectory,
-            sensordata=np.empty((len(index), n_steps, 0)),
+            sensordata=np.empty((n, n_steps, 0)),
             persistent_pool=len(self.datas) > 1,
         )
         return np.asarray(trajectory[:, -1, :])
 
     def _advance(
-        self, index: npt.NDArray[np.intp], u: FloatArray, n_steps: int
+        self, index: npt.NDArray[np.intp] | None, u: FloatArray, n_steps: int
     ) -> None:
+        """Advance the robots `index` (None: all) under commands `u` (theirs)."""
         wheels = wheel_speeds(u, self.robot)  # (n, 2): left, right
-        ctrl = np.repeat(wheels, len(self.robot.left_wheels), axis=1)
-        if len(index) < ROLLOUT_FROM:
-            final = self._step_each(index, ctrl, n_steps)
+        per_side = len(self.robot.left_wheels)
+        ctrl = wheels if per_side == 1 else np.repeat(wheels, per_side, axis=1)
+        order = range(self.n_robots) if index is None else index.tolist()
+        if len(order) < ROLLOUT_FROM:
+            final = self._step_each(list(order), ctrl, n_steps)
         else:
-            final = self._rollout(index, ctrl, n_steps)
+            final = self._rollout(list(order), ctrl, n_steps)
         layout = self.layout
-        expected = self.t + n_steps * self.plant.dt
-        qpos = final[:, layout.qpos]
+        expected = self.t + n_steps * self.plant.dt + SETTLE_TIME
         # MuJoCo resets a robot whose accelerations blow up (its time starts
         # again): that, or any non-finite number, is a non-finite state
         finite = np.isfinite(final).all(axis=1) & (
-            np.abs(final[:, 0] - (expected + SETTLE_TIME)) < 1e-6
+            np.abs(final[:, 0] - expected) < 1e-6
         )
+        if not finite.all():  # those keep their last state and pose
+            where = np.arange(len(final)) if index is None else index
+            self._stop(where[~finite], NON_FINITE_STATE)
+            index, final = where[finite], final[finite]
+            if not index.size:
+                return
+        qpos = final[:, layout.qpos]
         quat = qpos[:, 3:7]
         up_z = 1.0 - 2.0 * (quat[:, 1] ** 2 + quat[:, 2] ** 2)
-        tipped = finite & (up_z < math.cos(self.robot.tip_angle))
+        tipped = up_z < math.cos(self.robot.tip_angle)
         # every wheel off the floor by more than lift_height
         clearance = layout.lowest_hub(qpos) - self.robot.wheel_radius
-        lifted = finite & ~tipped & (clearance > self.robot.lift_height)
-        self._status[index[~finite]] = NON_FINITE_STATE
-        self._status[index[tipped]] = TIPPED_OVER
-        self._status[index[lifted]] = LEFT_FLOOR
-        keep = index[finite]
-        self.physics_state[keep] = final[finite]
-        yaw = _yaw(quat[finite])
+        lifted = ~tipped & (clearance > self.robot.lift_height)
+        if tipped.any() or lifted.any():  # stopped after this step, recorded
+            where = np.arange(len(final)) if index is None else index
+            self._stop(where[tipped], TIPPED_OVER)
+            self._stop(where[lifted], LEFT_FLOOR)
+        keep = slice(None) if index is None else index
+        self.physics_state[keep] = final
         previous = self._pose[keep, 2]
-        theta = previous + _wrap(yaw - previous)
-        self._pose[keep] = np.stack((qpos[finite, 0], qpos[finite, 1], theta), -1)
-        ticks = encoder_ticks(final[finite][:, layout.wheels], self.robot)
+        pose = np.empty((len(final), 3))
+        pose[:, 0], pose[:, 1] = qpos[:, 0], qpos[:, 1]
+        pose[:, 2] = previous + _wrap(_yaw(quat) - previous)
+        self._pose[keep] = pose
+        ticks = encoder_ticks(final[:, layout.wheels], self.robot)
         self._odometry[keep] = integrate_odometry(
             self._odometry[keep], ticks - self._ticks[keep], self.robot
         )
@@ -449,11 +475,14 @@ class _Layout:
     def lowest_hub(self, qpos: FloatArray) -> FloatArray:
         """Height of the lowest wheel centre above the floor, m, shape (n,)."""
         w, x, y, z = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
-        # third row of the base's rotation matrix
-        row = np.stack(
-            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)), -1
+        # third row of the base's rotation matrix, times each hub's position
+        hx, hy, hz = self.hubs[:, 0], self.hubs[:, 1], self.hubs[:, 2]
+        height = (
+            (2.0 * (x * z - w * y))[:, None] * hx
+            + (2.0 * (y * z + w * x))[:, None] * hy
+            + (1.0 - 2.0 * (x * x + y * y))[:, None] * hz
         )
-        return np.asarray(qpos[:, 2] + (row @ self.hubs.T).min(axis=1))
+        return np.asarray(qpos[:, 2] + height.min(axis=1))
 
 
 def turtlebot3_plant(

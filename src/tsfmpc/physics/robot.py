@@ -195,10 +195,13 @@ class Robot:
 
 def wheel_speeds(u: FloatArray, robot: Robot) -> FloatArray:
     """Return the driver's wheel set points of a validated command."""
-    v = np.clip(u[..., 0], -robot.v_max, robot.v_max)
-    omega = np.clip(u[..., 1], -robot.omega_max, robot.omega_max)
+    v = np.minimum(np.maximum(u[..., 0], -robot.v_max), robot.v_max)
+    omega = np.minimum(np.maximum(u[..., 1], -robot.omega_max), robot.omega_max)
     half = 0.5 * robot.track * omega
-    return np.stack(((v - half), (v + half)), -1) / robot.wheel_radius
+    out = np.empty(u.shape)
+    out[..., 0] = (v - half) / robot.wheel_radius
+    out[..., 1] = (v + half) / robot.wheel_radius
+    return out
 
 
 def load_model(
