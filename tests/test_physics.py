@@ -432,27 +432,49 @@ def test_monte_carlo_takes_the_physics_plant_unchanged() -> None:
 @pytest.mark.slow
 def test_study_physics_quick(tmp_path: Path) -> None:
     from tsfmpc.studies import physics as physics_study
+    from tsfmpc.studies.physics import CONTROLLERS, FOLLOWERS
 
     table = physics_study(tmp_path, quick=True)
     c = table.columns
-    # 2 robots x 6 controllers x 2 seeds, on the circle at 50 Hz
-    assert len(c["rmse"]) == 24
-    assert set(c["controller"]) == {
-        "TaylorMPC",
-        "TS-FMPC",
-        "Lookahead",
-        "TS-FMPC look-ahead",
-        "Kanayama",
-        "LQR",
-    }
-    # the Burger tracks the circle on every seed, within a few centimetres
+    # 2 robots x 9 controllers x 2 seeds, on the circle at 50 Hz, and two
+    # of them fed the odometry
+    assert len(c["rmse"]) == 2 * (9 + 2) * 2
+    fed = c["feedback"] == "odometry"
+    assert set(c["controller"][fed]) == {"TS-FMPC", "TS-FMPC look-ahead"}
+    assert (
+        set(c["controller"])
+        == set(CONTROLLERS)
+        == {
+            "TaylorMPC",
+            "TS-FMPC",
+            "Lookahead",
+            "TS-FMPC look-ahead",
+            "Kanayama",
+            "LQR",
+            "NMPC",
+            "RPP",
+            "MPPI",
+        }
+    )
+    # the Burger's trackers follow the circle on every seed within a few
+    # centimetres of the timed reference; every controller, the followers
+    # too, within 10 cm of its path over the second half of the 4 s run
+    # (offsets of std 5 cm; RPP's look-ahead of at least 0.3 m closes them in
+    # metres of path, more than the 0.3 m this run drives)
     burger = c["robot"] == "turtlebot3"
-    assert (c["rmse"][burger] < 0.05).all()
+    followers = np.isin(c["controller"], FOLLOWERS)
+    assert (c["rmse"][burger & ~followers] < 0.05).all()
+    assert (c["cross_track"][burger] < 0.1).all()
     text = (tmp_path / "physics.md").read_text()
     assert "TS-FMPC against TaylorMPC" in text
     assert "TS-FMPC against Kanayama" in text
     assert "TS-FMPC look-ahead against Lookahead" in text
     assert "TS-FMPC look-ahead against TS-FMPC" in text
+    assert "## Distance to the path" in text
+    assert "## Fed the wheel odometry" in text
+    # the Burger's odometry drifts (slip, whole encoder pulses), a little
+    drift = c["drift"][burger]
+    assert ((drift > 0) & (drift < 0.1)).all()
     assert (tmp_path / "physics.png").exists()
 
 

@@ -106,7 +106,9 @@ STUDIES: dict[str, Study] = {
         "every controller on the paths a small robot drives (20 and 50 Hz)",
         uses=frozenset({"n", "seed"}),  # one batched run per cell
     ),
-    "physics": Study(physics, "every controller on MuJoCo robots (the mujoco extra)"),
+    "physics": Study(
+        physics, "every controller on MuJoCo robots (the mujoco and nmpc extras)"
+    ),
     "nav2": Study(
         nav2,
         "Nav2's RPP and MPPI with the trackers on Nav2's hard paths, on the path",

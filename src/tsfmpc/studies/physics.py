@@ -10,7 +10,8 @@ run of ``n`` robots (seeds): robot ``i`` starts at an offset of its own (std
 friction is scaled by a factor uniform in [0.8, 1.2] and with its base's mass
 scaled by one in [0.7, 1.3] (a payload of +-30 %); the same draws in every
 cell, so controllers are compared on the same robots. The controller is fed
-the true pose, at the control period (the plant's step).
+the true pose, at the control period (the plant's step); the controllers of
+:data:`ODOMETRY_CONTROLLERS` run a second time fed the robot's wheel odometry.
 
 The references are the paper's two maneuvers and three paths, scaled to each
 robot: for the Burger a figure-eight of amplitude 0.4 m and period 30 s and a
@@ -22,10 +23,17 @@ keeps its 0.6 m). Every controller follows the comparison study's tuning rule
 (errors decay at 10/s: ``h = 0.1`` s, Kanayama's and the LQR's defaults),
 declares the control period, and is refused nothing: the robot's driver
 clamps ``|v|`` and ``|omega|`` to its published limits, as the real one does.
+The CasADi NMPC (the comparison study's: 10 intervals, the reference
+previewed, the robot's limits as bounds) runs on the first
+:data:`NMPC_ROBOTS` robots of each cell only. Nav2's Regulated Pure Pursuit
+and MPPI (:data:`MPPI_BATCH` samples) are path followers: they follow the
+reference's path over the run at its mean speed, with no clock.
 
 Per robot: the steady RMSE of the true position against the reference over
-the second half of the run, its peak there, and whether the plant stopped it
-(tipped over, left the floor). Per cell: mean and 95 % t-interval over the
+the second half of the run, its peak there, the RMS distance to the
+reference's path over that half (what judges a follower), the odometry's
+drift at the end, and whether the plant stopped it (tipped over, left the
+floor). Per cell: mean and 95 % t-interval over the
 seeds. The verdict (:data:`VERDICTS`) compares each fuzzy-compensated
 controller robot by robot (the same seeds) with the same law without
 compensator and with Kanayama: TS-FMPC (the paper's) with TaylorMPC, and
@@ -51,16 +59,33 @@ import numpy as np
 
 from .._typing import FloatArray
 from .._version import __version__
-from ..controllers import TSFMPC, Kanayama, LookaheadTaylorMPC, LQRTracker, TaylorMPC
+from ..controllers import (
+    MPPI,
+    NMPC,
+    TSFMPC,
+    Kanayama,
+    LookaheadTaylorMPC,
+    LQRTracker,
+    RegulatedPurePursuit,
+    TaylorMPC,
+)
+from ..controllers.mppi import Critics
+from ..metrics import path_errors
 from ..montecarlo import StudyTable, mean_interval
 from ..paths import feasible_path
 from ..physics import JACKAL, TURTLEBOT3, PhysicsPlant, Robot
+from ..polyline import Polyline, polyline_from_reference
+from ..protocols import ReferenceSample
 from ..references import circle, figure_eight, limacon
 from ..simulation import simulate
 from ._report import H, partial_folder, quiet, write_report
 
 __all__ = [
     "CONTROLLERS",
+    "FOLLOWERS",
+    "MPPI_BATCH",
+    "NMPC_ROBOTS",
+    "ODOMETRY_CONTROLLERS",
     "RATES",
     "REFERENCES",
     "ROBOTS",
@@ -118,7 +143,30 @@ CONTROLLERS = (
     "TS-FMPC look-ahead",
     "Kanayama",
     "LQR",
+    "NMPC",
+    "RPP",
+    "MPPI",
 )
+
+#: The path followers (Nav2's): they follow the reference's path over the
+#: run, at a speed of their own, with no clock; the timed RMSE of the main
+#: table then measures their pace as much as their tracking, the path table
+#: (distance to the path) is the one that judges them.
+FOLLOWERS = ("RPP", "MPPI")
+
+#: Robots per cell for the NMPC (the first of the cell's seeds): IPOPT solves
+#: each robot's problem at every sample, about 10 ms a solve here, 40 times the
+#: other laws' cost; a cell of 20 would take the grid hours.
+NMPC_ROBOTS = 5
+
+#: The controllers also run fed the robot's wheel odometry instead of the true
+#: pose (the paper's TS-FMPC and the library's recommended one): what drift
+#: costs on the true pose.
+ODOMETRY_CONTROLLERS = ("TS-FMPC", "TS-FMPC look-ahead")
+
+#: MPPI's samples per robot and call (Nav2's TurtleBot configuration: 2000;
+#: the Nav2 study's 50, so that the grid finishes on a laptop).
+MPPI_BATCH = 50
 
 #: The verdict's pairs: a controller with a fuzzy compensator, and what it is
 #: compared with robot by robot (the law without it, and Kanayama).
@@ -181,7 +229,10 @@ def scenario(robot: str, reference: str, *, t_run: float = T_RUN) -> tuple[Any, 
     return ref, float(t_run if t_max is None else min(t_run, t_max))
 
 
-def _controller(name: str, period: float) -> Any:
+def _controller(
+    name: str, period: float, reference: Any, robot: Robot, speed: float, seed: int
+) -> Any:
+    """Build controller `name`; `speed` is a follower's top speed (m/s)."""
     builders: dict[str, Callable[[], Any]] = {
         "TaylorMPC": lambda: TaylorMPC(h=H, period=period),
         "TS-FMPC": lambda: TSFMPC(h=H, period=period),
@@ -189,18 +240,65 @@ def _controller(name: str, period: float) -> Any:
         "TS-FMPC look-ahead": lambda: TSFMPC(h=H, lookahead=0.2, period=period),
         "Kanayama": lambda: Kanayama(period=period),
         "LQR": lambda: LQRTracker(period=period),
+        # the compare study's NMPC: 10 intervals, the reference previewed,
+        # the robot's driver limits as its bounds
+        "NMPC": lambda: NMPC(period, 10, reference=reference, limits=robot.limits()),
+        "RPP": lambda: RegulatedPurePursuit(period, max_linear_vel=speed),
+        "MPPI": lambda: MPPI(
+            period,
+            batch_size=MPPI_BATCH,
+            vx_max=speed,
+            critics=Critics(path_align_offset=_path_align_offset(speed)),
+            rng=np.random.SeedSequence([seed, 2]),
+        ),
     }
     return builders[name]()
 
 
+def _path_align_offset(speed: float) -> int:
+    """MPPI's path-align offset scaled to `speed` as the Nav2 study scales it.
+
+    Nav2's 20 plan points are set for its 0.5 m/s; at a lower speed the
+    horizon does not reach them and the critic never acts (the Nav2 study's
+    ``PATH_ALIGN_OFFSET``); within MPPI's 56-step horizon.
+    """
+    return int(min(max(1, round(20 * speed / 0.5)), 56))
+
+
+class _Lap:
+    """A reference with an end: the path a follower reads is the run's.
+
+    Parameters
+    ----------
+    inner : callable
+        The reference.
+    t_max : float
+        The end of the run, s: the path is the reference's over ``[0, t_max]``.
+    """
+
+    def __init__(self, inner: Any, t_max: float) -> None:
+        self.inner = inner
+        self.t_max = float(t_max)
+
+    def __call__(self, t: Any, /) -> ReferenceSample:
+        """Return the reference at time(s) `t`."""
+        sample: ReferenceSample = self.inner(t)
+        return sample
+
+
 @dataclass(frozen=True)
 class Cell:
-    """One cell of the grid: a robot, a reference, a rate, a controller."""
+    """One cell of the grid: a robot, a reference, a rate, a controller.
+
+    ``feedback`` is what the controller sees: the true pose, or the robot's
+    wheel odometry (:data:`ODOMETRY_CONTROLLERS` only).
+    """
 
     robot: str
     reference: str
     rate: int
     controller: str
+    feedback: str = "truth"
 
 
 def _draws(n: int, seed: int) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -210,46 +308,80 @@ def _draws(n: int, seed: int) -> tuple[FloatArray, FloatArray, FloatArray]:
     return offsets, rng.uniform(0.8, 1.2, n), rng.uniform(0.7, 1.3, n)
 
 
+def _robots(cell: Cell, n: int) -> int:
+    """Robots of a cell: `n`, the NMPC's first :data:`NMPC_ROBOTS` of them."""
+    return min(n, NMPC_ROBOTS) if cell.controller == "NMPC" else n
+
+
 def _run_cell(job: tuple[Cell, int, int, float]) -> dict[str, Any]:
-    """Run one cell (in a worker): one batched simulation of `n` robots."""
+    """Run one cell (in a worker): one batched simulation of its robots."""
     cell, n, seed, t_run = job
     scaled = ROBOTS[cell.robot]
     ref, t_final = scenario(cell.robot, cell.reference, t_run=t_run)
     period = 1.0 / cell.rate
-    offsets, friction, mass = _draws(n, seed)
+    m = _robots(cell, n)
+    offsets, friction, mass = (a[:m] for a in _draws(n, seed))
     offsets[:, :2] *= scaled.size
     plant = PhysicsPlant(scaled.robot, friction=friction, mass_scale=mass)
     steps = math.floor(t_final / period + 1e-9)  # within a timed path's end
+    t_end = steps * period
+    lap = _Lap(ref, t_end)  # the run's path: what the followers follow
+    path = _path(lap, scaled.size)
+    # a follower's top speed: the reference's mean over the run, so that it
+    # ends the path about when the reference does
+    speed = min(path.length / t_end, scaled.robot.v_max)
+    controller = _controller(cell.controller, period, ref, scaled.robot, speed, seed)
     with warnings.catch_warnings():
         # what they warn about (a straight reference, a period near a bound)
         # is what the table measures
         warnings.simplefilter("ignore", UserWarning)
         res = simulate(
-            _controller(cell.controller, period),
-            ref,
+            controller,
+            lap if cell.controller in FOLLOWERS else ref,
             ref(0.0).q + offsets,
-            t_final=steps * period,
+            t_final=t_end,
             dt=period,
             control_period=period,
             plant=plant,
+            feedback=cell.feedback,
             ignore_errors=True,
         )
-    late = res.t >= 0.5 * steps * period
+    late = res.t >= 0.5 * t_end
     e = res.e[late]
     distance = np.hypot(e[..., 0], e[..., 1])
     ok = np.asarray(res.success)
-    stopped = ["" for _ in range(n)]
+    cross = np.full(m, np.inf)
+    if ok.any():
+        q = res.q.reshape(len(res.t), m, 3)[:, ok]
+        lateral = path_errors(q, path).cross_track[late]
+        cross[ok] = np.sqrt(np.mean(lateral**2, axis=0))
+    odometry = np.asarray(res.q_odometry).reshape(len(res.t), m, 3)
+    true = res.q.reshape(len(res.t), m, 3)
+    drift = np.hypot(*(odometry[-1, :, :2] - true[-1, :, :2]).T)
+    stopped = ["" for _ in range(m)]
     for failure in res.failures:
         stopped[failure.robot] = failure.reason
     return {
         "cell": cell,
         "rmse": np.where(ok, np.sqrt(np.mean(distance**2, axis=0)), np.inf),
         "peak": np.where(ok, distance.max(axis=0), np.inf),
+        "cross_track": cross,
+        "drift": np.where(ok, drift, np.inf),
         "stopped": stopped,
         "friction": friction,
         "mass_scale": mass,
-        "t_final": steps * period,
+        "t_final": t_end,
+        "follower_speed": speed,
     }
+
+
+def _path(reference: _Lap, size: float) -> Polyline:
+    """Return the run's path, a point per millimetre per unit of robot size.
+
+    A 1 mm chord leaves a curve of radius r by (1 mm)^2 / (8 r): 1.25e-6 m at
+    r = 0.1 m, below the errors measured against it.
+    """
+    return polyline_from_reference(reference, spacing=1e-3 * size)
 
 
 def _grid(quick: bool) -> list[Cell]:
@@ -257,14 +389,21 @@ def _grid(quick: bool) -> list[Cell]:
     refs = ("circle",) if quick else REFERENCES
     rates = (50,) if quick else RATES
     cells = [
-        Cell(robot, ref, rate, ctrl)
+        Cell(robot, ref, rate, ctrl, feedback)
         for robot in robots
         for ref in refs
         for rate in rates
         for ctrl in CONTROLLERS
+        for feedback in (
+            ("truth", "odometry") if ctrl in ODOMETRY_CONTROLLERS else ("truth",)
+        )
     ]
-    # the longest first (the Burger's, then the fastest rate): the pool stays busy
-    return sorted(cells, key=lambda c: (c.robot != "turtlebot3", -c.rate))
+    # the longest first (the NMPC's, the Burger's, then the fastest rate): the
+    # pool stays busy
+    return sorted(
+        cells,
+        key=lambda c: (c.controller != "NMPC", c.robot != "turtlebot3", -c.rate),
+    )
 
 
 def physics(
@@ -304,8 +443,10 @@ def physics(
     StudyTable
         One row per robot and cell: ``robot``, ``reference``, ``rate_hz``,
         ``controller``, ``seed`` (the robot), ``friction``, ``mass_scale``,
-        ``rmse``, ``peak`` (m; inf for a robot the plant stopped) and
-        ``stopped`` (why, or empty).
+        ``feedback`` (``truth`` or ``odometry``), ``rmse``, ``peak``,
+        ``cross_track`` (the steady RMS distance to the path), ``drift`` (the
+        odometry's distance from the truth at the end; m, inf for a robot the
+        plant stopped) and ``stopped`` (why, or empty).
     """
     out.mkdir(parents=True, exist_ok=True)
     say = progress or quiet
@@ -351,6 +492,10 @@ def physics(
         "t_run_turtlebot3_s": t_run,
         "h": H,
         "feedback": "truth",
+        "odometry_controllers": list(ODOMETRY_CONTROLLERS),
+        "nmpc_robots": min(n, NMPC_ROBOTS),
+        "mppi_batch": MPPI_BATCH,
+        "followers": list(FOLLOWERS),
     }
     table = _table([results[c] for c in cells], n, metadata)
     write_physics_report(out, table)
@@ -359,7 +504,7 @@ def physics(
 
 def _cell_file(partial: Path, job: tuple[Cell, int, int, float]) -> Path:
     cell, n, seed, t_run = job
-    key = json.dumps([__version__, asdict(cell), n, seed, t_run])
+    key = json.dumps([__version__, asdict(cell), n, _robots(cell, n), seed, t_run])
     return partial / f"{hashlib.sha256(key.encode()).hexdigest()[:32]}.json"
 
 
@@ -386,17 +531,20 @@ def _table(
         k: []
         for k in (
             "robot", "reference", "rate_hz", "controller", "seed", "friction",
-            "mass_scale", "rmse", "peak", "stopped",
+            "mass_scale", "rmse", "peak", "cross_track", "drift", "stopped",
+            "feedback",
         )
     }  # fmt: skip
     for r in results:
-        cell = r["cell"]
-        columns["robot"] += [cell.robot] * n
-        columns["reference"] += [cell.reference] * n
-        columns["rate_hz"] += [cell.rate] * n
-        columns["controller"] += [cell.controller] * n
-        columns["seed"] += list(range(n))
-        for key in ("friction", "mass_scale", "rmse", "peak", "stopped"):
+        cell, m = r["cell"], len(r["rmse"])
+        columns["robot"] += [cell.robot] * m
+        columns["reference"] += [cell.reference] * m
+        columns["rate_hz"] += [cell.rate] * m
+        columns["controller"] += [cell.controller] * m
+        columns["seed"] += list(range(m))
+        columns["feedback"] += [cell.feedback] * m
+        keys = ("friction", "mass_scale", "rmse", "peak", "cross_track", "drift")
+        for key in (*keys, "stopped"):
             columns[key] += list(np.asarray(r[key]).tolist())
     return StudyTable({k: np.asarray(v) for k, v in columns.items()}, metadata)
 
@@ -411,8 +559,52 @@ def write_physics_report(out: Path, table: StudyTable) -> None:
     table : StudyTable
         A table of :func:`physics`.
     """
-    markdown = _markdown(table)
-    write_report(out, "physics", table, markdown, _figure(table))
+    c = table.columns
+    feedback = c["feedback"] if "feedback" in c else np.full(len(c["rmse"]), "truth")
+    truth = _subset(table, feedback == "truth")
+    markdown = _markdown(truth)
+    if (feedback == "odometry").any():
+        markdown += _odometry_lines(_subset(table, feedback == "odometry"), truth)
+    write_report(out, "physics", table, markdown, _figure(truth))
+
+
+def _subset(table: StudyTable, rows: Any) -> StudyTable:
+    """Return the table's `rows` (a boolean mask)."""
+    return StudyTable({k: v[rows] for k, v in table.columns.items()}, table.metadata)
+
+
+def _odometry_lines(odometry: StudyTable, truth: StudyTable) -> list[str]:
+    """Return the section on the controllers fed the wheel odometry."""
+    controllers = [
+        c for c in CONTROLLERS if c in set(odometry.columns["controller"].tolist())
+    ]
+    head = " | ".join(
+        f"{ctrl} fed truth | {ctrl} fed odometry | {ctrl}: odometry drift"
+        for ctrl in controllers
+    )
+    lines = [
+        "",
+        "## Fed the wheel odometry",
+        "",
+        "The same robots with the controller fed the pose the robot's wheel "
+        "odometry reports (integrated from its encoders at the control rate, as "
+        "its base driver does) instead of the true pose: the steady RMSE of the "
+        "true position as above, mm, and the odometry's distance from the truth "
+        "at the end of the run (its drift), mm; mean and 95 % interval.",
+        "",
+        f"| robot | reference | rate | {head} |",
+        "|---|---|---|" + "---|" * (3 * len(controllers)),
+    ]
+    for robot, ref, rate in _cells(odometry):
+        row = []
+        for ctrl in controllers:
+            row += [
+                _mm(_rmse(truth, robot, ref, rate, ctrl)),
+                _mm(_rmse(odometry, robot, ref, rate, ctrl)),
+                _mm(_rmse(odometry, robot, ref, rate, ctrl, "drift")),
+            ]
+        lines.append(f"| {robot} | {ref} | {rate} Hz | " + " | ".join(row) + " |")
+    return lines
 
 
 def _cells(table: StudyTable) -> list[tuple[str, str, int]]:
@@ -423,7 +615,9 @@ def _cells(table: StudyTable) -> list[tuple[str, str, int]]:
     return list(seen)
 
 
-def _rmse(table: StudyTable, robot: str, ref: str, rate: int, ctrl: str) -> FloatArray:
+def _rmse(
+    table: StudyTable, robot: str, ref: str, rate: int, ctrl: str, key: str = "rmse"
+) -> FloatArray:
     c = table.columns
     pick = (
         (c["robot"] == robot)
@@ -431,7 +625,7 @@ def _rmse(table: StudyTable, robot: str, ref: str, rate: int, ctrl: str) -> Floa
         & (c["rate_hz"] == rate)
         & (c["controller"] == ctrl)
     )
-    return np.asarray(c["rmse"][pick], dtype=float)
+    return np.asarray(c[key][pick], dtype=float)
 
 
 def _mm(values: FloatArray) -> str:
@@ -454,14 +648,41 @@ def _ratio(
 
 def _markdown(table: StudyTable) -> list[str]:
     controllers = [c for c in CONTROLLERS if c in set(table.columns["controller"])]
-    n = int(table.columns["seed"].max()) + 1
+    c = table.columns
+    n = int(c["seed"].max()) + 1
+    counts = {
+        ctrl: int(np.count_nonzero(c["controller"] == ctrl)) // len(_cells(table))
+        for ctrl in controllers
+    }
+    fewer = [f"{ctrl} on {m}" for ctrl, m in counts.items() if m < n]
+    meta = table.metadata
     lines = [
         "# Every controller on MuJoCo robots",
         "",
         f"Steady RMSE of the true position (second half of the run), mm: mean and "
         f"95 % interval over {n} robots (initial offsets, friction x[0.8, 1.2], "
-        "payload x[0.7, 1.3]); the controller fed the true pose. 'k/n stopped': "
+        "payload x[0.7, 1.3])"
+        + (f" ({', '.join(fewer)}: the first of them)" if fewer else "")
+        + "; the controller fed the true pose. 'k/n stopped': "
         "k robots the plant stopped (tipped over, left the floor).",
+    ]
+    followers = [f for f in FOLLOWERS if f in controllers]
+    if followers:
+        lines += [
+            "",
+            f"{' and '.join(followers)} are Nav2's path followers: they follow the "
+            "reference's path over the run at its mean speed, with no clock, so "
+            "their RMSE against the timed reference counts their pace as much as "
+            "their tracking; the second table (distance to the path) is the one "
+            "that judges them."
+            + (
+                f" MPPI samples {meta['mppi_batch']} sequences per robot and call "
+                "(Nav2's TurtleBot configuration: 2000)."
+                if "MPPI" in followers and "mppi_batch" in meta
+                else ""
+            ),
+        ]
+    lines += [
         "",
         "| robot | reference | rate | " + " | ".join(controllers) + " |",
         "|---|---|---|" + "---|" * len(controllers),
@@ -470,8 +691,24 @@ def _markdown(table: StudyTable) -> list[str]:
     for robot, ref, rate in cells:
         row = [_mm(_rmse(table, robot, ref, rate, ctrl)) for ctrl in controllers]
         lines.append(f"| {robot} | {ref} | {rate} Hz | " + " | ".join(row) + " |")
+    if "cross_track" in c:
+        lines += [
+            "",
+            "## Distance to the path",
+            "",
+            "Steady RMS cross-track error of the true position to the reference's "
+            "path over the run (second half), mm: mean and 95 % interval, as above.",
+            "",
+            "| robot | reference | rate | " + " | ".join(controllers) + " |",
+            "|---|---|---|" + "---|" * len(controllers),
+        ]
+        for robot, ref, rate in cells:
+            row = [
+                _mm(_rmse(table, robot, ref, rate, ctrl, "cross_track"))
+                for ctrl in controllers
+            ]
+            lines.append(f"| {robot} | {ref} | {rate} Hz | " + " | ".join(row) + " |")
     lines += ["", "## Does the compensator help on a plant it was not built for?", ""]
-    c = table.columns
     for fuzzy, other in VERDICTS:
         if fuzzy not in controllers or other not in controllers:
             continue
