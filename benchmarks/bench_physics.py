@@ -7,8 +7,10 @@ Run: ``python benchmarks/bench_physics.py [--quick]``. Prints
    ``mujoco.rollout``'s thread pool; one: stepped in this thread, with the
    plant's driver, encoders and checks around it) and through a bare Python
    loop of ``mj_step`` over one ``MjData`` per robot (the alternative);
-2. the wall time of a 1,000-robot, 20 s TurtleBot3 closed loop (TaylorMPC at
-   50 Hz on ``circle(radius=0.5, speed=0.15)``, the robots from offsets of
+2. the wall time and the CPU time (all threads; less sensitive than the wall
+   time to the machine's other work) of a 1,000-robot, 20 s TurtleBot3 closed
+   loop (TaylorMPC at 50 Hz on ``circle(radius=0.5, speed=0.15)``, the robots
+   from offsets of
    std 5 cm, 5 cm, 0.05 rad, friction and payload varied by +-20 % and +-30 %);
 3. TurtleBot3 on ``circle(radius=0.5, speed=0.15)`` at 50 Hz for 40 s, every
    controller: the steady RMSE on the true pose (second half) with the
@@ -84,18 +86,18 @@ def steady_rmse(result, t_final):
     return np.sqrt(np.mean(e[..., 0] ** 2 + e[..., 1] ** 2, axis=0))
 
 
-def study_time(n: int, t_final: float) -> tuple[float, float]:
-    """Wall time of an n-robot closed loop, and its median steady RMSE."""
+def study_time(n: int, t_final: float) -> tuple[float, float, float]:
+    """Wall and CPU time of an n-robot closed loop, its median steady RMSE."""
     rng = np.random.default_rng(2022)
     reference = tsfmpc.circle(radius=0.5, speed=0.15)
     plant = physics.turtlebot3_plant(
         friction=rng.uniform(0.8, 1.2, n), mass_scale=rng.uniform(0.7, 1.3, n)
     )
     q0 = reference(0.0).q + rng.normal(scale=[0.05, 0.05, 0.05], size=(n, 3))
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     res = closed_loop(plant, tsfmpc.TaylorMPC(h=0.2), reference, q0, t_final)
-    wall = time.perf_counter() - start
-    return wall, float(np.median(steady_rmse(res, t_final)[res.success]))
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    return wall, cpu, float(np.median(steady_rmse(res, t_final)[res.success]))
 
 
 CONTROLLERS = {
@@ -149,10 +151,11 @@ def main(quick: bool = False) -> None:
             f"Python loop of mj_step {slow:9.3g} ({fast / slow:.2f}x)"
         )
     n, t_final = (100, 2.0) if quick else (1000, 20.0)
-    wall, rmse = study_time(n, t_final)
+    wall, cpu, rmse = study_time(n, t_final)
     print(
         f"{n}-robot TurtleBot3 closed loop, {t_final:.0f} s at 50 Hz: {wall:.1f} s "
-        f"wall (median steady RMSE {1e3 * rmse:.2f} mm; {load()} at its end)"
+        f"wall, {cpu:.1f} s CPU in all threads (median steady RMSE "
+        f"{1e3 * rmse:.2f} mm; {load()} at its end)"
     )
     circle_accuracy(10.0 if quick else 40.0)
 
