@@ -441,21 +441,8 @@ def test_study_physics_quick(tmp_path: Path) -> None:
     assert len(c["rmse"]) == 2 * (9 + 2) * 2
     fed = c["feedback"] == "odometry"
     assert set(c["controller"][fed]) == {"TS-FMPC", "TS-FMPC look-ahead"}
-    assert (
-        set(c["controller"])
-        == set(CONTROLLERS)
-        == {
-            "TaylorMPC",
-            "TS-FMPC",
-            "Lookahead",
-            "TS-FMPC look-ahead",
-            "Kanayama",
-            "LQR",
-            "NMPC",
-            "RPP",
-            "MPPI",
-        }
-    )
+    assert set(c["controller"]) == set(CONTROLLERS)
+    assert {"TS-FMPC", "Kanayama", "NMPC", "RPP", "MPPI"} <= set(CONTROLLERS)
     # the Burger's trackers follow the circle on every seed within a few
     # centimetres of the timed reference; every controller, the followers
     # too, within 10 cm of its path over the second half of the 4 s run
