@@ -28,9 +28,11 @@ PUBLISHED = {TURTLEBOT3.name: (0.22, 2.84), JACKAL.name: (2.0, 4.0)}
 ROBOTS = [TURTLEBOT3, JACKAL]
 
 
-def steady_rates(robot: physics.Robot, u: tuple[float, float]) -> tuple[float, float]:
+def steady_rates(
+    robot: physics.Robot, u: tuple[float, float], timestep: float | None = None
+) -> tuple[float, float]:
     """Speed and turn rate over 1 s after 1 s at a held command."""
-    run, _ = PhysicsPlant(robot).start(np.zeros((1, 3)), PERIOD)
+    run, _ = PhysicsPlant(robot, timestep=timestep).start(np.zeros((1, 3)), PERIOD)
     command = np.array([u])
     for _ in range(50):
         run.advance(command, 1)
@@ -42,18 +44,22 @@ def steady_rates(robot: physics.Robot, u: tuple[float, float]) -> tuple[float, f
     return float(np.hypot(*(end[:2] - start[:2]))), float(end[2] - start[2])
 
 
-def full_command_deviation(robot: physics.Robot) -> tuple[float, float]:
+def full_command_deviation(
+    robot: physics.Robot, timestep: float | None = None
+) -> tuple[float, float]:
     """Relative deviation of top speed and turn rate from the published ones."""
     v_pub, w_pub = PUBLISHED[robot.name]
-    v, _ = steady_rates(robot, (v_pub, 0.0))
-    _, w = steady_rates(robot, (0.0, w_pub))
+    v, _ = steady_rates(robot, (v_pub, 0.0), timestep)
+    _, w = steady_rates(robot, (0.0, w_pub), timestep)
     return v / v_pub - 1.0, w / w_pub - 1.0
 
 
-def step_response(robot: physics.Robot) -> tuple[float, float]:
+def step_response(
+    robot: physics.Robot, timestep: float | None = None
+) -> tuple[float, float]:
     """Time to 90 % of full speed from rest (s) and its mean acceleration."""
     v_pub = PUBLISHED[robot.name][0]
-    plant = PhysicsPlant(robot)
+    plant = PhysicsPlant(robot, timestep=timestep)
     dt = plant.dt  # one physics step at a time
     run, _ = plant.start(np.zeros((1, 3)), dt)
     x_prev = 0.0
@@ -66,15 +72,15 @@ def step_response(robot: physics.Robot) -> tuple[float, float]:
     raise AssertionError("never reached 90 % of full speed")
 
 
-def deepest_sinking(robot: physics.Robot) -> float:
-    """Largest wheel penetration (m) at rest, at full speed and turning."""
-    model = physics.load_model(robot)
+def deepest_sinking(robot: physics.Robot, timestep: float | None = None) -> float:
+    """Largest wheel penetration (m) at rest, at full speed and turning (3 s each)."""
+    model = physics.load_model(robot, timestep=timestep)
     deepest = 0.0
     v_pub, w_pub = PUBLISHED[robot.name]
     for u in ((0.0, 0.0), (v_pub, 0.0), (0.0, w_pub)):
         data = mujoco.MjData(model)
         data.ctrl[:] = np.repeat(robot.wheel_speeds(u), len(robot.left_wheels), axis=-1)
-        for _ in range(1500):
+        for _ in range(round(3.0 / model.opt.timestep)):
             mujoco.mj_step(model, data)
             for c in data.contact[: data.ncon]:
                 deepest = max(deepest, -c.dist)
@@ -494,18 +500,22 @@ def test_cli_simulate_refuses(flags, message, capsys) -> None:
 
 
 if __name__ == "__main__":
+    import sys
     import tempfile
 
+    # ``--timestep 0.004``: the same figures at another physics step
+    step = float(sys.argv[2]) if sys.argv[1:2] == ["--timestep"] else None
+    print(f"physics step: {step or 0.002} s")
     print(
         f"{'robot':20s} {'speed':>8s} {'turn':>8s} {'t90 [s]':>8s} "
         f"{'accel [m/s^2]':>14s} {'sinking [mm]':>13s}"
     )
     for r in ROBOTS:
-        dv, dw = full_command_deviation(r)
-        t90, acc = step_response(r)
+        dv, dw = full_command_deviation(r, step)
+        t90, acc = step_response(r, step)
         print(
             f"{r.name:20s} {dv:+8.1%} {dw:+8.1%} {t90:8.3f} {acc:14.1f} "
-            f"{1e3 * deepest_sinking(r):13.3f}"
+            f"{1e3 * deepest_sinking(r, step):13.3f}"
         )
     with tempfile.TemporaryDirectory() as folder:
         gap = idealised_gap(Path(folder))
