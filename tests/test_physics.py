@@ -28,9 +28,11 @@ PUBLISHED = {TURTLEBOT3.name: (0.22, 2.84), JACKAL.name: (2.0, 4.0)}
 ROBOTS = [TURTLEBOT3, JACKAL]
 
 
-def steady_rates(robot: physics.Robot, u: tuple[float, float]) -> tuple[float, float]:
+def steady_rates(
+    robot: physics.Robot, u: tuple[float, float], timestep: float | None = None
+) -> tuple[float, float]:
     """Speed and turn rate over 1 s after 1 s at a held command."""
-    run, _ = PhysicsPlant(robot).start(np.zeros((1, 3)), PERIOD)
+    run, _ = PhysicsPlant(robot, timestep=timestep).start(np.zeros((1, 3)), PERIOD)
     command = np.array([u])
     for _ in range(50):
         run.advance(command, 1)
@@ -42,18 +44,22 @@ def steady_rates(robot: physics.Robot, u: tuple[float, float]) -> tuple[float, f
     return float(np.hypot(*(end[:2] - start[:2]))), float(end[2] - start[2])
 
 
-def full_command_deviation(robot: physics.Robot) -> tuple[float, float]:
+def full_command_deviation(
+    robot: physics.Robot, timestep: float | None = None
+) -> tuple[float, float]:
     """Relative deviation of top speed and turn rate from the published ones."""
     v_pub, w_pub = PUBLISHED[robot.name]
-    v, _ = steady_rates(robot, (v_pub, 0.0))
-    _, w = steady_rates(robot, (0.0, w_pub))
+    v, _ = steady_rates(robot, (v_pub, 0.0), timestep)
+    _, w = steady_rates(robot, (0.0, w_pub), timestep)
     return v / v_pub - 1.0, w / w_pub - 1.0
 
 
-def step_response(robot: physics.Robot) -> tuple[float, float]:
+def step_response(
+    robot: physics.Robot, timestep: float | None = None
+) -> tuple[float, float]:
     """Time to 90 % of full speed from rest (s) and its mean acceleration."""
     v_pub = PUBLISHED[robot.name][0]
-    plant = PhysicsPlant(robot)
+    plant = PhysicsPlant(robot, timestep=timestep)
     dt = plant.dt  # one physics step at a time
     run, _ = plant.start(np.zeros((1, 3)), dt)
     x_prev = 0.0
@@ -66,15 +72,15 @@ def step_response(robot: physics.Robot) -> tuple[float, float]:
     raise AssertionError("never reached 90 % of full speed")
 
 
-def deepest_sinking(robot: physics.Robot) -> float:
-    """Largest wheel penetration (m) at rest, at full speed and turning."""
-    model = physics.load_model(robot)
+def deepest_sinking(robot: physics.Robot, timestep: float | None = None) -> float:
+    """Largest wheel penetration (m) at rest, at full speed and turning (3 s each)."""
+    model = physics.load_model(robot, timestep=timestep)
     deepest = 0.0
     v_pub, w_pub = PUBLISHED[robot.name]
     for u in ((0.0, 0.0), (v_pub, 0.0), (0.0, w_pub)):
         data = mujoco.MjData(model)
         data.ctrl[:] = np.repeat(robot.wheel_speeds(u), len(robot.left_wheels), axis=-1)
-        for _ in range(1500):
+        for _ in range(round(3.0 / model.opt.timestep)):
             mujoco.mj_step(model, data)
             for c in data.contact[: data.ncon]:
                 deepest = max(deepest, -c.dist)
@@ -432,27 +438,36 @@ def test_monte_carlo_takes_the_physics_plant_unchanged() -> None:
 @pytest.mark.slow
 def test_study_physics_quick(tmp_path: Path) -> None:
     from tsfmpc.studies import physics as physics_study
+    from tsfmpc.studies.physics import CONTROLLERS, FOLLOWERS
 
     table = physics_study(tmp_path, quick=True)
     c = table.columns
-    # 2 robots x 6 controllers x 2 seeds, on the circle at 50 Hz
-    assert len(c["rmse"]) == 24
-    assert set(c["controller"]) == {
-        "TaylorMPC",
-        "TS-FMPC",
-        "Lookahead",
-        "TS-FMPC look-ahead",
-        "Kanayama",
-        "LQR",
-    }
-    # the Burger tracks the circle on every seed, within a few centimetres
+    # 2 robots x 9 controllers x 2 seeds, on the circle at 50 Hz, and two
+    # of them fed the odometry
+    assert len(c["rmse"]) == 2 * (9 + 2) * 2
+    fed = c["feedback"] == "odometry"
+    assert set(c["controller"][fed]) == {"TS-FMPC", "TS-FMPC look-ahead"}
+    assert set(c["controller"]) == set(CONTROLLERS)
+    assert {"TS-FMPC", "Kanayama", "NMPC", "RPP", "MPPI"} <= set(CONTROLLERS)
+    # the Burger's trackers follow the circle on every seed within a few
+    # centimetres of the timed reference; every controller, the followers
+    # too, within 10 cm of its path over the second half of the 4 s run
+    # (offsets of std 5 cm; RPP's look-ahead of at least 0.3 m closes them in
+    # metres of path, more than the 0.3 m this run drives)
     burger = c["robot"] == "turtlebot3"
-    assert (c["rmse"][burger] < 0.05).all()
+    followers = np.isin(c["controller"], FOLLOWERS)
+    assert (c["rmse"][burger & ~followers] < 0.05).all()
+    assert (c["cross_track"][burger] < 0.1).all()
     text = (tmp_path / "physics.md").read_text()
     assert "TS-FMPC against TaylorMPC" in text
     assert "TS-FMPC against Kanayama" in text
     assert "TS-FMPC look-ahead against Lookahead" in text
     assert "TS-FMPC look-ahead against TS-FMPC" in text
+    assert "## Distance to the path" in text
+    assert "## Fed the wheel odometry" in text
+    # the Burger's odometry drifts (slip, whole encoder pulses), a little
+    drift = c["drift"][burger]
+    assert ((drift > 0) & (drift < 0.1)).all()
     assert (tmp_path / "physics.png").exists()
 
 
@@ -485,18 +500,22 @@ def test_cli_simulate_refuses(flags, message, capsys) -> None:
 
 
 if __name__ == "__main__":
+    import sys
     import tempfile
 
+    # ``--timestep 0.004``: the same figures at another physics step
+    step = float(sys.argv[2]) if sys.argv[1:2] == ["--timestep"] else None
+    print(f"physics step: {step or 0.002} s")
     print(
         f"{'robot':20s} {'speed':>8s} {'turn':>8s} {'t90 [s]':>8s} "
         f"{'accel [m/s^2]':>14s} {'sinking [mm]':>13s}"
     )
     for r in ROBOTS:
-        dv, dw = full_command_deviation(r)
-        t90, acc = step_response(r)
+        dv, dw = full_command_deviation(r, step)
+        t90, acc = step_response(r, step)
         print(
             f"{r.name:20s} {dv:+8.1%} {dw:+8.1%} {t90:8.3f} {acc:14.1f} "
-            f"{1e3 * deepest_sinking(r):13.3f}"
+            f"{1e3 * deepest_sinking(r, step):13.3f}"
         )
     with tempfile.TemporaryDirectory() as folder:
         gap = idealised_gap(Path(folder))
