@@ -2,8 +2,8 @@
 
 A batch's robots are independent, so each contiguous share of them can run
 its own loop anywhere. Threads share one interpreter: numpy releases its lock
-over each array operation, but the loop's Python between them serializes the
-threads (measured: two threads no faster than one on a 10,000-robot batch).
+over each array operation, but the loop's Python between them holds the lock
+(measured on a loaded machine: two threads slower than one on a 10,000-robot batch).
 A forked child runs its share with an interpreter of its own and writes its
 records (the large arrays) straight into memory mapped before the fork, which
 the parent then reads without a copy through a pipe; only the small rest of
