@@ -212,6 +212,36 @@ def test_refusals() -> None:
         Critics(goal_weight=-1.0)
 
 
+def test_path_align_orientations_count_the_heading_error() -> None:
+    """Nav2's ``use_path_orientations``: on the path, a wrong heading costs."""
+    n_pts, steps = 41, 34
+    s = 0.05 * np.arange(n_pts)
+    plan = np.stack((s, np.zeros(n_pts), np.zeros(n_pts)), -1)[None]  # along x
+    # 1 m/s: every 4th rollout point (the critic's step) lands on a plan point
+    v = np.full((1, 2, steps), 1.0)
+    x = np.cumsum(0.05 * v, axis=-1)  # both rollouts drive the path itself
+    th = np.zeros_like(x)
+    th[0, 1] = 0.5  # the second one crabbing: on the path, heading 0.5 rad off
+    u = np.stack((v, np.zeros_like(v)), -1)
+    args = (np.zeros(1), plan, np.array([2.0]), 0.0, 0.05, (-0.35, 0.2))
+    only = {"path_follow_weight": 0.0, "path_angle_weight": 0.0}
+    plain = Critics(path_align_offset=8, prefer_forward_weight=0.0, **only)
+    turned = Critics(
+        path_align_offset=8,
+        path_align_orientations=True,
+        prefer_forward_weight=0.0,
+        **only,
+    )
+    c_plain = plain.score((x, np.zeros_like(x), th), u, *args)
+    c_turned = turned.score((x, np.zeros_like(x), th), u, *args)
+    np.testing.assert_allclose(c_plain[0, 0], c_plain[0, 1])  # positions only
+    np.testing.assert_allclose(c_turned[0, 0], c_plain[0, 0], atol=1e-9)
+    # every point 0.5 rad off: the critic's mean distance is 0.5, times 14
+    np.testing.assert_allclose(c_turned[0, 1] - c_turned[0, 0], 14.0 * 0.5)
+    with pytest.raises(TypeError, match="`path_align_orientations` must be a bool"):
+        Critics(path_align_orientations=1)  # type: ignore[arg-type]
+
+
 @pytest.mark.slow
 def test_reaches_the_goal_of_a_straight_from_an_offset() -> None:
     """A small batch still drives a 2 m straight from 0.2 m aside to its goal."""

@@ -22,19 +22,20 @@ def quick(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.mark.slow
 def test_quick_mode_writes_the_table_the_summary_and_the_figure(quick: Path) -> None:
-    """The U-turn and the straight at 20 Hz, nominal, every controller."""
+    """Every controller on the U-turn and straight (20 Hz), the U-turn on physics."""
     for name in ("nav2.csv", "nav2.json", "nav2.md", "nav2.png", "nav2_summary.csv"):
         assert (quick / name).stat().st_size > 0
     assert (quick / "nav2.manifest.json").exists()
     table = StudyTable.from_csv(quick / "nav2.csv")
     n = table.metadata["n"]
-    assert len(table) // n == 2 * len(CONTROLLERS)
+    assert len(table) // n == 3 * len(CONTROLLERS)
     assert set(table["controller"].tolist()) == set(CONTROLLERS)
+    assert set(table["condition"].tolist()) == {"nominal", "physics"}
 
 
 @pytest.mark.slow
 def test_the_followers_complete_and_rpp_converges_on_the_straight(quick: Path) -> None:
-    """No strawman: RPP and MPPI reach the goal; RPP's offset on a straight dies out."""
+    """No strawman: RPP and MPPI reach the goal (physics too); RPP's offset dies out."""
     table = StudyTable.from_csv(quick / "nav2.csv")
     for ctrl in ("RPP", "MPPI"):
         mine = table["controller"] == ctrl

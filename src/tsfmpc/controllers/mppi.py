@@ -38,7 +38,8 @@ configuration (``threshold`` is on the length of plan left, within
   one any rollout reaches;
 * **path align** (14.0, >= 0.5 m, once the furthest reached point is at
   least 20 points along): mean distance of every 4th rollout point to the
-  plan point at the same travelled distance;
+  plan point at the same travelled distance (with ``use_path_orientations``,
+  off by default, the heading error to the plan's tangent there counts too);
 * **path angle** (2.0, >= 0.5 m, when the plan point 4 beyond the furthest is
   more than 1.0 rad off the robot's heading): the rollout's final heading
   error to that point;
@@ -247,6 +248,11 @@ class Critics:
         Its ``trajectory_point_step`` (4).
     path_align_threshold : float, optional
         Plan left (m) above which it acts (0.5).
+    path_align_orientations : bool, optional
+        Its ``use_path_orientations`` (False): the distance of a rollout
+        point to its plan point also counts the heading error to the plan's
+        tangent there, ``sqrt(dx^2 + dy^2 + dyaw^2)`` (Nav2's option for
+        plans the robot can follow exactly).
     path_angle_weight : float, optional
         PathAngleCritic ``cost_weight`` (2.0).
     path_angle_offset : int, optional
@@ -277,6 +283,7 @@ class Critics:
     path_align_offset: int = 20
     path_align_step: int = 4
     path_align_threshold: float = 0.5
+    path_align_orientations: bool = False
     path_angle_weight: float = 2.0
     path_angle_offset: int = 4
     path_angle_threshold: float = 0.5
@@ -291,6 +298,10 @@ class Critics:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "path_align_orientations":
+                if not isinstance(value, bool):
+                    raise TypeError(f"`{f.name}` must be a bool, got {value!r}")
+                continue
             if f.name.endswith(("_offset", "_step")):
                 checked: float | int = check_positive_int(value, f.name)
             else:
@@ -320,9 +331,11 @@ class Critics:
             Their controls.
         heading : ndarray, shape (N,)
             The robots' headings, rad.
-        plan : ndarray, shape (N, M, 2)
+        plan : ndarray, shape (N, M, 2) or (N, M, 3)
             Each robot's plan ahead from its closest point, at the plan's
-            resolution (the goal repeated past the end).
+            resolution (the goal repeated past the end); a third column, the
+            tangent's heading in rad, is read by the path-align critic when
+            ``path_align_orientations``.
         plan_left : ndarray, shape (N,)
             Length of the plan ahead (m, at most the prune distance).
         goal_heading : float
@@ -371,9 +384,12 @@ class Critics:
             j = _rowwise_nearest(plan_s, cum)
             j = np.minimum(j, np.maximum(furthest - 1, 0)[:, None, None])
             r = rows[:, None, None]
-            d = np.hypot(
-                x[..., step - 1 :: step] - px[r, j], y[..., step - 1 :: step] - py[r, j]
-            ).mean(-1)
+            sq = (x[..., step - 1 :: step] - px[r, j]) ** 2 + (
+                y[..., step - 1 :: step] - py[r, j]
+            ) ** 2
+            if self.path_align_orientations:
+                sq = sq + wrap_angle(th[..., step - 1 :: step] - plan[r, j, 2]) ** 2
+            d = np.sqrt(sq).mean(-1)
             costs += np.where(align[:, None], self.path_align_weight * d, 0.0)
 
         angle_on = plan_left >= self.path_angle_threshold
@@ -625,8 +641,12 @@ class MPPI:
         proj = progress.update(q)
         m = round(self.prune_distance / self.path_resolution) + 1
         ahead = proj.s[:, None] + self.path_resolution * np.arange(m)
-        plan, _ = path.point_at(ahead)  # (N, M, 2), the goal repeated past the end
-        plan = (plan - q[:, None, :2]).astype(np.float32)  # relative to the robot
+        points, tangent = path.point_at(ahead)  # the goal repeated past the end
+        points = points - q[:, None, :2]  # relative to the robot
+        if self.critics.path_align_orientations:
+            plan = np.concatenate((points, tangent[..., None]), -1).astype(np.float32)
+        else:
+            plan = points.astype(np.float32)
         plan_left = np.minimum(path.length - proj.s, self.prune_distance)
         f32 = np.float32
         std = np.array([self.vx_std, self.wz_std], dtype=f32)

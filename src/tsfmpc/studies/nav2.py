@@ -16,12 +16,16 @@ and the library's recommended ``TSFMPC(lookahead=0.2, period=...)``, the fuzzy
 compensator on the look-ahead point's outputs), the look-ahead Taylor law and
 Kanayama (``period=``) track the path's timed reference; Regulated Pure
 Pursuit and MPPI (Nav2's defaults, their top speed 0.2 m/s, MPPI's ``wz_max``
-1.9 rad/s and its path-align critic's offset scaled to that speed,
-:data:`PATH_ALIGN_OFFSET`) follow its geometry,
+1.9 rad/s, its batch Nav2's default 1000, its path-align critic's offset
+scaled to that speed, :data:`PATH_ALIGN_OFFSET`, with Nav2's
+``use_path_orientations``) follow its geometry,
 each with its own goal checker (0.25 m, 0.25 rad). Rates 20 Hz (Nav2's
 default ``controller_frequency``) and 50 Hz; conditions nominal, pose noise
-(1 cm, 1 cm, 0.01 rad, white, per sample), and the Burger's limits on every
-command. Each cell is one batched run of ``n`` robots (seeds): robot ``i``
+(1 cm, 1 cm, 0.01 rad, white, per sample), the Burger's limits on every
+command, and ``physics``: the MuJoCo TurtleBot3 Burger of
+:mod:`tsfmpc.physics` (mass, motors, slip, its driver's clamps; the
+controllers fed its true pose, the plant stepped at the control period).
+Each cell is one batched run of ``n`` robots (seeds): robot ``i``
 starts at its own small offset (std 2 cm, 2 cm, 0.02 rad; the same in every
 cell, plus the scenario's own offset) and draws its own noise and, for MPPI,
 its own sampling stream. The runs last the reference's duration plus 10 %
@@ -34,9 +38,11 @@ tangent, the time to complete, success (within :data:`SUCCESS_TOLERANCE` of
 the goal by the end), the RMS linear and angular jerk of the commands, and
 per cell the compute time per robot and call.
 
-MPPI runs with ``batch_size = MPPI_BATCH`` samples per robot here, not
-Nav2's 2000, so that the grid finishes on a laptop (its cost grows with the
-batch; ``benchmarks/bench_nav2.py`` times both).
+MPPI runs with Nav2's default ``batch_size = MPPI_BATCH = 1000`` samples
+(its TurtleBot configuration: 2000) on :data:`MPPI_SEEDS` of the ``n``
+robots (robots ``0..MPPI_SEEDS-1``, the same starts and noise as the other
+controllers'), so that the grid finishes on a 2-core machine: its calls cost
+about a thousand times the trackers' (``benchmarks/bench_nav2.py``).
 """
 
 from __future__ import annotations
@@ -75,6 +81,7 @@ __all__ = [
     "CONTROLLERS",
     "MPPI_50HZ_CONDITIONS",
     "MPPI_BATCH",
+    "MPPI_SEEDS",
     "RATES",
     "SCENARIOS",
     "HeldAtEnd",
@@ -85,8 +92,15 @@ __all__ = [
 #: Integration step of the plant [s] (a divisor of both control periods).
 PLANT_DT = 0.01
 
-#: MPPI's samples per robot and call in this study (Nav2's configuration: 2000).
-MPPI_BATCH = 50
+#: MPPI's samples per robot and call in this study: Nav2's default
+#: ``batch_size`` (its TurtleBot configuration: 2000).
+MPPI_BATCH = 1000
+
+#: Robots (seeds) per MPPI cell: the first of the ``n`` the other controllers
+#: run. At 1000 samples one robot's call costs ~13 ms on the 2-core machine,
+#: and its 32,400 calls over the grid (6 cells at 20 and 50 Hz) take ~7 min
+#: per robot; 20 of them would not fit the time the study has.
+MPPI_SEEDS = 6
 
 #: The followers' top speed [m/s]: the paths' cruise speed, below the Burger's.
 SPEED = 0.2
@@ -94,9 +108,19 @@ SPEED = 0.2
 #: MPPI's path-align critic waits until the rollouts reach this many plan
 #: points beyond the robot: Nav2's 20 (1 m) is set for its 0.5 m/s, and at
 #: 0.2 m/s the 2.8 s horizon reaches 0.56 m (11 points), so that the critic
-#: would never act and MPPI cut every turn (0.4 m inside the U-turn, measured
-#: with 100 samples per robot). Scaled with the speed: 20 x 0.2 / 0.5 = 8.
+#: would never act and MPPI cut every turn (0.32 m inside the U-turn with
+#: 1000 samples, ``benchmarks/bench_nav2_mppi.py``). Scaled with the speed:
+#: 20 x 0.2 / 0.5 = 8.
 PATH_ALIGN_OFFSET = 8
+
+#: The path-align critic counts the heading error to the plan's tangent
+#: (Nav2's ``use_path_orientations``, for plans the robot can drive exactly,
+#: as these are). Without it, at the offset above, MPPI stops short of an
+#: acute corner already turned toward the next leg: standing there costs the
+#: critic nothing, every motion that does not retrace the corner costs more
+#: (no robot reached the goal of the 60-degree corner with 500 to 2000
+#: samples, ``benchmarks/bench_nav2_mppi.py``).
+PATH_ALIGN_ORIENTATIONS = True
 
 #: Distance to the goal that counts as arrived in the table [m]: the goal
 #: checker's 0.25 m, plus 5 noise std, so that a follower stopped by its
@@ -110,7 +134,7 @@ ACCEL = 0.5
 RATES = (20, 50)
 
 #: The conditions.
-CONDITIONS = ("nominal", "noise", "limits")
+CONDITIONS = ("nominal", "noise", "limits", "physics")
 
 #: Pose noise of the ``noise`` condition: std of x, y (m) and theta (rad).
 NOISE = (0.01, 0.01, 0.01)
@@ -121,7 +145,7 @@ START_STD = (0.02, 0.02, 0.02)
 #: The conditions MPPI runs at 50 Hz (at 20 Hz: all). Its 50 Hz cells cost 2.5x
 #: its 20 Hz ones, which already take most of the grid's time; under pose
 #: noise and limits it is run at 20 Hz only.
-MPPI_50HZ_CONDITIONS = ("nominal",)
+MPPI_50HZ_CONDITIONS = ("nominal", "physics")
 
 #: The controllers, by the name the table uses.
 CONTROLLERS = (
@@ -256,7 +280,10 @@ def _controller(name: str, period: float, seed: int, batch: int) -> Any:
             period,
             batch_size=batch,
             vx_max=SPEED,
-            critics=Critics(path_align_offset=PATH_ALIGN_OFFSET),
+            critics=Critics(
+                path_align_offset=PATH_ALIGN_OFFSET,
+                path_align_orientations=PATH_ALIGN_ORIENTATIONS,
+            ),
             rng=np.random.SeedSequence([seed, 2]),
         ),
     }
@@ -300,9 +327,15 @@ def _run_cell(job: tuple[Cell, int, int, int]) -> dict[str, Any]:
         },
         "limits": {"limits": TURTLEBOT3_BURGER},
     }
+    dt, steps = PLANT_DT, round(period / PLANT_DT)
+    if cell.condition == "physics":
+        from ..physics import TURTLEBOT3, PhysicsPlant  # the mujoco extra
+
+        # one thread: the study's workers already share the cores
+        by_condition["physics"] = {"plant": PhysicsPlant(TURTLEBOT3, threads=1)}
+        dt, steps = period, 1  # the base driver integrates at the control rate
     kwargs = by_condition[cell.condition]
     t_final = t_final_of(ref)
-    steps = round(period / PLANT_DT)
     with warnings.catch_warnings():
         # saturation and e_y on straights are what the table measures
         warnings.simplefilter("ignore", UserWarning)
@@ -311,7 +344,7 @@ def _run_cell(job: tuple[Cell, int, int, int]) -> dict[str, Any]:
             held,
             q0,
             t_final=t_final,
-            dt=PLANT_DT,
+            dt=dt,
             control_period=period,
             record_every=steps,
             ignore_errors=True,
@@ -360,7 +393,7 @@ CELL_COLUMNS = ("compute_median_us", "compute_p99_us")
 def _grid(quick: bool) -> list[Cell]:
     scenarios = ("u-turn", "straight-offset") if quick else tuple(SCENARIOS)
     rates = (20,) if quick else RATES
-    conditions = ("nominal",) if quick else CONDITIONS
+    conditions = ("nominal", "physics") if quick else CONDITIONS
     cells = [
         Cell(s, r, c, ctrl)
         for s in scenarios
@@ -368,13 +401,15 @@ def _grid(quick: bool) -> list[Cell]:
         for c in conditions
         for ctrl in CONTROLLERS
         if not (ctrl == "MPPI" and r == 50 and c not in MPPI_50HZ_CONDITIONS)
+        and not (quick and c == "physics" and s != "u-turn")
     ]
     durations = {s: t_final_of(SCENARIOS[s].build()) for s in scenarios}
 
-    def cost(c: Cell) -> float:  # MPPI's calls dominate; then the rest by length
-        return (
-            durations[c.scenario] * c.rate * (1000.0 if c.controller == "MPPI" else 1.0)
-        )
+    def cost(c: Cell) -> float:  # seconds, roughly: MPPI's calls, then MuJoCo
+        robots = MPPI_SEEDS if c.controller == "MPPI" else 20
+        per_call = 13e-3 if c.controller == "MPPI" else 2e-5
+        physics = 0.012 if c.condition == "physics" else 0.0
+        return durations[c.scenario] * robots * (c.rate * per_call + physics)
 
     # the longest first: the pool stays busy to the end
     return sorted(cells, key=lambda c: -cost(c))
@@ -393,8 +428,10 @@ def nav2(
 
     The grid: :data:`SCENARIOS` x :data:`RATES` x :data:`CONDITIONS` x
     :data:`CONTROLLERS` (MPPI at 50 Hz in :data:`MPPI_50HZ_CONDITIONS` only),
-    each cell `n` seeded robots (``quick``: the U-turn
-    and the straight, 20 Hz, nominal, 3 robots, MPPI with 32 samples). Writes
+    each cell `n` seeded robots, MPPI's the first :data:`MPPI_SEEDS`
+    (``quick``: the U-turn and the straight at 20 Hz, nominal, and the U-turn
+    on the physics Burger, 3 robots, MPPI with 32 samples; the physics
+    condition needs the ``mujoco`` extra). Writes
     ``nav2.csv`` (one row per robot and cell), ``nav2_summary.csv`` (per
     cell: mean and 95 % t-interval over the seeds), ``nav2.md`` and
     ``nav2.png``.
@@ -428,8 +465,12 @@ def nav2(
     if n < 2:
         raise ValueError(f"`n` must be at least 2 (an interval needs two), got {n}")
     batch = 32 if quick else MPPI_BATCH
+    mppi_n = n if quick else min(n, MPPI_SEEDS)
     cells = _grid(quick)
-    jobs = [(cell, n, seed, batch) for cell in cells]
+    jobs = [
+        (cell, mppi_n if cell.controller == "MPPI" else n, seed, batch)
+        for cell in cells
+    ]
     started = time.perf_counter()
     results: dict[Cell, dict[str, Any]] = {}
     if executor is None:
@@ -450,6 +491,9 @@ def nav2(
         "h": H,
         "speed": SPEED,
         "mppi_batch": batch,
+        "mppi_seeds": mppi_n,
+        "mppi_path_align_orientations": PATH_ALIGN_ORIENTATIONS,
+        "physics": "MuJoCo TurtleBot3 Burger (tsfmpc.physics.TURTLEBOT3), true pose",
         "success_tolerance": SUCCESS_TOLERANCE,
         "mppi_path_align_offset": PATH_ALIGN_OFFSET,
         "mppi_50hz_conditions": list(MPPI_50HZ_CONDITIONS),
@@ -460,7 +504,7 @@ def nav2(
         "interval": "Student-t 95 % interval of the mean over the seeds",
     }
     ordered = sorted(cells, key=_order)
-    table = _table([results[c] for c in ordered], n, metadata)
+    table = _table([results[c] for c in ordered], metadata)
     summary = nav2_summary(table)
     summary.to_csv(out / "nav2_summary.csv")
     from ..plotting.nav2 import plot_nav2  # matplotlib only to draw
@@ -493,15 +537,14 @@ def _order(c: Cell) -> tuple[int, int, int, int]:
     )
 
 
-def _table(
-    results: list[dict[str, Any]], n: int, metadata: dict[str, Any]
-) -> StudyTable:
+def _table(results: list[dict[str, Any]], metadata: dict[str, Any]) -> StudyTable:
     keys = ("scenario", "rate_hz", "condition", "controller", "seed")
     columns: dict[str, list[Any]] = {
         k: [] for k in (*keys, *ROBOT_COLUMNS, *CELL_COLUMNS)
     }
     for r in results:
         cell = r["cell"]
+        n = len(r["success"])
         columns["scenario"] += [cell.scenario] * n
         columns["rate_hz"] += [cell.rate] * n
         columns["condition"] += [cell.condition] * n
@@ -587,8 +630,11 @@ def _markdown(summary: StudyTable) -> list[str]:
     meta = summary.metadata
     controllers = [c for c in CONTROLLERS if c in set(summary["controller"].tolist())]
     lines = [
-        f"Nav2 scenarios: {meta['n']} seeds per cell, MPPI with {meta['mppi_batch']} "
-        f"samples per robot, followers at {meta['speed']} m/s; cross-track error "
+        f"Nav2 scenarios: {meta['n']} seeds per cell "
+        f"({meta.get('mppi_seeds', meta['n'])} for MPPI), MPPI with "
+        f"{meta['mppi_batch']} samples per robot, followers at {meta['speed']} "
+        "m/s; physics: the MuJoCo TurtleBot3 Burger fed its true pose; "
+        "cross-track error "
         "to the planned path in mm, mean and 95 % Student-t interval over the "
         "seeds (a cell where a robot did not reach its goal says how many did; "
         f"its statistics are over those). Wall time {meta['wall_time_s']} s.",
