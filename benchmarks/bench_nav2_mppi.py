@@ -1,7 +1,8 @@
 """Why MPPI stopped short of the acute corners, and the setting the study runs.
 
-Run: ``python benchmarks/bench_nav2_mppi.py [--robots 4] [--batches 50,1000]``
-(about 15 minutes with the defaults on a 2-core machine). Each row is one
+Run: ``python benchmarks/bench_nav2_mppi.py [--robots 4] [--batches 50,1000]
+[--scenarios corner-60,...] [--settings "offset 8,..."]`` (about 15 minutes
+with the defaults on a 2-core machine). Each row is one
 batched run of ``--robots`` robots of ``tsfmpc study nav2``'s nominal 20 Hz
 cell (the study's start offsets, run length and success rule: within
 ``SUCCESS_TOLERANCE`` of the goal with less than 1 m of path left by the end)
@@ -89,7 +90,7 @@ def run(
     path = polyline_from_reference(ref)
     m = path_metrics(res, path, goal_tolerance=SUCCESS_TOLERANCE)
     ok = np.asarray(m.success, dtype=bool)
-    driven = path_errors(res.q[-1:], path).s[0] / path.length
+    driven = path_errors(res.q, path).s[-1] / path.length
     worst = f"{1e3 * m.max_cross_track[ok].mean():.0f}" if ok.any() else "-"
     ttc = f"{m.time_to_complete[ok].mean():.1f}" if ok.any() else "-"
     stopped = ", ".join(f"{d:.0%}" for d in driven[~ok]) if (~ok).any() else "none"
@@ -101,7 +102,11 @@ def main() -> None:
     parser.add_argument("--robots", type=int, default=4)
     parser.add_argument("--batches", default="50,1000")
     parser.add_argument("--scenarios", default="corner-60,corner-30,u-turn")
+    parser.add_argument(
+        "--settings", default=",".join(SETTINGS), help="comma-separated names"
+    )
     args = parser.parse_args()
+    settings = {k: SETTINGS[k] for k in args.settings.split(",")}
     batches = [int(b) for b in args.batches.split(",")]
     print(f"MPPI, 20 Hz, nominal, {args.robots} robots per row")
     print(
@@ -111,7 +116,7 @@ def main() -> None:
     )
     print("|---|---|---|---|---|---|---|---|")
     for scenario in args.scenarios.split(","):
-        for name, critics in SETTINGS.items():
+        for name, critics in settings.items():
             for batch in batches:
                 rest, success = run(scenario, critics, batch, args.robots)
                 print(f"| {scenario} | {name} | {batch} | {success} {rest}", flush=True)

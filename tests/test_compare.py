@@ -26,7 +26,8 @@ def test_quick_mode_writes_the_tidy_table_the_summary_and_the_figure(quick):
     n = table.metadata["n"]
     cells = len(table) // n
     # figure-eight and line x 50, 20 Hz x nominal, noise x every controller
-    assert cells == 2 * 2 * 2 * len(CONTROLLERS)
+    # (MPPI at 20 Hz only)
+    assert cells == 2 * 2 * (2 * len(CONTROLLERS) - 1)
     assert set(table["controller"].tolist()) == set(CONTROLLERS)
     assert set(table["rate_hz"].tolist()) == set(NMPC_RATES)
 
@@ -50,6 +51,16 @@ def test_the_nmpc_runs_beside_the_taylor_family_on_the_same_cells(quick):
             & (table["rate_hz"] == 20)
         )
         assert table["rmse"][m].max() < 1e-2
+
+
+def test_nav2s_followers_run_on_the_same_cells(quick):
+    """RPP at every rate, MPPI at 20 Hz only; both stay finite on every robot."""
+    table = StudyTable.from_csv(quick / "compare.csv")
+    for ctrl, rates in (("RPP", set(NMPC_RATES)), ("MPPI", {20})):
+        mine = table["controller"] == ctrl
+        assert set(table["rate_hz"][mine].tolist()) == rates, ctrl
+        assert table["converged"][mine].all(), ctrl
+        assert np.isfinite(table["rmse"][mine]).all(), ctrl
 
 
 def test_the_summary_holds_each_cells_mean_inside_its_interval(quick):
@@ -108,7 +119,7 @@ def test_an_interrupted_comparison_resumes_its_finished_cells(tmp_path):
     messages = []
     table = study.compare(tmp_path, quick=True, progress=messages.append)
     assert messages[0] == "compare: 3 cells done before, kept"
-    cells = 2 * 2 * 2 * len(CONTROLLERS)
+    cells = 2 * 2 * (2 * len(CONTROLLERS) - 1)
     assert messages[1] == f"compare: 4/{cells} cells"
     assert len(table) == cells * 3
 

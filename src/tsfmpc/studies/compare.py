@@ -8,9 +8,16 @@ pose-noise stream. The plant is integrated at 1 ms whatever the control rate.
 Every controller is tuned by one rule (docs/comparison.md): its linearized
 longitudinal and heading errors decay at 10/s (``h = 0.1`` s, Kanayama's
 ``k_x = 10``, the LQR's ``Q = 100 I, R = I``), and the NMPC minimizes the
-LQR's own cost. Per robot: the steady position RMSE and peak error over the
-second half of the run, the feedback effort (RMS of ``u - u_ref`` there) and
-the fraction of commands a limit changed; per cell: the compute time of every
+LQR's own cost. Nav2's path followers, Regulated Pure Pursuit and MPPI,
+follow the path the reference drives over the run (its geometry, no clock),
+their top speed the reference's peak speed (MPPI's turn rate too, at least
+Nav2's 1.9 rad/s); MPPI (Nav2's default batch of
+1000, ``use_path_orientations`` as in ``tsfmpc study nav2``) runs at 20 Hz,
+Nav2's default rate, on :data:`MPPI_SEEDS` of the robots; the table judges
+them by the clock, as the trackers (``tsfmpc study nav2`` judges everyone on
+the path). Per robot: the steady position RMSE and peak error over the second
+half of the run, the feedback effort (RMS of ``u - u_ref`` there) and the
+fraction of commands a limit changed; per cell: the compute time of every
 controller call (per robot: a batched call's time divided by the robots; the
 NMPC solves robot by robot), its median and 99th percentile, and the NMPC's
 fallbacks and solves slower than the period.
@@ -34,13 +41,16 @@ from .._atomic import atomic_file
 from .._typing import FloatArray
 from .._version import __version__
 from ..controllers import (
+    MPPI,
     NMPC,
     TSFMPC,
     Kanayama,
     LookaheadTaylorMPC,
     LQRTracker,
+    RegulatedPurePursuit,
     TaylorMPC,
 )
+from ..controllers.mppi import Critics
 from ..montecarlo import StudyTable, mean_interval
 from ..protocols import Capabilities, ReferenceSample, capabilities_of, stable_period_of
 from ..references import (
@@ -105,6 +115,47 @@ CONDITIONS = ("nominal", "noise", "mismatch", "limits", "delay")
 #: no margin on a loaded machine; it is not run at those rates.
 NMPC_RATES = (50, 20)
 
+#: The rates MPPI runs at: Nav2's default ``controller_frequency``. One call
+#: of 1000 samples costs ~13 ms per robot (``benchmarks/bench_nav2.py``).
+MPPI_RATES = (20,)
+
+#: MPPI's samples per robot and call: Nav2's default ``batch_size``.
+MPPI_BATCH = 1000
+
+#: Robots (seeds) per MPPI cell: the first of the ``n``, so that its cells
+#: (30 of 20 Hz, 160 calls each) take ~4 min per robot, not the hour 20 take.
+MPPI_SEEDS = 6
+
+#: The path followers: they read the path in ``reset``, not a timed reference.
+FOLLOWERS = ("RPP", "MPPI")
+
+
+class DrivenPath:
+    """A reference with an end: the path it drives over ``[0, t_end]``.
+
+    Parameters
+    ----------
+    inner : callable
+        The reference.
+    t_end : float
+        The path's end in s (the run's duration).
+
+    Attributes
+    ----------
+    t_max : float
+        The path's end, as :func:`~tsfmpc.polyline.polyline_from_reference`
+        reads it.
+    """
+
+    def __init__(self, inner: Any, t_end: float) -> None:
+        self.inner = inner
+        self.t_max = float(t_end)
+
+    def __call__(self, t: Any, /) -> ReferenceSample:
+        """Return the inner reference at time(s) `t`."""
+        sample: ReferenceSample = self.inner(t)
+        return sample
+
 
 @dataclass(frozen=True)
 class Cell:
@@ -124,7 +175,14 @@ def _limits(reference: ReferenceTrajectory, t_final: float) -> ActuatorLimits:
 
 
 def _controller(
-    name: str, period: float, reference: ReferenceTrajectory, limits: Any
+    name: str,
+    period: float,
+    reference: ReferenceTrajectory,
+    limits: Any,
+    speed: float = 1.0,
+    turn_rate: float = 1.9,
+    seed: int = 0,
+    batch: int = MPPI_BATCH,
 ) -> Any:
     builders: dict[str, Callable[[], Any]] = {
         "TaylorMPC": lambda: TaylorMPC(h=H),
@@ -138,6 +196,15 @@ def _controller(
         "LQR(period)": lambda: LQRTracker(period=period),
         "NMPC": lambda: NMPC(
             period=period, horizon=10, reference=reference, limits=limits
+        ),
+        "RPP": lambda: RegulatedPurePursuit(period, max_linear_vel=speed),
+        "MPPI": lambda: MPPI(
+            period,
+            batch_size=batch,
+            vx_max=speed,
+            wz_max=max(1.9, turn_rate),
+            critics=Critics(path_align_orientations=True),
+            rng=np.random.SeedSequence([seed, 2]),
         ),
     }
     return builders[name]()
@@ -155,6 +222,8 @@ CONTROLLERS = (
     "LQR",
     "LQR(period)",
     "NMPC",
+    "RPP",
+    "MPPI",
 )
 
 
@@ -198,13 +267,24 @@ def _offsets(n: int, seed: int) -> FloatArray:
     return rng.normal(scale=0.1, size=(n, 3))
 
 
-def _run_cell(job: tuple[Cell, int, int, float]) -> dict[str, Any]:
+#: A cell's job: the cell, its robots, the seed, the run's length [s] and
+#: MPPI's batch.
+Job = tuple[Cell, int, int, float, int]
+
+
+def _run_cell(job: Job) -> dict[str, Any]:
     """Run one cell (in a worker): one batched run of `n` robots."""
-    cell, n, seed, t_final = job
+    cell, n, seed, t_final, batch = job
     ref = REFERENCES[cell.reference]()
     period = 1.0 / cell.rate
     limits = _limits(ref, t_final) if cell.condition == "limits" else None
-    inner = _controller(cell.controller, period, ref, limits)
+    path = DrivenPath(ref, t_final)
+    speed, turn_rate = feed_forward_peaks(ref, t_final)
+    inner = _controller(
+        cell.controller, period, ref, limits, speed, turn_rate, seed, batch
+    )
+    if cell.controller in FOLLOWERS:
+        inner.reset(path)
     timed = Timed(inner)
     noise_seeds = np.random.SeedSequence([seed, 1]).spawn(n)
     by_condition: dict[str, dict[str, Any]] = {
@@ -275,10 +355,14 @@ def _grid(quick: bool) -> list[Cell]:
         for rate in rates
         for c in conditions
         for ctrl in CONTROLLERS
-        if ctrl != "NMPC" or rate in NMPC_RATES
+        if (ctrl != "NMPC" or rate in NMPC_RATES)
+        and (ctrl != "MPPI" or rate in MPPI_RATES)
     ]
-    # the longest first (the NMPC's, then the fastest rates): the pool stays busy
-    return sorted(cells, key=lambda c: (c.controller != "NMPC", -c.rate))
+    # the longest first (MPPI's, the NMPC's, then the fastest rates): the pool
+    # stays busy
+    return sorted(
+        cells, key=lambda c: (c.controller != "MPPI", c.controller != "NMPC", -c.rate)
+    )
 
 
 def compare(
@@ -335,7 +419,12 @@ def compare(
     # finished cells are kept until the report: an interrupted study resumes them
     partial = out / ".compare.partial"
     partial.mkdir(exist_ok=True)
-    jobs = [(cell, n, seed, t_final) for cell in cells]
+    mppi_n = n if quick else min(n, MPPI_SEEDS)
+    batch = 32 if quick else MPPI_BATCH  # the quick run's: a smoke test
+    jobs: list[Job] = [
+        (cell, mppi_n if cell.controller == "MPPI" else n, seed, t_final, batch)
+        for cell in cells
+    ]
     started = time.perf_counter()
     results: dict[Cell, dict[str, Any]] = {}
     todo = []
@@ -349,7 +438,7 @@ def compare(
         say(f"compare: {len(results)} cells done before, kept")
     done = len(results)
 
-    def finished(job: tuple[Cell, int, int, float], result: dict[str, Any]) -> None:
+    def finished(job: Job, result: dict[str, Any]) -> None:
         nonlocal done
         _save_cell(partial, job, result)
         results[job[0]] = result
@@ -374,10 +463,18 @@ def compare(
         "h": H,
         "initial_offset_std": [0.1, 0.1, 0.1],
         "nmpc": {"horizon": 10, "rates_hz": list(NMPC_RATES), "preview": True},
+        "mppi": {
+            "batch_size": batch,
+            "rates_hz": list(MPPI_RATES),
+            "seeds": mppi_n,
+            "path_align_orientations": True,
+        },
+        "followers": "RPP and MPPI: top speed (MPPI: turn rate, at least 1.9 "
+        "rad/s) the reference's peak",
         "wall_time_s": round(time.perf_counter() - started, 1),
         "interval": "Student-t 95 % interval of the mean over the seeds",
     }
-    table = _table([results[c] for c in _grid_order(cells)], n, metadata)
+    table = _table([results[c] for c in _grid_order(cells)], metadata)
     write_compare_report(out, table)
     return table
 
@@ -415,9 +512,7 @@ CELL_COLUMNS = (
 )
 
 
-def _table(
-    results: list[dict[str, Any]], n: int, metadata: dict[str, Any]
-) -> StudyTable:
+def _table(results: list[dict[str, Any]], metadata: dict[str, Any]) -> StudyTable:
     """One row per robot and cell, in the cells' order."""
     keys = ("reference", "rate_hz", "condition", "controller", "seed")
     columns: dict[str, list[Any]] = {
@@ -425,6 +520,7 @@ def _table(
     }
     for r in results:
         cell = r["cell"]
+        n = len(r["rmse"])
         columns["reference"] += [cell.reference] * n
         columns["rate_hz"] += [cell.rate] * n
         columns["condition"] += [cell.condition] * n
@@ -437,15 +533,13 @@ def _table(
     return StudyTable({k: np.asarray(v) for k, v in columns.items()}, metadata)
 
 
-def _cell_file(partial: Path, job: tuple[Cell, int, int, float]) -> Path:
-    cell, n, seed, t_final = job
-    key = json.dumps([__version__, asdict(cell), n, seed, t_final])
+def _cell_file(partial: Path, job: Job) -> Path:
+    cell, n, seed, t_final, batch = job
+    key = json.dumps([__version__, asdict(cell), n, seed, t_final, batch])
     return partial / f"{hashlib.sha256(key.encode()).hexdigest()[:32]}.npz"
 
 
-def _save_cell(
-    partial: Path, job: tuple[Cell, int, int, float], result: dict[str, Any]
-) -> None:
+def _save_cell(partial: Path, job: Job, result: dict[str, Any]) -> None:
     arrays: dict[str, Any] = {
         k: np.asarray(result[k]) for k in (*ROBOT_COLUMNS, *CELL_COLUMNS)
     }
@@ -453,9 +547,7 @@ def _save_cell(
         np.savez(f, **arrays)
 
 
-def _load_cell(
-    partial: Path, job: tuple[Cell, int, int, float]
-) -> dict[str, Any] | None:
+def _load_cell(partial: Path, job: Job) -> dict[str, Any] | None:
     try:
         with np.load(_cell_file(partial, job), allow_pickle=False) as data:
             result: dict[str, Any] = {k: data[k] for k in data.files}

@@ -97,10 +97,11 @@ PLANT_DT = 0.01
 MPPI_BATCH = 1000
 
 #: Robots (seeds) per MPPI cell: the first of the ``n`` the other controllers
-#: run. At 1000 samples one robot's call costs ~13 ms on the 2-core machine,
-#: and its 32,400 calls over the grid (6 cells at 20 and 50 Hz) take ~7 min
-#: per robot; 20 of them would not fit the time the study has.
-MPPI_SEEDS = 6
+#: run. At 1000 samples one robot's call costs ~13 ms on an idle core of the
+#: 2-core machine, and its 23,400 calls over the grid (5 conditions x rates,
+#: 6 scenarios) take ~5 min per robot; 20 of them would not fit the time the
+#: study has on the shared machine.
+MPPI_SEEDS = 5
 
 #: The followers' top speed [m/s]: the paths' cruise speed, below the Burger's.
 SPEED = 0.2
@@ -142,10 +143,10 @@ NOISE = (0.01, 0.01, 0.01)
 #: Std of the robots' own start offsets (m, m, rad).
 START_STD = (0.02, 0.02, 0.02)
 
-#: The conditions MPPI runs at 50 Hz (at 20 Hz: all). Its 50 Hz cells cost 2.5x
-#: its 20 Hz ones, which already take most of the grid's time; under pose
-#: noise and limits it is run at 20 Hz only.
-MPPI_50HZ_CONDITIONS = ("nominal", "physics")
+#: The conditions MPPI runs at 50 Hz (at 20 Hz, Nav2's default rate: all). Its
+#: 50 Hz cells cost 2.5x its 20 Hz ones, which already take most of the grid's
+#: time; it runs at 50 Hz on the physics robot only.
+MPPI_50HZ_CONDITIONS = ("physics",)
 
 #: The controllers, by the name the table uses.
 CONTROLLERS = (
