@@ -119,8 +119,9 @@ PATH_ALIGN_OFFSET = 8
 #: as these are). Without it, at the offset above, MPPI stops short of an
 #: acute corner already turned toward the next leg: standing there costs the
 #: critic nothing, every motion that does not retrace the corner costs more
-#: (no robot reached the goal of the 60-degree corner with 500 to 2000
-#: samples, ``benchmarks/bench_nav2_mppi.py``).
+#: (with 1000 samples none of 4 robots reached the goal of either acute
+#: corner, with 50 a quarter of them at 60 degrees; with the heading counted,
+#: all of them: ``benchmarks/bench_nav2_mppi.py``).
 PATH_ALIGN_ORIENTATIONS = True
 
 #: Distance to the goal that counts as arrived in the table [m]: the goal
