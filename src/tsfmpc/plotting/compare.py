@@ -56,11 +56,12 @@ def plot_compare(summary: StudyTable, reference: str = "figure-eight") -> Figure
     fig, (ax_compute, ax_rate) = plt.subplots(
         1, 2, figsize=(12, 4.8), layout="constrained"
     )
-    colors = plt.get_cmap("tab10")
-    markers = ("o", "s", "^", "v", "D", "P", "X", "*", "h", "p")
+    # one color and one marker per controller: twelve of them, none shared
+    colors = plt.get_cmap("tab20")
+    markers = ("o", "s", "^", "v", "D", "P", "X", "*", "h", "p", "<", ">")
     for j, ctrl in enumerate(controllers):
         mine = mask & (summary["controller"] == ctrl)
-        color, marker = colors(j % 10), markers[j % len(markers)]
+        color, marker = colors((2 * j) % 20 + (2 * j) // 20), markers[j % len(markers)]
         for k, rate in enumerate(nmpc_rates):
             i = np.flatnonzero(mine & (summary["rate_hz"] == rate))
             if i.size:
