@@ -41,8 +41,8 @@ per cell the compute time per robot and call.
 MPPI runs with Nav2's default ``batch_size = MPPI_BATCH = 1000`` samples
 (its TurtleBot configuration: 2000) on :data:`MPPI_SEEDS` of the ``n``
 robots (robots ``0..MPPI_SEEDS-1``, the same starts and noise as the other
-controllers'), so that the grid finishes on a 2-core machine: its calls cost
-about a thousand times the trackers' (``benchmarks/bench_nav2.py``).
+controllers'), so that the grid finishes on a 2-core machine: one of its
+calls costs about 4,000 TS-FMPC calls (``benchmarks/bench_nav2.py``).
 """
 
 from __future__ import annotations
@@ -98,8 +98,8 @@ MPPI_BATCH = 1000
 
 #: Robots (seeds) per MPPI cell: the first of the ``n`` the other controllers
 #: run. At 1000 samples one robot's call costs ~13 ms on an idle core of the
-#: 2-core machine, and its 23,400 calls over the grid (5 conditions x rates,
-#: 6 scenarios) take ~5 min per robot; 20 of them would not fit the time the
+#: 2-core machine, and its 23,400 calls over the grid (5 pairs of condition
+#: and rate, 6 scenarios) take ~5 min per robot; 20 of them would not fit the time the
 #: study has on the shared machine.
 MPPI_SEEDS = 5
 
