@@ -45,7 +45,7 @@ from ._validation import (
 )
 from ._workload import past_end
 from .protocols import ReferencePoint, ReferenceSample
-from .references import PiecewiseCubic
+from .references import PiecewiseCubic, curve_sample, one_time
 from .simulation.limits import ActuatorLimits
 
 __all__ = ["PathReference", "feasible_path"]
@@ -154,10 +154,9 @@ class PathReference:
         ValueError
             If `t` is non-finite or beyond `t_max`.
         """
-        if isinstance(t, float) or (  # an int beyond float range: as_finite_array
-            isinstance(t, int) and not isinstance(t, bool) and abs(t) < 2**1023
-        ):
-            one = self._sample_one(float(t))
+        one_t = one_time(t)
+        if one_t is not None:
+            one = self._sample_one(one_t)
             if one is not None:
                 return one
         t = as_finite_array(t, "t")
@@ -189,8 +188,8 @@ class PathReference:
         """Return the sample at one time `t` on floats, or None (array path).
 
         The array path's operations in its order, on the interval's row of
-        floats (numpy's ``arctan2``; C's ``hypot`` and ``pow``, which numpy
-        calls), so that the fields are the array path's bit for bit.
+        floats, and :func:`~tsfmpc.references.curve_sample`: the fields are the
+        array path's bit for bit.
         """
         if not math.isfinite(t) or past_end(t, self.t_max):
             return None  # the array path raises its message
@@ -203,15 +202,7 @@ class PathReference:
         s = s_j + (v_j + 0.5 * a * tau) * tau
         u, du_ds = _hermite((s - s_j) / ds, ds, u0, m0, u1, m1)
         x, y, dx, dy, ddx, ddy = self.geometry(u, SCALAR)
-        speed_u = abs(complex(dx, dy))
-        theta = float(np.arctan2(dy, dx))
-        omega = (dx * ddy - dy * ddx) / speed_u**2 * du_ds * v
-        return ReferenceSample.trusted(
-            np.array(t),
-            np.array((x, y, theta)),
-            np.float64(speed_u * du_ds * v),
-            np.float64(omega),
-        )
+        return curve_sample(t, x, y, dx, dy, ddx, ddy, du_ds, v)
 
     def evaluate_one(self, t: float, /) -> ReferencePoint:
         """Return the reference at one time `t` (s) as floats."""

@@ -129,10 +129,9 @@ class ReferenceTrajectory:
         ValueError
             If `t` is non-finite, beyond `t_max`, or where the speed vanishes.
         """
-        if isinstance(t, float) or (  # an int beyond float range: as_finite_array
-            isinstance(t, int) and not isinstance(t, bool) and abs(t) < 2**1023
-        ):
-            one = self._sample_one(float(t))
+        one_t = one_time(t)
+        if one_t is not None:
+            one = self._sample_one(one_t)
             if one is not None:
                 return one
         t = as_finite_array(t, "t")
@@ -186,17 +185,7 @@ class ReferenceTrajectory:
             x, y, dx, dy, ddx, ddy = self.kernel(t, SCALAR)
         except (OverflowError, ValueError, ZeroDivisionError):
             return None
-        speed = abs(complex(dx, dy))  # C's hypot, as numpy's hypot calls it
-        if not MIN_SPEED <= speed <= 1e150:  # beyond, speed**2 would overflow
-            return None
-        # numpy's own arctan2 (it differs from math.atan2 in the last bit)
-        theta = float(np.arctan2(dy, dx))
-        omega = (dx * ddy - dy * ddx) / speed**2  # C pow, as numpy scalars
-        if not math.isfinite(x + y + omega):
-            return None
-        return ReferenceSample.trusted(
-            np.array(t), np.array((x, y, theta)), np.float64(speed), np.float64(omega)
-        )
+        return curve_sample(t, x, y, dx, dy, ddx, ddy)
 
     def _evaluate(self, t: FloatArray) -> ReferenceSample:
         if self.t_max is not None and t.size and past_end(float(t.max()), self.t_max):
@@ -751,6 +740,54 @@ def _from_kernel(
 
     return ReferenceTrajectory(
         part(0), part(2), part(4), name, params, t_max, kernel=kernel
+    )
+
+
+def one_time(t: Any) -> float | None:
+    """Return `t` as a float if it is one Python number, else None.
+
+    A reference's float path takes such a time; anything else (an array, a
+    bool, an int beyond float range) goes to its array path, which checks it.
+    """
+    if isinstance(t, float) or (
+        isinstance(t, int) and not isinstance(t, bool) and abs(t) < 2**1023
+    ):
+        return float(t)
+    return None
+
+
+def curve_sample(
+    t: float,
+    x: float,
+    y: float,
+    dx: float,
+    dy: float,
+    ddx: float,
+    ddy: float,
+    du_ds: float = 1.0,
+    v: float = 1.0,
+) -> ReferenceSample | None:
+    """Return the sample at a point of a curve on floats, or None (array path).
+
+    ``(x, y)`` and its derivatives in the curve's parameter; with a
+    parameter that is not time, its rate is ``du_ds * v``. The array path's
+    operations in its order (numpy's own ``arctan2``, which differs from
+    ``math.atan2`` in the last bit; C's ``hypot`` and ``pow``, which numpy
+    calls; a factor 1.0 is exact), so the fields are the array path's bit for
+    bit; None where a check fails, so that the array path raises its message.
+    """
+    speed = abs(complex(dx, dy))
+    if not MIN_SPEED <= speed <= 1e150:  # beyond, speed**2 would overflow
+        return None
+    theta = float(np.arctan2(dy, dx))
+    omega = (dx * ddy - dy * ddx) / speed**2 * du_ds * v
+    if not math.isfinite(x + y + omega):
+        return None
+    return ReferenceSample.trusted(
+        np.array(t),
+        np.array((x, y, theta)),
+        np.float64(speed * du_ds * v),
+        np.float64(omega),
     )
 
 
