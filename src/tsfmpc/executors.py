@@ -10,16 +10,13 @@ that started them; :class:`RayExecutor` adapts Ray (the optional extra
 from __future__ import annotations
 
 import os
-import threading
-import time
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any, TypeVar
 
-__all__ = ["PARENT_POLL", "RayExecutor", "process_pool"]
+from ._parent import PARENT_POLL, watch_parent
 
-#: How often [s] a worker of :func:`process_pool` checks that its parent lives.
-PARENT_POLL = 0.2
+__all__ = ["PARENT_POLL", "RayExecutor", "process_pool"]
 
 R = TypeVar("R")
 
@@ -118,14 +115,6 @@ def _die_with_parent(owner: int, then: Callable[[], object] | None) -> None:
             os._exit(1)
         except PermissionError:  # pragma: no cover - alive, another user's pid
             pass
-    threading.Thread(
-        target=_watch_parent, args=(parent,), name="tsfmpc-parent-watch", daemon=True
-    ).start()
+    watch_parent(parent)
     if then is not None:
         then()
-
-
-def _watch_parent(parent: int) -> None:
-    while os.getppid() == parent:
-        time.sleep(PARENT_POLL)
-    os._exit(1)  # orphaned: nobody will read what this worker computes

@@ -23,19 +23,15 @@ import mmap
 import os
 import pickle
 import signal
-import threading
-import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
+from .._parent import watch_parent
 from .._typing import FloatArray
 
 __all__ = ["Arena", "can_fork", "run_forked"]
-
-#: How often [s] a child checks that its parent still runs.
-PARENT_POLL = 0.2
 
 _ALIGN = 64  # bytes: each array starts on a cache line
 
@@ -180,7 +176,7 @@ def _child(work: ShareWork, j: int, arena: Arena, write: int, owner: int) -> Non
     """Run share `j`, send its report down `write`, and end the process."""
     code = 0
     try:
-        threading.Thread(target=_watch, args=(owner,), daemon=True).start()
+        watch_parent(owner)
         records, rest = work(j, arena.empty)
         where = {name: arena.locate(a) for name, a in records.items()}
         report = pickle.dumps(("ok", (where, rest)))
@@ -196,12 +192,6 @@ def _child(work: ShareWork, j: int, arena: Arena, write: int, owner: int) -> Non
             view = view[os.write(write, view) :]
     finally:
         os._exit(code)
-
-
-def _watch(owner: int) -> None:
-    while os.getppid() == owner:
-        time.sleep(PARENT_POLL)
-    os._exit(1)  # orphaned: nobody will read this share
 
 
 def _read_all(fd: int) -> bytes:
