@@ -277,3 +277,9 @@ def test_a_float64_array_of_other_byte_order_takes_the_checked_path_to_the_same_
     q = ref.q + e
     ctrl = TaylorMPC(h=0.1)
     np.testing.assert_array_equal(ctrl(0.0, q.astype(">f8"), ref), ctrl(0.0, q, ref))
+
+
+@pytest.mark.parametrize("name", REFERENCES)
+def test_an_int_time_beyond_float_range_is_refused_naming_t(name):
+    with pytest.raises(ValueError, match="`t`"):
+        REFERENCES[name](10**400)

@@ -663,11 +663,12 @@ class SpinReference:
 
     def __call__(self, t: npt.ArrayLike, /) -> ReferenceSample:
         """Evaluate the reference at time(s) `t`."""
-        if isinstance(t, (float, int)) and not isinstance(t, bool):
-            heading = self.heading + self.rate * float(t)
+        one_t = one_time(t)
+        if one_t is not None:
+            heading = self.heading + self.rate * one_t
             if math.isfinite(heading):  # one time: the array path's fields
                 q = np.array((self.center[0], self.center[1], heading))
-                rate, t_ = np.array(self.rate), np.array(float(t))
+                rate, t_ = np.array(self.rate), np.array(one_t)
                 return ReferenceSample.trusted(t_, q, np.zeros(()), rate)
         t = as_finite_array(t, "t")
         x = np.full(t.shape, self.center[0])
