@@ -14,6 +14,9 @@ from pathlib import Path
 import pytest
 
 SHORT = ["--t-final", "0.2", "--dt", "0.01"]  # a simulation of 20 steps
+#: A run that diverges: the paper's law with the drive reversed.
+DIVERGING = ["simulate", "--controller", "tsmpc", "--kv", "-1", "--t-final", "2",
+             "--dt", "0.01"]  # fmt: skip
 
 #: (arguments, exit code, text the one-line message must hold)
 WRONG = [
@@ -37,21 +40,7 @@ WRONG = [
     (["simulate", *SHORT, "--out", "{file}/sub"], 2, "`--out`"),
     (["simulate", *SHORT, "--animate", "{tmp}/a.png"], 2, "`--animate` must end"),
     (["simulate", *SHORT, "--animate", "{file}/a.gif"], 2, "`--animate`"),
-    (
-        [
-            "simulate",
-            "--controller",
-            "tsmpc",
-            "--kv",
-            "-1",
-            "--t-final",
-            "2",
-            "--dt",
-            "0.01",
-        ],
-        1,
-        "diverged",
-    ),
+    (DIVERGING, 1, "diverged"),
     (["simulate", "--bogus"], 2, "--bogus (see tsfmpc simulate --help)"),
     (["simulate", "--t-final", "1e6"], 2, "give `--t-final` "),
     (["simulate", "--controller", "kanayama", "--h", "1"], 2, "`--h` does not"),
@@ -126,18 +115,7 @@ def test_a_wrong_invocation_fails_in_one_line(args, code, message, tmp_path, blo
 
 
 def test_debug_shows_the_traceback(tmp_path):
-    args = [
-        "simulate",
-        "--controller",
-        "tsmpc",
-        "--kv",
-        "-1",
-        "--t-final",
-        "2",
-        "--dt",
-        "0.01",
-    ]
-    done = _tsfmpc(["--debug", *args], tmp_path)
+    done = _tsfmpc(["--debug", *DIVERGING], tmp_path)
     assert done.returncode == 1
     assert "Traceback" in done.stderr
     assert "SimulationError" in done.stderr or "diverged" in done.stderr
