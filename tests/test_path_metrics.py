@@ -75,6 +75,47 @@ def test_the_search_follows_a_u_turn() -> None:
     assert err.s[16, 0] == pytest.approx(0.8)
 
 
+def test_a_robot_that_backs_up_is_measured_beside_itself() -> None:
+    """Forward 1 m at 0.1 m to the left of a straight, then back 0.5 m.
+
+    The cross-track error is +0.1 all along and the arc length follows x
+    back: a search held at the furthest point reached would give
+    ``hypot(0.5, 0.1) = 0.51`` at the end.
+    """
+    # points every 5 cm, as polyline_from_reference makes them
+    path = Polyline(np.stack((np.linspace(0.0, 2.0, 41), np.zeros(41)), -1))
+    x = np.concatenate((np.linspace(0.0, 1.0, 21), np.linspace(0.95, 0.5, 10)))
+    q = np.stack((x, np.full_like(x, 0.1), np.zeros_like(x)), -1)
+    err = path_errors(q, path)
+    np.testing.assert_allclose(err.cross_track[:, 0], 0.1, atol=1e-12)
+    np.testing.assert_allclose(err.s[:, 0], x, atol=1e-12)
+
+
+def test_the_path_is_never_further_than_the_timed_reference() -> None:
+    """The distance to the path is at most the distance to its timed point.
+
+    The reference point lies on the path to the polyline's chord sagitta,
+    ``0.05^2 / (8 r)`` = 8.3e-4 m at the figure-eight's tightest radius
+    (0.375 m, at ``t = pi/4``), so the
+    cross-track error of every robot at every sample is bounded by its
+    time-indexed distance. TS-FMPC at 20 Hz without its period oscillates
+    and backs along the curve; 20 robots from random offsets.
+    """
+    from tsfmpc import TSFMPC, figure_eight
+
+    ref = figure_eight()
+    rng = np.random.default_rng(7)
+    q0 = ref(0.0).q + rng.normal(scale=0.1, size=(20, 3))
+    with pytest.warns(UserWarning):  # the period is above the sampled bound
+        res = simulate(
+            TSFMPC(h=0.1), ref, q0, t_final=8.0, dt=0.01, control_period=0.05
+        )
+    path = polyline_from_reference(ref, t_end=8.0)
+    err = path_errors(res.q, path)
+    distance = np.hypot(res.e[..., 0], res.e[..., 1])
+    assert np.max(np.abs(err.cross_track) - distance) <= 1e-3
+
+
 def test_lag_behind_the_timed_reference() -> None:
     """A robot at half the reference's cruise speed falls behind by the difference."""
     ref = _straight()

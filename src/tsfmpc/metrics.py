@@ -258,10 +258,12 @@ class PathErrors:
 def path_errors(q: npt.ArrayLike, path: Any, *, margin: float = 1.5) -> PathErrors:
     """Return the cross-track and heading errors of pose series to a path.
 
-    The closest point is searched, sample after sample, only between the
-    last one and the length driven since plus `margin` further along the
-    path: a robot that cuts a U-turn is measured against the turn, not
-    against the leg beyond it (which may be nearer).
+    The closest point is searched, sample after sample, only within the
+    length driven since the last one, back along the path, and that length
+    plus `margin` ahead: a robot that cuts a U-turn is measured against the
+    turn, not against the leg beyond it (which may be nearer), and a robot
+    that backs up is measured against the stretch it backs along, not held
+    at the furthest point it had reached.
 
     Parameters
     ----------
@@ -299,8 +301,14 @@ def path_errors(q: npt.ArrayLike, path: Any, *, margin: float = 1.5) -> PathErro
     s[0], lateral[0], tangent[0] = first.s, first.lateral, first.tangent
     step = np.hypot(*np.diff(poses[..., :2], axis=0).transpose(2, 0, 1))  # (n_t-1, N)
     for k in range(1, n_t):
+        # a robot moves along the path by at most what it drove (the backward
+        # reach); ahead, the margin lets the search catch up with a robot off
+        # the path, whose closest point can move faster than the robot itself
+        driven = step[k - 1]
         proj = poly.project(
-            poses[k, :, :2], s_from=s[k - 1], window=float(step[k - 1].max()) + reach
+            poses[k, :, :2],
+            s_from=s[k - 1] - driven,
+            window=float(2.0 * driven.max()) + reach,
         )
         s[k], lateral[k], tangent[k] = proj.s, proj.lateral, proj.tangent
     heading = wrap_angle(poses[..., 2] - tangent)
