@@ -222,7 +222,6 @@ def test_path_align_orientations_count_the_heading_error() -> None:
     x = np.cumsum(0.05 * v, axis=-1)  # both rollouts drive the path itself
     th = np.zeros_like(x)
     th[0, 1] = 0.5  # the second one crabbing: on the path, heading 0.5 rad off
-    u = np.stack((v, np.zeros_like(v)), -1)
     args = (np.zeros(1), plan, np.array([2.0]), 0.0, 0.05, (-0.35, 0.2))
     only = {"path_follow_weight": 0.0, "path_angle_weight": 0.0}
     plain = Critics(path_align_offset=8, prefer_forward_weight=0.0, **only)
@@ -232,8 +231,8 @@ def test_path_align_orientations_count_the_heading_error() -> None:
         prefer_forward_weight=0.0,
         **only,
     )
-    c_plain = plain.score((x, np.zeros_like(x), th), u, *args)
-    c_turned = turned.score((x, np.zeros_like(x), th), u, *args)
+    c_plain = plain.score((x, np.zeros_like(x), th), v, *args)
+    c_turned = turned.score((x, np.zeros_like(x), th), v, *args)
     np.testing.assert_allclose(c_plain[0, 0], c_plain[0, 1])  # positions only
     np.testing.assert_allclose(c_turned[0, 0], c_plain[0, 0], atol=1e-9)
     # every point 0.5 rad off: the critic's mean distance is 0.5, times 14

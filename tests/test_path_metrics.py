@@ -106,7 +106,7 @@ def test_the_path_is_never_further_than_the_timed_reference() -> None:
     ref = figure_eight()
     rng = np.random.default_rng(7)
     q0 = ref(0.0).q + rng.normal(scale=0.1, size=(20, 3))
-    with pytest.warns(UserWarning):  # the period is above the sampled bound
+    with pytest.warns(UserWarning, match="exceeds the largest stable period"):
         res = simulate(
             TSFMPC(h=0.1), ref, q0, t_final=8.0, dt=0.01, control_period=0.05
         )

@@ -60,6 +60,7 @@ robot at the goal, as Nav2's controller server does.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -67,7 +68,6 @@ import numpy.typing as npt
 
 from .._typing import FloatArray
 from .._validation import as_components, check_positive, check_positive_int
-from ..angles import wrap_angle
 from ..models import POSE
 from ..protocols import Capabilities, ReferenceSample
 from ._nav2 import Progress, check_not_negative
@@ -118,18 +118,30 @@ def rollout_components(
     axis (a trailing axis of length 1); the dtype of `v` is kept (float32
     for the controller's batches).
     """
-    theta = th0 + dt * np.cumsum(w, axis=-1)
-    before = np.concatenate(
-        (
-            np.broadcast_to(th0, theta[..., :1].shape).astype(theta.dtype),
-            theta[..., :-1],
-        ),
-        axis=-1,
-    )
+    inclusive, exclusive = prefix_sums(v.shape[-1], v.dtype)
+    theta = th0 + dt * (w @ inclusive)
+    before = th0 + dt * (w @ exclusive)  # the heading at each step's start
     step = dt * v
-    x = x0 + np.cumsum(step * np.cos(before), axis=-1)
-    y = y0 + np.cumsum(step * np.sin(before), axis=-1)
+    x = x0 + (step * np.cos(before)) @ inclusive
+    y = y0 + (step * np.sin(before)) @ inclusive
     return x, y, theta
+
+
+@lru_cache(maxsize=16)
+def prefix_sums(steps: int, dtype: Any) -> tuple[Any, Any]:
+    """Return the matrices whose product with a sequence is its running sum.
+
+    ``a @ inclusive`` is ``cumsum(a, axis=-1)`` and ``a @ exclusive`` the sum
+    of the elements before each: a matrix product sums in order, adding
+    zeros, and runs a batch of sequences at BLAS's speed, where ``cumsum``
+    along the last axis runs element by element (4x slower for the
+    controller's 1000 x 56 batches). Read-only, memoized per size and dtype.
+    """
+    inclusive = np.triu(np.ones((steps, steps), dtype=dtype))
+    exclusive = np.triu(np.ones((steps, steps), dtype=dtype), 1)
+    inclusive.flags.writeable = False
+    exclusive.flags.writeable = False
+    return inclusive, exclusive
 
 
 def mppi_update(
@@ -182,11 +194,14 @@ def softmax_update(
     u: Any, eps: Any, costs: Any, temperature: float, gamma: float, inv_var: Any
 ) -> Any:
     """Return :func:`mppi_update` on checked arrays (their dtype kept)."""
+    flat = eps.reshape(*eps.shape[:-2], -1)  # (..., K, T m)
     if gamma > 0.0:
-        costs = costs + gamma * np.einsum("...ktm,...tm->...k", eps * inv_var, u)
+        weighted = (u * inv_var).reshape(*u.shape[:-2], -1, 1)  # (..., T m, 1)
+        costs = costs + gamma * (flat @ weighted.astype(flat.dtype))[..., 0]
     w = np.exp(-(costs - costs.min(axis=-1, keepdims=True)) / temperature)
     w /= w.sum(axis=-1, keepdims=True)
-    return u + np.einsum("...k,...ktm->...tm", w.astype(u.dtype), eps)
+    step = w[..., None, :].astype(flat.dtype) @ flat  # (..., 1, T m)
+    return u + step.reshape(*step.shape[:-2], *u.shape[-2:]).astype(u.dtype)
 
 
 def savitzky_golay(u: npt.ArrayLike, history: npt.ArrayLike) -> FloatArray:
@@ -218,12 +233,19 @@ def savitzky_golay(u: npt.ArrayLike, history: npt.ArrayLike) -> FloatArray:
     )
     tail = np.repeat(u[..., -1:, :], 4, axis=-2)
     padded = np.concatenate((hist, u, tail), axis=-2)  # (..., T + 8, m)
-    windows = np.lib.stride_tricks.sliding_window_view(padded, 9, axis=-2)
     out: FloatArray = u.copy()
-    out[..., :n, :] = np.einsum(
-        "...tmw,w->...tm", windows[..., :n, :, :], SG_COEFFICIENTS
-    )
+    out[..., :n, :] = _sg_matrix(n) @ padded
     return out
+
+
+@lru_cache(maxsize=8)
+def _sg_matrix(n: int) -> FloatArray:
+    """Return the (n, n + 9) matrix of the 9-point filter on a padded sequence."""
+    matrix = np.zeros((n, n + 9))
+    for i in range(n):
+        matrix[i, i : i + 9] = SG_COEFFICIENTS
+    matrix.flags.writeable = False
+    return matrix
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -311,7 +333,7 @@ class Critics:
     def score(
         self,
         rollout: tuple[Any, Any, Any],
-        u: Any,
+        v: Any,
         heading: FloatArray,
         plan: Any,
         plan_left: FloatArray,
@@ -327,8 +349,8 @@ class Critics:
         ----------
         rollout : tuple of ndarray, each shape (N, K, T)
             The rollouts' ``x``, ``y``, ``theta``.
-        u : ndarray, shape (N, K, T, 2)
-            Their controls.
+        v : ndarray, shape (N, K, T)
+            Their linear speeds (the critics read no other input).
         heading : ndarray, shape (N,)
             The robots' headings, rad.
         plan : ndarray, shape (N, M, 2) or (N, M, 3)
@@ -351,11 +373,12 @@ class Critics:
             The cost of every rollout.
         """
         x, y, th = rollout
-        n, _k = x.shape[:2]
+        n = x.shape[0]
         m = plan.shape[1]
         rows = np.arange(n)
-        v = u[..., 0]
-        beyond = np.maximum(v - v_bounds[1], 0.0) + np.maximum(v_bounds[0] - v, 0.0)
+        # max(v - vx_max, 0) + max(vx_min - v, 0), one of them zero
+        mid, half = 0.5 * (v_bounds[1] + v_bounds[0]), 0.5 * (v_bounds[1] - v_bounds[0])
+        beyond = np.maximum(np.abs(v - mid) - half, 0.0)
         costs = self.constraint_weight * dt * beyond.sum(-1)
         px, py = plan[..., 0], plan[..., 1]  # (N, M)
         ex, ey = x[..., -1], y[..., -1]  # (N, K)
@@ -365,9 +388,11 @@ class Critics:
         # for each, the closest point among those its travelled length can reach
         travelled = np.abs(v) * dt  # explicit Euler: each step moves |v| dt
         reach = np.minimum(_rowwise_searchsorted(plan_s, travelled.sum(-1)), m - 1)
-        d_end = np.hypot(ex[..., None] - px[:, None], ey[..., None] - py[:, None])
-        d_end = np.where(np.arange(m) <= reach[..., None], d_end, np.inf)
-        furthest = np.argmin(d_end, axis=-1).max(axis=1)  # (N,)
+        top = int(reach.max()) + 1  # no rollout reaches a point beyond
+        dx = ex[..., None] - px[:, None, :top]
+        dy = ey[..., None] - py[:, None, :top]
+        d2 = np.where(np.arange(top) <= reach[..., None], dx * dx + dy * dy, np.inf)
+        furthest = np.argmin(d2, axis=-1).max(axis=1)  # (N,)
 
         follow = plan_left >= self.path_follow_threshold
         if follow.any() and self.path_follow_weight > 0.0:
@@ -380,7 +405,8 @@ class Critics:
         )
         if align.any() and self.path_align_weight > 0.0:
             step = self.path_align_step
-            cum = np.cumsum(travelled, axis=-1)[..., step - 1 :: step]  # (N, K, P)
+            inclusive, _ = prefix_sums(travelled.shape[-1], travelled.dtype)
+            cum = travelled @ inclusive[:, step - 1 :: step]  # (N, K, P)
             j = _rowwise_nearest(plan_s, cum)
             j = np.minimum(j, np.maximum(furthest - 1, 0)[:, None, None])
             r = rows[:, None, None]
@@ -388,7 +414,7 @@ class Critics:
                 y[..., step - 1 :: step] - py[r, j]
             ) ** 2
             if self.path_align_orientations:
-                sq = sq + wrap_angle(th[..., step - 1 :: step] - plan[r, j, 2]) ** 2
+                sq = sq + _angle_off(th[..., step - 1 :: step] - plan[r, j, 2]) ** 2
             d = np.sqrt(sq).mean(-1)
             costs += np.where(align[:, None], self.path_align_weight * d, 0.0)
 
@@ -396,10 +422,10 @@ class Critics:
         if angle_on.any() and self.path_angle_weight > 0.0:
             j = np.minimum(furthest + self.path_angle_offset, m - 1)
             tx, ty = px[rows, j], py[rows, j]
-            off = np.abs(wrap_angle(np.arctan2(ty, tx) - heading))
+            off = np.abs(_angle_off(np.arctan2(ty, tx) - heading))
             on = angle_on & (off >= self.path_angle_max_angle)
             to_target = np.arctan2(ty[:, None] - ey, tx[:, None] - ex)
-            err = np.abs(wrap_angle(to_target - th[..., -1]))
+            err = np.abs(_angle_off(to_target - th[..., -1]))
             costs += np.where(on[:, None], self.path_angle_weight * err, 0.0)
 
         goal_on = plan_left <= self.goal_threshold
@@ -410,7 +436,7 @@ class Critics:
 
         goal_angle_on = plan_left <= self.goal_angle_threshold
         if goal_angle_on.any() and self.goal_angle_weight > 0.0:
-            err = np.abs(wrap_angle(th - goal_heading)).mean(-1)
+            err = np.abs(_angle_off(th - goal_heading)).mean(-1)
             costs += np.where(goal_angle_on[:, None], self.goal_angle_weight * err, 0.0)
 
         forward_on = plan_left >= self.prefer_forward_threshold
@@ -420,6 +446,16 @@ class Critics:
                 forward_on[:, None], self.prefer_forward_weight * back, 0.0
             )
         return costs
+
+
+def _angle_off(a: Any) -> Any:
+    """Return `a` wrapped to [-pi, pi] in its own dtype (the critics' errors).
+
+    The critics read its magnitude or square, the same at either end of the
+    interval, so the nearest multiple of 2 pi is taken away without the
+    checks and float64 of :func:`~tsfmpc.angles.wrap_angle`.
+    """
+    return a - (2.0 * np.pi) * np.rint(a * (0.5 / np.pi))
 
 
 class MPPI:
@@ -561,6 +597,7 @@ class MPPI:
         self._u = np.zeros((0, self.time_steps, 2))
         self._history = np.zeros((0, 4, 2))
         self._streams: list[np.random.Generator] = []
+        self._eps = np.zeros((0, self.batch_size, self.time_steps, 2), np.float32)
 
     def capabilities(self) -> Capabilities:
         """Return the declared period."""
@@ -619,11 +656,16 @@ class MPPI:
             Unscaled ``N(0, 1)`` draws, float32 (the controller's batches are
             float32, as Nav2's).
         """
-        shape = (self.batch_size, self.time_steps, 2)
-        f32 = np.float32
-        return np.stack(
-            [g.standard_normal(shape, dtype=f32) for g in self._streams[:n]]
+        out: FloatArray = self._draw(
+            np.empty((n, self.batch_size, self.time_steps, 2), dtype=np.float32)
         )
+        return out
+
+    def _draw(self, out: Any) -> Any:
+        """Fill `out` (n, K, T, 2) with the next draws of robots ``0..n-1``."""
+        for g, robot in zip(self._streams, out, strict=False):
+            g.standard_normal(dtype=np.float32, out=robot)
+        return out
 
     def _command(self, q: FloatArray) -> FloatArray:
         n = len(q)
@@ -637,6 +679,10 @@ class MPPI:
             self._streams = [np.random.default_rng(s) for s in seed.spawn(n)]
             self._u = np.zeros((n, self.time_steps, 2), dtype=np.float32)
             self._history = np.zeros((n, 4, 2), dtype=np.float32)
+            # the draws of one call, reused by the next
+            self._eps = np.empty(
+                (n, self.batch_size, self.time_steps, 2), dtype=np.float32
+            )
         path = progress.path
         proj = progress.update(q)
         m = round(self.prune_distance / self.path_resolution) + 1
@@ -656,14 +702,14 @@ class MPPI:
         th0 = q[:, 2].astype(f32)[:, None, None]
         u = self._u
         for _ in range(self.iteration_count):
-            eps = std * self.noise(n)
-            controls = u[:, None] + eps
-            rollout = rollout_components(
-                zero, zero, th0, controls[..., 0], controls[..., 1], self.model_dt
-            )
+            z = self._draw(self._eps)  # N(0, 1); eps = std z
+            # each input's samples contiguous: the rollout and critics read them
+            v = u[:, None, :, 0] + std[0] * z[..., 0]
+            w = u[:, None, :, 1] + std[1] * z[..., 1]
+            rollout = rollout_components(zero, zero, th0, v, w, self.model_dt)
             costs = self.critics.score(
                 rollout,
-                controls,
+                v,
                 q[:, 2],
                 plan,
                 plan_left,
@@ -671,8 +717,10 @@ class MPPI:
                 self.model_dt,
                 (self.vx_min, self.vx_max),
             )
-            u = softmax_update(
-                u, eps, costs, self.temperature, self.gamma, 1.0 / std**2
+            # the update in units of std: U + sum w eps = std (U/std + sum w z),
+            # and the control cost U' Sigma^-1 eps = (U/std)' z
+            u = std * softmax_update(
+                u / std, z, costs, self.temperature, self.gamma, 1.0
             )
             if self.smoothing:
                 u = savitzky_golay(u, self._history).astype(f32)
@@ -692,23 +740,16 @@ class MPPI:
 def _rowwise_searchsorted(grid: Any, values: Any) -> Any:
     """Return ``searchsorted(grid[i], values[i])`` for every row ``i``.
 
-    `grid` (N, M) has sorted rows; `values` (N, ...). One call: each row is
-    shifted by a multiple of a span that exceeds every value.
+    `grid` (N, M) has sorted rows; `values` (N, ...).
     """
-    span = float(max(np.abs(grid).max(), np.abs(values).max())) * 2.0 + 1.0
-    n = grid.shape[0]
-    shift = span * np.arange(n, dtype=np.float64)
-    flat = (grid + shift[:, None]).ravel()
-    where = values + shift.reshape((n,) + (1,) * (values.ndim - 1))
-    return np.searchsorted(flat, where) - grid.shape[1] * np.arange(n).reshape(
-        (n,) + (1,) * (values.ndim - 1)
-    )
+    return np.stack([np.searchsorted(g, v) for g, v in zip(grid, values, strict=True)])
 
 
 def _rowwise_nearest(grid: Any, values: Any) -> Any:
     """Return the index of the nearest value of each row of `grid` to `values`."""
     m = grid.shape[1]
-    j = np.clip(_rowwise_searchsorted(grid, values), 1, m - 1)
-    r = np.arange(grid.shape[0]).reshape((-1,) + (1,) * (values.ndim - 1))
-    left = values - grid[r, j - 1] <= grid[r, j] - values
-    return np.where(left, j - 1, j)
+    nearest = []
+    for g, v in zip(grid, values, strict=True):
+        j = np.clip(np.searchsorted(g, v), 1, m - 1)
+        nearest.append(np.where(v - g[j - 1] <= g[j] - v, j - 1, j))
+    return np.stack(nearest)
