@@ -39,10 +39,9 @@ the goal by the end), the RMS linear and angular jerk of the commands, and
 per cell the compute time per robot and call.
 
 MPPI runs with Nav2's default ``batch_size = MPPI_BATCH = 1000`` samples
-(its TurtleBot configuration: 2000) on :data:`MPPI_SEEDS` of the ``n``
-robots (robots ``0..MPPI_SEEDS-1``, the same starts and noise as the other
-controllers'), so that the grid finishes on a 2-core machine: one of its
-calls costs about 4,000 TS-FMPC calls (``benchmarks/bench_nav2.py``).
+(its TurtleBot configuration: 2000) in every cell, on the same ``n`` robots
+as the other controllers; one of its calls costs about 1,000 TS-FMPC calls
+(``benchmarks/bench_nav2.py``), so its cells take most of the grid's time.
 """
 
 from __future__ import annotations
@@ -79,9 +78,7 @@ from .compare import Timed
 __all__ = [
     "CONDITIONS",
     "CONTROLLERS",
-    "MPPI_50HZ_CONDITIONS",
     "MPPI_BATCH",
-    "MPPI_SEEDS",
     "RATES",
     "SCENARIOS",
     "HeldAtEnd",
@@ -95,13 +92,6 @@ PLANT_DT = 0.01
 #: MPPI's samples per robot and call in this study: Nav2's default
 #: ``batch_size`` (its TurtleBot configuration: 2000).
 MPPI_BATCH = 1000
-
-#: Robots (seeds) per MPPI cell: the first of the ``n`` the other controllers
-#: run. At 1000 samples one robot's call costs ~13 ms on an idle core of the
-#: 2-core machine, and its 23,400 calls over the grid (5 pairs of condition
-#: and rate, 6 scenarios) take ~5 min per robot; 20 of them would not fit the time the
-#: study has on the shared machine.
-MPPI_SEEDS = 5
 
 #: The followers' top speed [m/s]: the paths' cruise speed, below the Burger's.
 SPEED = 0.2
@@ -143,11 +133,6 @@ NOISE = (0.01, 0.01, 0.01)
 
 #: Std of the robots' own start offsets (m, m, rad).
 START_STD = (0.02, 0.02, 0.02)
-
-#: The conditions MPPI runs at 50 Hz (at 20 Hz, Nav2's default rate: all). Its
-#: 50 Hz cells cost 2.5x its 20 Hz ones, which already take most of the grid's
-#: time; it runs at 50 Hz on the physics robot only.
-MPPI_50HZ_CONDITIONS = ("physics",)
 
 #: The controllers, by the name the table uses.
 CONTROLLERS = (
@@ -402,16 +387,14 @@ def _grid(quick: bool) -> list[Cell]:
         for r in rates
         for c in conditions
         for ctrl in CONTROLLERS
-        if not (ctrl == "MPPI" and r == 50 and c not in MPPI_50HZ_CONDITIONS)
-        and not (quick and c == "physics" and s != "u-turn")
+        if not (quick and c == "physics" and s != "u-turn")
     ]
     durations = {s: t_final_of(SCENARIOS[s].build()) for s in scenarios}
 
     def cost(c: Cell) -> float:  # seconds, roughly: MPPI's calls, then MuJoCo
-        robots = MPPI_SEEDS if c.controller == "MPPI" else 20
-        per_call = 13e-3 if c.controller == "MPPI" else 2e-5
+        per_call = 5e-3 if c.controller == "MPPI" else 2e-5
         physics = 0.012 if c.condition == "physics" else 0.0
-        return durations[c.scenario] * robots * (c.rate * per_call + physics)
+        return durations[c.scenario] * (c.rate * per_call + physics)
 
     # the longest first: the pool stays busy to the end
     return sorted(cells, key=lambda c: -cost(c))
@@ -429,8 +412,7 @@ def nav2(
     """Compare Nav2's path followers with the trackers on Nav2's hard paths.
 
     The grid: :data:`SCENARIOS` x :data:`RATES` x :data:`CONDITIONS` x
-    :data:`CONTROLLERS` (MPPI at 50 Hz in :data:`MPPI_50HZ_CONDITIONS` only),
-    each cell `n` seeded robots, MPPI's the first :data:`MPPI_SEEDS`
+    :data:`CONTROLLERS`, each cell `n` seeded robots
     (``quick``: the U-turn and the straight at 20 Hz, nominal, and the U-turn
     on the physics Burger, 3 robots, MPPI with 32 samples; the physics
     condition needs the ``mujoco`` extra). Writes
@@ -467,12 +449,8 @@ def nav2(
     if n < 2:
         raise ValueError(f"`n` must be at least 2 (an interval needs two), got {n}")
     batch = 32 if quick else MPPI_BATCH
-    mppi_n = n if quick else min(n, MPPI_SEEDS)
     cells = _grid(quick)
-    jobs = [
-        (cell, mppi_n if cell.controller == "MPPI" else n, seed, batch)
-        for cell in cells
-    ]
+    jobs = [(cell, n, seed, batch) for cell in cells]
     started = time.perf_counter()
     results: dict[Cell, dict[str, Any]] = {}
     if executor is None:
@@ -493,12 +471,10 @@ def nav2(
         "h": H,
         "speed": SPEED,
         "mppi_batch": batch,
-        "mppi_seeds": mppi_n,
         "mppi_path_align_orientations": PATH_ALIGN_ORIENTATIONS,
         "physics": "MuJoCo TurtleBot3 Burger (tsfmpc.physics.TURTLEBOT3), true pose",
         "success_tolerance": SUCCESS_TOLERANCE,
         "mppi_path_align_offset": PATH_ALIGN_OFFSET,
-        "mppi_50hz_conditions": list(MPPI_50HZ_CONDITIONS),
         "noise_std": list(NOISE),
         "start_offset_std": list(START_STD),
         "t_final": {s: t_final_of(SCENARIOS[s].build()) for s in _scenarios(cells)},
@@ -633,7 +609,7 @@ def _markdown(summary: StudyTable) -> list[str]:
     controllers = [c for c in CONTROLLERS if c in set(summary["controller"].tolist())]
     lines = [
         f"Nav2 scenarios: {meta['n']} seeds per cell "
-        f"({meta.get('mppi_seeds', meta['n'])} for MPPI), MPPI with "
+        "(MPPI's too), MPPI with "
         f"{meta['mppi_batch']} samples per robot, followers at {meta['speed']} "
         "m/s; physics: the MuJoCo TurtleBot3 Burger fed its true pose; "
         "cross-track error "
