@@ -283,3 +283,41 @@ def test_a_float64_array_of_other_byte_order_takes_the_checked_path_to_the_same_
 def test_an_int_time_beyond_float_range_is_refused_naming_t(name):
     with pytest.raises(ValueError, match="`t`"):
         REFERENCES[name](10**400)
+
+
+def _needs_bundled_openblas():
+    from tsfmpc._blas import bundled_openblas
+
+    if not bundled_openblas():  # pragma: no cover - the wheels bundle it
+        pytest.skip("numpy and scipy are not the wheels that bundle OpenBLAS")
+
+
+def test_a_pool_worker_runs_one_blas_thread():
+    """A study's worker shares the cores: its BLAS must not start a thread per core."""
+    from tsfmpc._blas import blas_threads
+    from tsfmpc.executors import process_pool
+
+    _needs_bundled_openblas()
+    with process_pool(2) as pool:
+        counts = [pool.submit(blas_threads).result() for _ in range(4)]
+    assert all(c and set(c) == {1} for c in counts), counts
+
+
+def test_every_share_of_a_forked_batch_runs_one_blas_thread():
+    """The command records the BLAS threads where the share ran."""
+    from tsfmpc._blas import blas_threads
+    from tsfmpc.simulation.forked import can_fork
+
+    _needs_bundled_openblas()
+    if not can_fork():  # pragma: no cover - Linux forks
+        pytest.skip("the platform does not fork")
+    before = blas_threads()
+
+    def ctrl(t, q, ref):
+        u = np.zeros(q.shape[:-1] + (2,))
+        u[..., 0] = max(blas_threads())
+        return u
+
+    res = simulate(ctrl, circle(), np.zeros((6, 3)), t_final=0.05, dt=0.01, workers=3)
+    np.testing.assert_array_equal(res.u[..., 0], 1.0)
+    assert blas_threads() == before  # the caller's counts restored

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any, TypeVar
 
+from ._blas import single_threaded_blas
 from ._parent import PARENT_POLL, watch_parent
 
 __all__ = ["PARENT_POLL", "RayExecutor", "process_pool"]
@@ -116,5 +117,6 @@ def _die_with_parent(owner: int, then: Callable[[], object] | None) -> None:
         except PermissionError:  # pragma: no cover - alive, another user's pid
             pass
     watch_parent(parent)
+    single_threaded_blas()  # the pool's workers share the cores
     if then is not None:
         then()

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from .._blas import one_blas_thread, single_threaded_blas
 from .._parent import watch_parent
 from .._typing import FloatArray
 
@@ -140,7 +141,8 @@ def run_forked(
                 _child(work, j, arenas[j], write, owner)
             os.close(write)
             children.append((pid, read))
-        outcomes = [work(0, np.empty)]
+        with one_blas_thread():  # the children share the cores with it
+            outcomes = [work(0, np.empty)]
         failure: BaseException | None = None
         for j in range(1, shares):
             pid, read = children[0]
@@ -177,6 +179,7 @@ def _child(work: ShareWork, j: int, arena: Arena, write: int, owner: int) -> Non
     code = 0
     try:
         watch_parent(owner)
+        single_threaded_blas()
         records, rest = work(j, arena.empty)
         where = {name: arena.locate(a) for name, a in records.items()}
         report = pickle.dumps(("ok", (where, rest)))

@@ -1,0 +1,96 @@
+"""One BLAS thread in a worker process (private; plain names).
+
+numpy's and scipy's wheels bundle OpenBLAS, which starts a thread per core
+for a matrix product. In a process that shares the cores with other workers
+(a study's pool, ``simulate(workers=N)``), those threads contend with the
+other workers' and slow them: two processes running MPPI, whose horizon
+sums are matrix products, each ran 2.5x slower than alone with the default
+threads and as fast as alone with one (``benchmarks/bench_nav2.py``).
+
+The thread count is read from ``OPENBLAS_NUM_THREADS`` only when the
+library loads, which a forked worker has long done; so the worker sets it
+through OpenBLAS's own ``set_num_threads``, found in the bundled libraries
+beside numpy and scipy. A numpy built on another BLAS (MKL, a system
+OpenBLAS) is left as it is: set its thread variable before Python starts.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "blas_threads",
+    "bundled_openblas",
+    "one_blas_thread",
+    "single_threaded_blas",
+]
+
+#: OpenBLAS's setter, by the names the wheels' builds export it under.
+SETTERS = (
+    "scipy_openblas_set_num_threads64_",
+    "scipy_openblas_set_num_threads",
+    "openblas_set_num_threads64_",
+    "openblas_set_num_threads",
+)
+
+
+#: Its getter, likewise.
+GETTERS = tuple(name.replace("_set_", "_get_") for name in SETTERS)
+
+
+def bundled_openblas() -> list[Path]:
+    """Return the OpenBLAS libraries bundled with the installed numpy and scipy."""
+    found: list[Path] = []
+    for package in ("numpy", "scipy"):
+        spec = importlib.util.find_spec(package)
+        if spec is None or spec.origin is None:
+            continue
+        libs = Path(spec.origin).parent.parent / f"{package}.libs"
+        found += sorted(libs.glob("lib*openblas*.so*"))
+    return found
+
+
+def single_threaded_blas() -> int:
+    """Set every bundled OpenBLAS to one thread; return how many were set."""
+    setters = _functions(SETTERS)
+    for setter in setters:
+        setter(1)
+    return len(setters)
+
+
+@contextmanager
+def one_blas_thread() -> Iterator[None]:
+    """Hold every bundled OpenBLAS at one thread; restore the counts after."""
+    before = blas_threads()
+    single_threaded_blas()
+    try:
+        yield
+    finally:
+        for setter, count in zip(_functions(SETTERS), before, strict=False):
+            setter(count)
+
+
+def blas_threads() -> list[int]:
+    """Return the thread count of every bundled OpenBLAS."""
+    return [int(getter()) for getter in _functions(GETTERS)]
+
+
+def _functions(names: tuple[str, ...]) -> list[Any]:
+    """Return, per bundled OpenBLAS, the first of `names` it exports."""
+    functions = []
+    for path in bundled_openblas():
+        try:
+            library = ctypes.CDLL(str(path))  # loaded already: the same handle
+        except OSError:
+            continue
+        for name in names:
+            function = getattr(library, name, None)
+            if function is not None:
+                functions.append(function)
+                break
+    return functions
