@@ -12,12 +12,16 @@ TurtleBot configuration (``batch_size = 2000``), at its code's default
 2000 whose median call fits in the 50 ms of a 20 Hz period on this machine.
 Printed: median and 99th percentile per call, and each one's ratio to the
 two TS-FMPCs' medians. Ratios survive a loaded machine better than the times
-do.
+do. Then MPPI (1000 samples) in two processes at once, as a study's two
+workers run it: with OpenBLAS's default threads (one per core, in each
+process) and with the one thread the library's workers set
+(``tsfmpc._blas``), beside one process alone.
 """
 
 from __future__ import annotations
 
 import warnings
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -104,5 +108,33 @@ def main() -> None:
         )
 
 
+def mppi_median(one_thread: bool) -> float:
+    """Return MPPI's (1000 samples) median call in s over 10 s of the U-turn."""
+    if one_thread:
+        from tsfmpc._blas import single_threaded_blas
+
+        single_threaded_blas()
+    return float(np.median(run(mppi(1000), seconds=10.0)))
+
+
+def two_processes() -> None:
+    """Print MPPI's median call alone and in two processes at once."""
+    from tsfmpc._blas import blas_threads
+
+    alone = mppi_median(False)
+    print(f"\nMPPI(batch_size=1000), BLAS threads {blas_threads()} in this process")
+    print("| processes at once | BLAS threads each | median [ms] | / alone |")
+    print("|---|---|---|---|")
+    print(f"| 1 | default | {alone * 1e3:.3g} | 1 |")
+    for one_thread in (False, True):
+        # a plain pool: its forked workers keep the default threads unless told
+        with ProcessPoolExecutor(2) as pool:
+            medians = list(pool.map(mppi_median, [one_thread] * 2))
+        label = "1" if one_thread else "default"
+        for m in medians:
+            print(f"| 2 | {label} | {m * 1e3:.3g} | {m / alone:.3g} |")
+
+
 if __name__ == "__main__":
     main()
+    two_processes()

@@ -23,6 +23,7 @@ __all__ = [
     "as_components",
     "as_finite_array",
     "check_finite_float",
+    "check_not_negative",
     "check_positive",
     "check_positive_int",
     "finite_output",
@@ -199,3 +200,14 @@ def _short(value: object) -> str:
     except ValueError:  # an int of more digits than Python prints
         return f"an {type(value).__name__} too large to print"
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def check_not_negative(value: Any, name: str) -> float:
+    """Return `value` as a float >= 0, or raise naming `name`."""
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"`{name}` must be a number, got {value!r}") from None
+    if not (np.isfinite(out) and out >= 0.0):
+        raise ValueError(f"`{name}` must be >= 0 and finite, got {value!r}")
+    return out

@@ -35,6 +35,7 @@ __all__ = [
     "control_energy",
     "iae",
     "ise",
+    "path_distance",
     "path_errors",
     "path_metrics",
     "rmse",
@@ -313,6 +314,39 @@ def path_errors(q: npt.ArrayLike, path: Any, *, margin: float = 1.5) -> PathErro
         s[k], lateral[k], tangent[k] = proj.s, proj.lateral, proj.tangent
     heading = wrap_angle(poses[..., 2] - tangent)
     return PathErrors(s=s, cross_track=lateral, heading=heading)
+
+
+def path_distance(q: npt.ArrayLike, path: Any) -> FloatArray:
+    """Return the distance of pose series to the nearest point of a whole path.
+
+    Unlike :func:`path_errors`, nothing ties a sample to the stretch of path
+    the robot was on: it is the plain distance to the path, bounded by the
+    distance to any point of it (a timed reference's among them). A robot
+    that cuts a U-turn is credited with the far leg when it is near it.
+
+    Parameters
+    ----------
+    q : array_like, shape (n_t, 3) or (n_t, N, 3)
+        Poses over time (a record's ``q``), finite.
+    path : Polyline or reference
+        The path, or a reference with an end whose path it is.
+
+    Returns
+    -------
+    ndarray, shape (n_t, N)
+        Distance in m (N = 1 for one robot).
+    """
+    poly = _as_polyline(path)
+    poses = as_finite_array(q, "q")
+    if poses.ndim not in (2, 3) or poses.shape[-1] != 3:
+        raise ValueError(
+            f"`q` must have shape (n_t, 3) or (n_t, N, 3), got {poses.shape}"
+        )
+    poses = poses.reshape(poses.shape[0], -1, 3)
+    out = np.empty(poses.shape[:2])
+    for k in range(len(poses)):  # one sample at a time: (N, segments) arrays
+        out[k] = np.abs(poly.project(poses[k, :, :2]).lateral)
+    return out
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from .._typing import BoolArray, FloatArray
 from ..angles import wrap_angle
 from ..polyline import Polyline, Projection, polyline_from_reference
 
-__all__ = ["Progress", "check_not_negative"]
+__all__ = ["Progress"]
 
 
 class Progress:
@@ -96,14 +96,3 @@ class Progress:
         yaw_ok = np.abs(wrap_angle(q[:, 2] - self.path.goal_heading))
         self.done = self.done | (self.xy_reached & (yaw_ok <= self.yaw_goal_tolerance))
         return self.xy_reached, self.done
-
-
-def check_not_negative(value: Any, name: str) -> float:
-    """Return `value` as a float >= 0, or raise naming `name`."""
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"`{name}` must be a number, got {value!r}") from None
-    if not (np.isfinite(out) and out >= 0.0):
-        raise ValueError(f"`{name}` must be >= 0 and finite, got {value!r}")
-    return out

@@ -67,10 +67,15 @@ import numpy as np
 import numpy.typing as npt
 
 from .._typing import FloatArray
-from .._validation import as_components, check_positive, check_positive_int
+from .._validation import (
+    as_components,
+    check_not_negative,
+    check_positive,
+    check_positive_int,
+)
 from ..models import POSE
 from ..protocols import Capabilities, ReferenceSample
-from ._nav2 import Progress, check_not_negative
+from ._nav2 import Progress
 
 __all__ = ["MPPI", "Critics", "mppi_update", "rollout_unicycle", "savitzky_golay"]
 

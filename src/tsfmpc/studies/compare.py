@@ -13,14 +13,15 @@ follow the path the reference drives over the run (its geometry, no clock),
 their top speed the reference's peak speed (MPPI's turn rate too, at least
 Nav2's 1.9 rad/s); MPPI (Nav2's default batch of
 1000, ``use_path_orientations`` as in ``tsfmpc study nav2``) runs at 20 Hz,
-Nav2's default rate, on :data:`MPPI_SEEDS` of the robots; the table judges
-them by the clock, as the trackers (``tsfmpc study nav2`` judges everyone on
-the path). Per robot: the steady position RMSE and peak error over the second
-half of the run, the feedback effort (RMS of ``u - u_ref`` there) and the
-fraction of commands a limit changed; per cell: the compute time of every
-controller call (per robot: a batched call's time divided by the robots; the
-NMPC solves robot by robot), its median and 99th percentile, and the NMPC's
-fallbacks and solves slower than the period.
+Nav2's default rate. Everyone is judged by the clock and on the path. Per
+robot: the steady position RMSE and peak error over the second half of the
+run, the steady RMS distance there to the path the reference drives
+(:func:`~tsfmpc.metrics.path_distance`), the feedback effort
+(RMS of ``u - u_ref`` there) and the fraction of commands a limit changed;
+per cell: the compute time of every controller call (per robot: a batched
+call's time divided by the robots; the NMPC solves robot by robot), its
+median and 99th percentile, and the NMPC's fallbacks and solves slower than
+the period.
 """
 
 from __future__ import annotations
@@ -51,7 +52,9 @@ from ..controllers import (
     TaylorMPC,
 )
 from ..controllers.mppi import Critics
+from ..metrics import path_distance
 from ..montecarlo import StudyTable, mean_interval
+from ..polyline import polyline_from_reference
 from ..protocols import Capabilities, ReferenceSample, capabilities_of, stable_period_of
 from ..references import (
     ReferenceTrajectory,
@@ -116,15 +119,11 @@ CONDITIONS = ("nominal", "noise", "mismatch", "limits", "delay")
 NMPC_RATES = (50, 20)
 
 #: The rates MPPI runs at: Nav2's default ``controller_frequency``. One call
-#: of 1000 samples costs ~13 ms per robot (``benchmarks/bench_nav2.py``).
+#: of 1000 samples costs ~5 ms per robot (``benchmarks/bench_nav2.py``).
 MPPI_RATES = (20,)
 
 #: MPPI's samples per robot and call: Nav2's default ``batch_size``.
 MPPI_BATCH = 1000
-
-#: Robots (seeds) per MPPI cell: the first of the ``n``, so that its cells
-#: (30 of 20 Hz, 160 calls each) take ~4 min per robot, not the hour 20 take.
-MPPI_SEEDS = 6
 
 #: The path followers: they read the path in ``reset``, not a timed reference.
 FOLLOWERS = ("RPP", "MPPI")
@@ -324,10 +323,18 @@ def _run_cell(job: Job) -> dict[str, Any]:
         per_robot = call_seconds / n
     saturated = res.metadata["saturated_fraction_per_robot"]
     ok = np.asarray(res.success)
+    # judged on the path too: the distance to the path the reference drives
+    # (the nearest point of the whole path: these robots start 0.1 m off and
+    # some leave it, where a search along the path loses its place)
+    path_dist = np.full(n, np.inf)
+    if ok.any():
+        d = path_distance(res.q[late][:, ok], polyline_from_reference(path))
+        path_dist[ok] = np.sqrt(np.mean(d**2, axis=0))
     return {
         "cell": cell,
         "rmse": np.where(ok, np.sqrt(np.mean(distance**2, axis=0)), np.inf),
         "peak": np.where(ok, distance.max(axis=0), np.inf),
+        "path_distance": path_dist,
         "effort": np.where(ok, np.sqrt(np.mean((du**2).sum(-1), axis=0)), np.inf),
         "saturated": np.zeros(n) if saturated is None else np.asarray(saturated),
         "converged": ok,
@@ -419,12 +426,8 @@ def compare(
     # finished cells are kept until the report: an interrupted study resumes them
     partial = out / ".compare.partial"
     partial.mkdir(exist_ok=True)
-    mppi_n = n if quick else min(n, MPPI_SEEDS)
     batch = 32 if quick else MPPI_BATCH  # the quick run's: a smoke test
-    jobs: list[Job] = [
-        (cell, mppi_n if cell.controller == "MPPI" else n, seed, t_final, batch)
-        for cell in cells
-    ]
+    jobs: list[Job] = [(cell, n, seed, t_final, batch) for cell in cells]
     started = time.perf_counter()
     results: dict[Cell, dict[str, Any]] = {}
     todo = []
@@ -466,7 +469,6 @@ def compare(
         "mppi": {
             "batch_size": batch,
             "rates_hz": list(MPPI_RATES),
-            "seeds": mppi_n,
             "path_align_orientations": True,
         },
         "followers": "RPP and MPPI: top speed (MPPI: turn rate, at least 1.9 "
@@ -503,7 +505,7 @@ def write_compare_report(out: Path, table: StudyTable) -> None:
 
 
 #: The per-robot columns of a cell's result, then its per-cell ones.
-ROBOT_COLUMNS = ("rmse", "peak", "effort", "saturated", "converged")
+ROBOT_COLUMNS = ("rmse", "peak", "path_distance", "effort", "saturated", "converged")
 CELL_COLUMNS = (
     "compute_median_us",
     "compute_p99_us",
@@ -573,7 +575,7 @@ def _grid_order(cells: list[Cell]) -> list[Cell]:
 
 
 #: The metrics :func:`cell_summary` gives a mean and an interval.
-METRICS = ("rmse", "peak", "effort", "saturated")
+METRICS = ("rmse", "peak", "path_distance", "effort", "saturated")
 
 
 def cell_summary(table: StudyTable) -> StudyTable:
@@ -654,28 +656,29 @@ def _markdown(summary: StudyTable) -> list[str]:
             lines += [
                 f"### figure-eight, {rate} Hz, {condition}",
                 "",
-                "| controller | steady RMSE [m] | peak [m] | compute median / p99 "
-                "[us per robot] | NMPC fallbacks |",
-                "|---|---|---|---|---|",
+                "| controller | steady RMSE [m] | peak [m] | steady RMS distance to "
+                "the path [m] | compute median / p99 [us per robot] | NMPC fallbacks |",
+                "|---|---|---|---|---|---|",
             ]
             for i in _rows(summary, "figure-eight", rate, condition):
-                nmpc = summary["controller"][i] == "NMPC"
+                ctrl = summary["controller"][i]
+                fallbacks = (
+                    f"{summary['fallback_fraction'][i]:.1%}" if ctrl == "NMPC" else ""
+                )
                 lines.append(
-                    f"| {summary['controller'][i]} "
-                    f"| {_fmt(*(summary[k][i] for k in _triple('rmse')))} "
-                    f"| {_fmt(*(summary[k][i] for k in _triple('peak')))} "
-                    f"| {summary['compute_median_us'][i]:.3g} / "
-                    f"{summary['compute_p99_us'][i]:.3g} "
-                    f"| {summary['fallback_fraction'][i]:.1%} |"
-                    if nmpc
-                    else f"| {summary['controller'][i]} "
-                    f"| {_fmt(*(summary[k][i] for k in _triple('rmse')))} "
-                    f"| {_fmt(*(summary[k][i] for k in _triple('peak')))} "
-                    f"| {summary['compute_median_us'][i]:.3g} / "
-                    f"{summary['compute_p99_us'][i]:.3g} | |"
+                    f"| {ctrl} "
+                    + "".join(
+                        f"| {_fmt(*(summary[k][i] for k in _triple(m)))} "
+                        for m in ("rmse", "peak", "path_distance")
+                    )
+                    + f"| {summary['compute_median_us'][i]:.3g} / "
+                    f"{summary['compute_p99_us'][i]:.3g} | {fallbacks} |"
                 )
             lines.append("")
-    lines += _ranking(summary)
+    lines += _ranking(summary, "rmse", "steady RMSE")
+    lines += [""] + _ranking(
+        summary, "path_distance", "steady RMS distance to the path"
+    )
     return lines
 
 
@@ -692,11 +695,10 @@ def _rows(summary: StudyTable, reference: str, rate: int, condition: str) -> lis
     return [int(i) for i in np.flatnonzero(mask)]
 
 
-def _ranking(summary: StudyTable) -> list[str]:
-    """Per rate and controller: in how many cells it has the lowest mean RMSE."""
+def _ranking(summary: StudyTable, metric: str, title: str) -> list[str]:
+    """Per rate and controller: in how many cells its mean `metric` is lowest."""
     lines = [
-        "### Lowest mean steady RMSE: cells won per rate (over references and "
-        "conditions)",
+        f"### Lowest mean {title}: cells won per rate (over references and conditions)",
         "",
         "| rate [Hz] | " + " | ".join(CONTROLLERS) + " | cells |",
         "|---|" + "---|" * (len(CONTROLLERS) + 1),
@@ -710,7 +712,7 @@ def _ranking(summary: StudyTable) -> list[str]:
                 if not idx:
                     continue
                 cells += 1
-                best = min(idx, key=lambda i: summary["rmse"][i])
+                best = min(idx, key=lambda i: summary[metric][i])
                 wins[str(summary["controller"][best])] += 1
         lines.append(
             f"| {rate} | "
