@@ -78,6 +78,32 @@ def test_the_law_on_one_state_is_the_checked_law_bit_for_bit(rng):
 
 
 @pytest.mark.parametrize(
+    "options",
+    [
+        {},
+        {"sign_at_zero": 0.5, "omega_deadband": 0.3},
+        {"sign_smoothing": 0.2},
+    ],
+)
+def test_the_one_robot_law_is_the_component_kernel_bit_for_bit(rng, options):
+    """TaylorMPC's float law written out against its kernel on SCALAR ops.
+
+    Poses and headings far outside (-pi, pi] (the wrap), turn rates on and
+    inside the deadband and exactly zero; the same floats, not merely close.
+    """
+    from tsfmpc._ops import SCALAR
+
+    law = TaylorMPC(h=0.15, **options)
+    for _ in range(2000):
+        q = tuple((rng.normal(size=3) * [2.0, 2.0, 8.0]).tolist())
+        q_r = tuple((rng.normal(size=3) * [2.0, 2.0, 8.0]).tolist())
+        v_r = float(rng.normal())
+        w_r = float(rng.choice([0.0, 0.3, -0.3, rng.normal()]))
+        fast = law._one(q, q_r, v_r, w_r)
+        assert fast == law.kernel(q, q_r, v_r, w_r, SCALAR)
+
+
+@pytest.mark.parametrize(
     ("kwargs", "match"),
     [
         ({"e": np.array([0.0, np.nan, 0.0])}, "`e` must be finite"),

@@ -96,6 +96,47 @@ def taylor_input(
     return v, omega
 
 
+def taylor_one(
+    x: float,
+    y: float,
+    theta: float,
+    x_ref: float,
+    y_ref: float,
+    theta_ref: float,
+    v_ref: float,
+    omega_ref: float,
+    h: float,
+    deadband: float,
+    at_zero: float,
+    smoothing: float,
+) -> tuple[float, float]:
+    """Return the Taylor-series law for one robot on floats (its hot path).
+
+    :func:`error_and_heading`, ``SCALAR.sign`` and :func:`taylor_input`
+    (no compensation) written out in one function: their operations in their
+    order, so the same floats bit for bit (tested), without the calls and
+    the lookups of the component kernels (a third of the law's time).
+    """
+    dx, dy = x_ref - x, y_ref - y
+    c, s_th = math.cos(theta), math.sin(theta)
+    c_r, s_r = math.cos(theta_ref), math.sin(theta_ref)
+    cos_e, sin_e = c_r * c + s_r * s_th, s_r * c - c_r * s_th
+    ex, ey = c * dx + s_th * dy, c * dy - s_th * dx
+    eth = theta_ref - theta
+    if not -math.pi < eth <= math.pi:
+        eth = SCALAR.wrap(eth)
+    if omega_ref > deadband:
+        s = math.tanh(omega_ref / smoothing) if smoothing else 1.0
+    elif omega_ref < -deadband:
+        s = math.tanh(omega_ref / smoothing) if smoothing else -1.0
+    else:
+        s = at_zero
+    # `+ 0.0`: taylor_input's zero compensation, kept for the same floats
+    omega = omega_ref + eth / h + 0.0
+    v = (ex - s * ey) / h + (ey + s * ex) * omega + v_ref * (cos_e - s * sin_e) + 0.0
+    return v, omega
+
+
 def arc(x: Any, y: Any, th: Any, v: Any, w: Any, tau: Any, ops: Ops) -> Any:
     """Return the pose after `tau` s at constant ``(v, w)`` (the exact arc).
 

@@ -35,6 +35,7 @@ check and no reset.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
@@ -106,17 +107,39 @@ class ReferenceSample:
             object.__setattr__(self, name, arr)
 
     @classmethod
-    def trusted(cls, t: Any, q: Any, v: Any, omega: Any) -> ReferenceSample:
+    def trusted(
+        cls, t: Any, q: Any, v: Any, omega: Any, point: ReferencePoint | None = None
+    ) -> ReferenceSample:
         """Build a sample from arrays already known to be valid, unchecked.
 
         For hot loops (a reference's own output, a slice of a checked sample);
-        anything else should go through the validating constructor.
+        anything else should go through the validating constructor. `point`:
+        the same sample's floats when the caller has them (one time).
         """
         sample = object.__new__(cls)
         # the instance's fields set in its dict (what object.__setattr__ does)
         fields = sample.__dict__
         fields["t"], fields["q"], fields["v"], fields["omega"] = t, q, v, omega
+        if point is not None:
+            fields["point"] = point  # what the cached property would compute
         return sample
+
+    @cached_property
+    def point(self) -> ReferencePoint:
+        """The sample at one time as floats (computed once).
+
+        Raises
+        ------
+        ValueError
+            If the sample holds more than one time.
+        """
+        if self.q.shape != (3,):
+            raise ValueError(
+                f"`point` is the sample at one time; this one has `q` of shape "
+                f"{self.q.shape}"
+            )
+        x, y, theta = self.q.tolist()
+        return ReferencePoint(x, y, theta, float(self.v), float(self.omega))
 
     def __getitem__(self, index: Any) -> ReferenceSample:
         """Return the sample at `index` of the time axes."""
@@ -149,7 +172,7 @@ class ReferencePoint(NamedTuple):
     def sample(self, t: float) -> ReferenceSample:
         """Return this point as a :class:`ReferenceSample` at time `t` (s)."""
         return ReferenceSample.trusted(
-            t, np.array(self[:3]), np.float64(self.v), np.float64(self.omega)
+            t, np.array(self[:3]), np.float64(self.v), np.float64(self.omega), self
         )
 
 

@@ -33,7 +33,7 @@ from ..protocols import Capabilities, ReferencePoint, ReferenceSample
 from .midsample import midsample
 from .stability import frozen_time_stable_period
 
-__all__ = ["Input", "KernelController", "Pose"]
+__all__ = ["Input", "KernelController", "Pose", "overflow_message"]
 
 #: A pose ``(x, y, theta)`` and an input ``(v, omega)`` as components: floats
 #: for one robot, arrays for a batch.
@@ -43,7 +43,8 @@ Input = tuple[Any, Any]
 _SAMPLING = ("period", "passes")
 
 
-def _overflow(controller: object) -> str:
+def overflow_message(controller: object) -> str:
+    """Return the error of a controller whose input came out non-finite."""
     return (
         f"{controller!r} gives a non-finite input for this `q` and `ref`: its "
         "parameters or the pose are beyond a physical scale"
@@ -164,22 +165,19 @@ class KernelController:
         ):
             x, y, th = q.tolist()
             if math.isfinite(x + y + th):  # all three finite
-                return np.array(
-                    self._one((x, y, th), rq.tolist(), float(ref.v), float(ref.omega))
-                )
+                x_r, y_r, th_r, v_r, w_r = ref.point
+                return np.array(self._one((x, y, th), (x_r, y_r, th_r), v_r, w_r))
         q = as_components(q, "q", 3, POSE)
         if q.ndim == 1 and rq.ndim == 1:
             # One robot: plain floats through math are ~10x faster than numpy.
             x, y, th = q.tolist()
-            x_r, y_r, th_r = ref.q.tolist()
-            point = ReferencePoint(x_r, y_r, th_r, float(ref.v), float(ref.omega))
-            return np.array(self.evaluate_one(t, (x, y, th), point))
+            return np.array(self.evaluate_one(t, (x, y, th), ref.point))
         check_sample(ref, q.shape)
         with np.errstate(all="ignore"):
             v, w = self._evaluate(split(q), split(ref.q), ref.v, ref.omega, ARRAY)
             u = np.stack(np.broadcast_arrays(v, w), -1)
         if not np.isfinite(u).all():
-            raise ValueError(_overflow(self))
+            raise ValueError(overflow_message(self))
         return u
 
     def evaluate_one(
@@ -208,7 +206,7 @@ class KernelController:
         except (OverflowError, ValueError):  # math's domain/range errors
             v = w = math.nan
         if not (math.isfinite(v) and math.isfinite(w)):
-            raise ValueError(_overflow(self))
+            raise ValueError(overflow_message(self))
         return v, w
 
     def _evaluate(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:

@@ -34,13 +34,14 @@ from .._kernels import (
     error_and_heading,
     split,
     taylor_input,
+    taylor_one,
 )
 from .._ops import ARRAY, SCALAR, Ops
 from .._typing import FloatArray
 from .._validation import FLOAT64, as_components, as_finite_array
 from ..models import ERROR
 from ..protocols import Capabilities, ReferenceSample
-from .base import Input, KernelController, Pose
+from .base import Input, KernelController, Pose, overflow_message
 from .stability import max_stable_ratio
 
 __all__ = [
@@ -293,6 +294,23 @@ class TaylorMPC(KernelController):
         return ops.sign(
             omega_ref, self.omega_deadband, self.sign_at_zero, self.sign_smoothing
         )
+
+    def _one(self, q: Pose, q_r: Pose, v_r: float, w_r: float) -> tuple[float, float]:
+        if self.period is not None:
+            return super()._one(q, q_r, v_r, w_r)
+        v, w = taylor_one(
+            *q,
+            *q_r,
+            v_r,
+            w_r,
+            self.h,
+            self.omega_deadband,
+            self.sign_at_zero,
+            self.sign_smoothing,
+        )
+        if not math.isfinite(v + w):
+            raise ValueError(overflow_message(self))
+        return v, w
 
     def kernel(self, q: Pose, q_r: Pose, v_r: Any, w_r: Any, ops: Ops) -> Input:
         """Return Eqs. (18)-(19) at pose `q`, on components."""
