@@ -14,7 +14,7 @@ robot:
    ``[vx_min, vx_max]``, and the updated sequence is bounded, as in Nav2;
 2. **roll out** the unicycle under every sequence: explicit Euler as Nav2's
    ``integrateStateVelocities`` (the heading first, the position with the
-   heading at the step's start), a cumulative sum over the horizon, one array
+   heading at the step's start), running sums over the horizon, one array
    operation for the whole batch (:func:`rollout_unicycle`);
 3. **score** every rollout with the path-tracking critics (below) plus the
    control cost ``gamma sum_t U_t' Sigma^-1 eps_t`` (Nav2's
@@ -137,10 +137,11 @@ def prefix_sums(steps: int, dtype: Any) -> tuple[Any, Any]:
     """Return the matrices whose product with a sequence is its running sum.
 
     ``a @ inclusive`` is ``cumsum(a, axis=-1)`` and ``a @ exclusive`` the sum
-    of the elements before each: a matrix product sums in order, adding
-    zeros, and runs a batch of sequences at BLAS's speed, where ``cumsum``
-    along the last axis runs element by element (4x slower for the
-    controller's 1000 x 56 batches). Read-only, memoized per size and dtype.
+    of the elements before each (the same terms, plus zeros, summed in
+    BLAS's order: equal to round-off). A matrix product runs a batch of
+    sequences at BLAS's speed, where ``cumsum`` along the last axis runs
+    element by element: 3-4x slower for the controller's 1000 x 56 batches
+    on one core. Read-only, memoized per size and dtype.
     """
     inclusive = np.triu(np.ones((steps, steps), dtype=dtype))
     exclusive = np.triu(np.ones((steps, steps), dtype=dtype), 1)
@@ -513,7 +514,11 @@ class MPPI:
     Notes
     -----
     One call for N robots costs ``N K T`` rollout steps (one robot's MPPI is
-    K samples; N robots N x K). The controller keeps state between calls (the
+    K samples; N robots N x K). Its sums over the horizon are matrix products
+    (numpy's BLAS): in a process that shares the cores with others, give BLAS
+    one thread (``OPENBLAS_NUM_THREADS=1`` before Python starts; the
+    library's worker processes set it themselves), or the threads of the
+    processes contend. The controller keeps state between calls (the
     warm-started sequences, the noise streams, the progress along the path);
     :meth:`reset` reads the path and clears it; a call with another number of
     robots restarts them.
