@@ -22,6 +22,7 @@ import timeit
 import numpy as np
 
 import tsfmpc as T
+from tsfmpc.executors import process_pool
 
 U_TURN = [
     [0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [1.5, 0.0], [1.7, 0.05],
@@ -232,6 +233,23 @@ def main(quick: bool = False) -> None:
     line(f"simulate, {n_robots} robots, workers=2", f"{steps / t_two:.3g} /s",
          f"{steps / a_batch:.3g} /s", t_two / a_batch,
          "robot-steps/s (target >= 2e7 on 2 idle cores)")  # fmt: skip
+    # what two cores give the anchor itself: its two halves in two processes
+    halves = np.array_split(q0s, 2)
+    args = (0.1, dt, round(t_final / dt))
+    with process_pool(2) as pool:
+        list(pool.map(numpy_loop, [ref] * 2, halves, *([a] * 2 for a in args)))
+
+        def two_anchors():
+            jobs = pool.map(numpy_loop, [ref] * 2, halves, *([a] * 2 for a in args))
+            list(jobs)
+
+        a_two = best_run(two_anchors, max(1, repeat // 2))
+    line("anchor, two halves in 2 processes", f"{steps / a_two:.3g} /s",
+         f"{steps / a_batch:.3g} /s", a_two / a_batch,
+         "robot-steps/s (what the 2 cores give the anchor)")  # fmt: skip
+    line(f"simulate, {n_robots} robots, workers=2", f"{steps / t_two:.3g} /s",
+         f"{steps / a_two:.3g} /s", t_two / a_two,
+         "against the anchor on 2 processes")  # fmt: skip
 
 
 if __name__ == "__main__":
