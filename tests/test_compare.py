@@ -64,7 +64,7 @@ def test_nav2s_followers_run_on_the_same_cells(quick):
 
 
 def test_the_path_is_never_further_than_the_clock_says(quick):
-    """Steady RMS distance to the path <= the steady peak distance to the clock's point.
+    """Steady RMS distance to the path <= the steady RMS distance to the clock's point.
 
     The timed point lies on the path (to the 5 cm polyline's sagitta, below
     1 mm on these references), so no robot is further from the path than
@@ -73,7 +73,8 @@ def test_the_path_is_never_further_than_the_clock_says(quick):
     table = StudyTable.from_csv(quick / "compare.csv")
     ok = table["converged"].astype(bool)
     assert np.isfinite(table["path_distance"][ok]).all()
-    assert (table["path_distance"][ok] <= table["peak"][ok] + 1e-3).all()
+    # sample by sample, so for the RMS over the same window too
+    assert (table["path_distance"][ok] <= table["rmse"][ok] + 1e-3).all()
 
 
 def test_the_summary_holds_each_cells_mean_inside_its_interval(quick):

@@ -140,6 +140,10 @@ def test_the_distance_to_the_whole_path_credits_the_far_leg() -> None:
     ys = np.linspace(0.0, 0.5, 11)
     q = np.stack((np.full_like(ys, 0.2), ys, np.full_like(ys, np.pi / 2)), -1)
     np.testing.assert_allclose(path_distance(q, path)[-1, 0], 0.1, atol=1e-12)
+    # beyond an end, on the line of the end segment: the distance to the end
+    past = np.array([[1.5, 0.0, 0.0], [-0.2, 0.0, 0.0]])
+    straight = Polyline(np.array([[0.0, 0.0], [1.0, 0.0]]))
+    np.testing.assert_allclose(path_distance(past, straight)[:, 0], [0.5, 0.2])
     np.testing.assert_allclose(path_errors(q, path).cross_track[-1, 0], 0.5)
 
 

@@ -302,9 +302,9 @@ def path_errors(q: npt.ArrayLike, path: Any, *, margin: float = 1.5) -> PathErro
     s[0], lateral[0], tangent[0] = first.s, first.lateral, first.tangent
     step = np.hypot(*np.diff(poses[..., :2], axis=0).transpose(2, 0, 1))  # (n_t-1, N)
     for k in range(1, n_t):
-        # a robot moves along the path by at most what it drove (the backward
-        # reach); ahead, the margin lets the search catch up with a robot off
-        # the path, whose closest point can move faster than the robot itself
+        # back: what the robot drove, what its closest point moves on the
+        # path or outside a curve (inside one it moves faster, v / (1 - k d));
+        # ahead, the margin lets the search catch up with a robot off the path
         driven = step[k - 1]
         proj = poly.project(
             poses[k, :, :2],
@@ -345,7 +345,11 @@ def path_distance(q: npt.ArrayLike, path: Any) -> FloatArray:
     poses = poses.reshape(poses.shape[0], -1, 3)
     out = np.empty(poses.shape[:2])
     for k in range(len(poses)):  # one sample at a time: (N, segments) arrays
-        out[k] = np.abs(poly.project(poses[k, :, :2]).lateral)
+        xy = poses[k, :, :2]
+        # from the closest point itself: beyond a path's end, on the line of
+        # its last segment, the projection's signed lateral error reads 0
+        foot = poly.project(xy).point
+        out[k] = np.hypot(xy[:, 0] - foot[:, 0], xy[:, 1] - foot[:, 1])
     return out
 
 
