@@ -247,9 +247,9 @@ def main(quick: bool = False) -> None:
     line("anchor, two halves in 2 processes", f"{steps / a_two:.3g} /s",
          f"{steps / a_batch:.3g} /s", a_two / a_batch,
          "robot-steps/s (what the 2 cores give the anchor)")  # fmt: skip
-    line(f"simulate, {n_robots} robots, workers=2", f"{steps / t_two:.3g} /s",
+    line("  the same, against the 2-process anchor", f"{steps / t_two:.3g} /s",
          f"{steps / a_two:.3g} /s", t_two / a_two,
-         "against the anchor on 2 processes")  # fmt: skip
+         "robot-steps/s (ratio below 1: faster)")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -103,6 +103,50 @@ def test_the_one_robot_law_is_the_component_kernel_bit_for_bit(rng, options):
         assert fast == law.kernel(q, q_r, v_r, w_r, SCALAR)
 
 
+def test_the_one_robot_law_refuses_an_overflow_by_the_controllers_message():
+    """e_theta overflows to -inf, which math's wrap refuses (a domain error)."""
+    from tsfmpc import ReferenceSample
+
+    law = TaylorMPC(h=0.1)
+    sample = ReferenceSample(0.0, [0.0, 0.0, -1e308], 1.0, 0.0)
+    with pytest.raises(ValueError, match="gives a non-finite input"):
+        law(0.0, np.array([0.0, 0.0, 1e308]), sample)
+
+
+def test_a_subclass_with_its_own_kernel_runs_it_on_one_robot():
+    class Halved(TaylorMPC):
+        def kernel(self, q, q_r, v_r, w_r, ops):
+            v, w = super().kernel(q, q_r, v_r, w_r, ops)
+            return 0.5 * v, 0.5 * w
+
+    sample = figure_eight()(1.0)
+    q = sample.q + np.array([0.1, -0.2, 0.3])
+    full = TaylorMPC(h=0.1)(0.0, q, sample)
+    np.testing.assert_array_equal(Halved(h=0.1)(0.0, q, sample), 0.5 * full)
+
+
+def test_a_samples_floats_cannot_go_stale():
+    """A reference's own sample keeps its floats: its q is read-only.
+
+    A sample built by the validating constructor has none kept: a change of
+    its arrays is what the controller sees.
+    """
+    from tsfmpc import ReferenceSample
+
+    sample = figure_eight()(1.0)
+    with pytest.raises(ValueError, match="read-only"):
+        sample.q[0] = 1.0
+    q = np.array([0.0, 0.0, 0.0])
+    mine = ReferenceSample(0.0, q, 1.0, 0.0)
+    law = TaylorMPC(h=0.1)
+    before = law(0.0, np.zeros(3), mine)
+    q[0] = 1.0
+    after = law(0.0, np.zeros(3), mine)
+    assert after[0] != before[0]
+    fresh = ReferenceSample(0.0, q.copy(), 1.0, 0.0)
+    np.testing.assert_array_equal(after, law(0.0, np.zeros(3), fresh))
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -318,26 +362,37 @@ def _needs_bundled_openblas():
         pytest.skip("numpy and scipy are not the wheels that bundle OpenBLAS")
 
 
-def test_a_pool_worker_runs_one_blas_thread():
+@pytest.fixture
+def two_blas_threads():
+    """Two threads in this process (a forked worker inherits them), restored after."""
+    from tsfmpc._blas import blas_threads, set_blas_threads
+
+    _needs_bundled_openblas()
+    before = blas_threads()
+    set_blas_threads(2)
+    assert set(blas_threads()) == {2}
+    yield
+    set_blas_threads(before)
+
+
+def test_a_pool_worker_runs_one_blas_thread(two_blas_threads):
     """A study's worker shares the cores: its BLAS must not start a thread per core."""
     from tsfmpc._blas import blas_threads
     from tsfmpc.executors import process_pool
 
-    _needs_bundled_openblas()
     with process_pool(2) as pool:
         counts = [pool.submit(blas_threads).result() for _ in range(4)]
     assert all(c and set(c) == {1} for c in counts), counts
+    assert set(blas_threads()) == {2}  # the caller's own are its own
 
 
-def test_every_share_of_a_forked_batch_runs_one_blas_thread():
-    """The command records the BLAS threads where the share ran."""
+def test_every_share_of_a_forked_batch_runs_one_blas_thread(two_blas_threads):
+    """The command records the BLAS threads where the share ran; the caller's after."""
     from tsfmpc._blas import blas_threads
     from tsfmpc.simulation.forked import can_fork
 
-    _needs_bundled_openblas()
     if not can_fork():  # pragma: no cover - Linux forks
         pytest.skip("the platform does not fork")
-    before = blas_threads()
 
     def ctrl(t, q, ref):
         u = np.zeros(q.shape[:-1] + (2,))
@@ -346,4 +401,4 @@ def test_every_share_of_a_forked_batch_runs_one_blas_thread():
 
     res = simulate(ctrl, circle(), np.zeros((6, 3)), t_final=0.05, dt=0.01, workers=3)
     np.testing.assert_array_equal(res.u[..., 0], 1.0)
-    assert blas_threads() == before  # the caller's counts restored
+    assert set(blas_threads()) == {2}  # restored

@@ -157,6 +157,39 @@ def test_rollout_is_nav2s_euler_loop() -> None:
             np.testing.assert_allclose(got[b, k], [x, y, th], rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("steps", [56, 300])
+def test_the_running_sums_are_cumsum(steps: int) -> None:
+    """Matrix-product sums (Nav2's 56 steps) and cumsum (a long horizon) agree."""
+    from tsfmpc.controllers.mppi import MAX_PRODUCT_STEPS, prefix_sums
+
+    rng = np.random.default_rng(4)
+    a = rng.normal(size=(7, steps))
+    if steps <= MAX_PRODUCT_STEPS:
+        inclusive, exclusive = prefix_sums(steps, a.dtype)
+        np.testing.assert_allclose(a @ inclusive, np.cumsum(a, -1), atol=1e-12)
+        np.testing.assert_allclose(
+            (a @ exclusive)[:, 1:], np.cumsum(a, -1)[:, :-1], atol=1e-12
+        )
+        np.testing.assert_array_equal((a @ exclusive)[:, 0], 0.0)
+    # the rollout either way is Nav2's loop (test above for 12 steps)
+    u = rng.normal(size=(3, steps, 2)) * [0.2, 0.5]
+    got = rollout_unicycle([0.1, 0.2, 0.3], u, 0.05)
+    th = 0.3 + 0.05 * np.cumsum(u[..., 1], -1)
+    before = np.concatenate((np.full((3, 1), 0.3), th[:, :-1]), -1)
+    x = 0.1 + np.cumsum(0.05 * u[..., 0] * np.cos(before), -1)
+    np.testing.assert_allclose(got[..., 0], x, atol=1e-12)
+    np.testing.assert_allclose(got[..., 2], th, atol=1e-12)
+
+
+def test_noise_refuses_more_robots_than_its_streams() -> None:
+    ctrl = MPPI(0.05, batch_size=8, rng=1)
+    ctrl.reset(_straight())
+    with pytest.raises(ValueError, match="`n` must be at most the 0 robots"):
+        ctrl.noise(1)
+    ctrl(0.0, np.zeros(3), None)  # type: ignore[arg-type]
+    assert ctrl.noise(1).shape == (1, 8, 56, 2)
+
+
 def test_savitzky_golay_keeps_quadratics() -> None:
     """A quadratic sequence (history included) passes the 9-point filter unchanged."""
     k = np.arange(-4, 30, dtype=float)

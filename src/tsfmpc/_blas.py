@@ -27,6 +27,7 @@ __all__ = [
     "blas_threads",
     "bundled_openblas",
     "one_blas_thread",
+    "set_blas_threads",
     "single_threaded_blas",
 ]
 
@@ -37,7 +38,6 @@ SETTERS = (
     "openblas_set_num_threads64_",
     "openblas_set_num_threads",
 )
-
 
 #: Its getter, likewise.
 GETTERS = tuple(name.replace("_set_", "_get_") for name in SETTERS)
@@ -55,42 +55,53 @@ def bundled_openblas() -> list[Path]:
     return found
 
 
+def blas_threads() -> list[int]:
+    """Return the thread count of every bundled OpenBLAS."""
+    return [int(get()) for get, _ in _controls()]
+
+
+def set_blas_threads(counts: int | list[int]) -> None:
+    """Set every bundled OpenBLAS to `counts` threads (one count, or one each)."""
+    controls = _controls()
+    each = [counts] * len(controls) if isinstance(counts, int) else counts
+    for (_, put), count in zip(controls, each, strict=True):
+        put(count)
+
+
 def single_threaded_blas() -> int:
     """Set every bundled OpenBLAS to one thread; return how many were set."""
-    setters = _functions(SETTERS)
-    for setter in setters:
-        setter(1)
-    return len(setters)
+    controls = _controls()
+    for _, put in controls:
+        put(1)
+    return len(controls)
 
 
 @contextmanager
 def one_blas_thread() -> Iterator[None]:
-    """Hold every bundled OpenBLAS at one thread; restore the counts after."""
+    """Hold every bundled OpenBLAS at one thread; restore the counts after.
+
+    Not for two threads of one process at once: each restores what it saw.
+    """
     before = blas_threads()
     single_threaded_blas()
     try:
         yield
     finally:
-        for setter, count in zip(_functions(SETTERS), before, strict=False):
-            setter(count)
+        set_blas_threads(before)
 
 
-def blas_threads() -> list[int]:
-    """Return the thread count of every bundled OpenBLAS."""
-    return [int(getter()) for getter in _functions(GETTERS)]
-
-
-def _functions(names: tuple[str, ...]) -> list[Any]:
-    """Return, per bundled OpenBLAS, the first of `names` it exports."""
-    functions = []
+def _controls() -> list[tuple[Any, Any]]:
+    """Return ``(get, set)`` of each bundled OpenBLAS that exports both."""
+    controls = []
     for path in bundled_openblas():
         try:
             library = ctypes.CDLL(str(path))  # loaded already: the same handle
         except OSError:
             continue
-        for name in names:
-            function = getattr(library, name, None)
-            if function is not None:
-                functions.append(function)
+        for get_name, set_name in zip(GETTERS, SETTERS, strict=True):
+            get = getattr(library, get_name, None)
+            put = getattr(library, set_name, None)
+            if get is not None and put is not None:
+                controls.append((get, put))
                 break
-    return functions
+    return controls

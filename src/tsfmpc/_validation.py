@@ -108,6 +108,17 @@ def check_finite_float(value: Any, name: str) -> float:
     return result
 
 
+def check_not_negative(value: Any, name: str) -> float:
+    """Return `value` as a float >= 0, or raise naming `name`."""
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"`{name}` must be a number, got {value!r}") from None
+    if not (np.isfinite(out) and out >= 0.0):
+        raise ValueError(f"`{name}` must be >= 0 and finite, got {value!r}")
+    return out
+
+
 def check_positive(value: Any, name: str) -> float:
     """Return `value` as a positive, finite float, or raise naming `name`."""
     if type(value) is float and 0.0 < value < math.inf:  # fast path, hot loops
@@ -200,14 +211,3 @@ def _short(value: object) -> str:
     except ValueError:  # an int of more digits than Python prints
         return f"an {type(value).__name__} too large to print"
     return text if len(text) <= 60 else text[:57] + "..."
-
-
-def check_not_negative(value: Any, name: str) -> float:
-    """Return `value` as a float >= 0, or raise naming `name`."""
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"`{name}` must be a number, got {value!r}") from None
-    if not (np.isfinite(out) and out >= 0.0):
-        raise ValueError(f"`{name}` must be >= 0 and finite, got {value!r}")
-    return out

@@ -35,7 +35,6 @@ check and no reset.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
@@ -114,25 +113,31 @@ class ReferenceSample:
 
         For hot loops (a reference's own output, a slice of a checked sample);
         anything else should go through the validating constructor. `point`:
-        the same sample's floats when the caller has them (one time).
+        the same sample's floats when the caller has them (one time, `v` and
+        `omega` numpy scalars); `q` is then made read-only, so that they
+        cannot go stale.
         """
         sample = object.__new__(cls)
         # the instance's fields set in its dict (what object.__setattr__ does)
         fields = sample.__dict__
         fields["t"], fields["q"], fields["v"], fields["omega"] = t, q, v, omega
         if point is not None:
-            fields["point"] = point  # what the cached property would compute
+            q.flags.writeable = False
+            fields["_point"] = point
         return sample
 
-    @cached_property
+    @property
     def point(self) -> ReferencePoint:
-        """The sample at one time as floats (computed once).
+        """The sample at one time as floats.
 
         Raises
         ------
         ValueError
             If the sample holds more than one time.
         """
+        point: ReferencePoint | None = self.__dict__.get("_point")
+        if point is not None:  # the reference's own floats
+            return point
         if self.q.shape != (3,):
             raise ValueError(
                 f"`point` is the sample at one time; this one has `q` of shape "
@@ -172,7 +177,7 @@ class ReferencePoint(NamedTuple):
     def sample(self, t: float) -> ReferenceSample:
         """Return this point as a :class:`ReferenceSample` at time `t` (s)."""
         return ReferenceSample.trusted(
-            t, np.array(self[:3]), np.float64(self.v), np.float64(self.omega), self
+            t, np.array(self[:3]), np.float64(self.v), np.float64(self.omega)
         )
 
 

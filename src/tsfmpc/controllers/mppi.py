@@ -123,13 +123,25 @@ def rollout_components(
     axis (a trailing axis of length 1); the dtype of `v` is kept (float32
     for the controller's batches).
     """
+    step = dt * v
+    if v.shape[-1] > MAX_PRODUCT_STEPS:  # the matrices would grow as T^2
+        theta = th0 + dt * np.cumsum(w, axis=-1)
+        before = np.concatenate(
+            (np.broadcast_to(th0, theta[..., :1].shape), theta[..., :-1]), axis=-1
+        ).astype(theta.dtype)
+        x = x0 + np.cumsum(step * np.cos(before), axis=-1)
+        y = y0 + np.cumsum(step * np.sin(before), axis=-1)
+        return x, y, theta
     inclusive, exclusive = prefix_sums(v.shape[-1], v.dtype)
     theta = th0 + dt * (w @ inclusive)
     before = th0 + dt * (w @ exclusive)  # the heading at each step's start
-    step = dt * v
     x = x0 + (step * np.cos(before)) @ inclusive
     y = y0 + (step * np.sin(before)) @ inclusive
     return x, y, theta
+
+
+#: Horizons up to this many steps sum by matrix products (Nav2's is 56).
+MAX_PRODUCT_STEPS = 256
 
 
 @lru_cache(maxsize=16)
@@ -666,6 +678,11 @@ class MPPI:
             Unscaled ``N(0, 1)`` draws, float32 (the controller's batches are
             float32, as Nav2's).
         """
+        if not 0 <= n <= len(self._streams):
+            raise ValueError(
+                f"`n` must be at most the {len(self._streams)} robots whose streams "
+                f"the last call started, got {n}"
+            )
         out: FloatArray = self._draw(
             np.empty((n, self.batch_size, self.time_steps, 2), dtype=np.float32)
         )
@@ -673,7 +690,7 @@ class MPPI:
 
     def _draw(self, out: Any) -> Any:
         """Fill `out` (n, K, T, 2) with the next draws of robots ``0..n-1``."""
-        for g, robot in zip(self._streams, out, strict=False):
+        for g, robot in zip(self._streams[: len(out)], out, strict=True):
             g.standard_normal(dtype=np.float32, out=robot)
         return out
 

@@ -296,18 +296,21 @@ class TaylorMPC(KernelController):
         )
 
     def _one(self, q: Pose, q_r: Pose, v_r: float, w_r: float) -> tuple[float, float]:
-        if self.period is not None:
-            return super()._one(q, q_r, v_r, w_r)
-        v, w = taylor_one(
-            *q,
-            *q_r,
-            v_r,
-            w_r,
-            self.h,
-            self.omega_deadband,
-            self.sign_at_zero,
-            self.sign_smoothing,
-        )
+        if self.period is not None or type(self).kernel is not TaylorMPC.kernel:
+            return super()._one(q, q_r, v_r, w_r)  # another law than written out
+        try:
+            v, w = taylor_one(
+                *q,
+                *q_r,
+                v_r,
+                w_r,
+                self.h,
+                self.omega_deadband,
+                self.sign_at_zero,
+                self.sign_smoothing,
+            )
+        except (OverflowError, ValueError):  # math's domain/range errors
+            v = w = math.nan
         if not math.isfinite(v + w):
             raise ValueError(overflow_message(self))
         return v, w
