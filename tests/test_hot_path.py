@@ -125,17 +125,10 @@ def test_a_subclass_with_its_own_kernel_runs_it_on_one_robot():
     np.testing.assert_array_equal(Halved(h=0.1)(0.0, q, sample), 0.5 * full)
 
 
-def test_a_samples_floats_cannot_go_stale():
-    """A reference's own sample keeps its floats: its q is read-only.
-
-    A sample built by the validating constructor has none kept: a change of
-    its arrays is what the controller sees.
-    """
+def test_a_change_of_a_samples_arrays_is_what_the_controller_sees():
+    """The one-robot path reads the sample's arrays at every call, nothing kept."""
     from tsfmpc import ReferenceSample
 
-    sample = figure_eight()(1.0)
-    with pytest.raises(ValueError, match="read-only"):
-        sample.q[0] = 1.0
     q = np.array([0.0, 0.0, 0.0])
     mine = ReferenceSample(0.0, q, 1.0, 0.0)
     law = TaylorMPC(h=0.1)

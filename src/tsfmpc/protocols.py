@@ -106,45 +106,17 @@ class ReferenceSample:
             object.__setattr__(self, name, arr)
 
     @classmethod
-    def trusted(
-        cls, t: Any, q: Any, v: Any, omega: Any, point: ReferencePoint | None = None
-    ) -> ReferenceSample:
+    def trusted(cls, t: Any, q: Any, v: Any, omega: Any) -> ReferenceSample:
         """Build a sample from arrays already known to be valid, unchecked.
 
         For hot loops (a reference's own output, a slice of a checked sample);
-        anything else should go through the validating constructor. `point`:
-        the same sample's floats when the caller has them (one time, `v` and
-        `omega` numpy scalars); `q` is then made read-only, so that they
-        cannot go stale.
+        anything else should go through the validating constructor.
         """
         sample = object.__new__(cls)
         # the instance's fields set in its dict (what object.__setattr__ does)
         fields = sample.__dict__
         fields["t"], fields["q"], fields["v"], fields["omega"] = t, q, v, omega
-        if point is not None:
-            q.flags.writeable = False
-            fields["_point"] = point
         return sample
-
-    @property
-    def point(self) -> ReferencePoint:
-        """The sample at one time as floats.
-
-        Raises
-        ------
-        ValueError
-            If the sample holds more than one time.
-        """
-        point: ReferencePoint | None = self.__dict__.get("_point")
-        if point is not None:  # the reference's own floats
-            return point
-        if self.q.shape != (3,):
-            raise ValueError(
-                f"`point` is the sample at one time; this one has `q` of shape "
-                f"{self.q.shape}"
-            )
-        x, y, theta = self.q.tolist()
-        return ReferencePoint(x, y, theta, float(self.v), float(self.omega))
 
     def __getitem__(self, index: Any) -> ReferenceSample:
         """Return the sample at `index` of the time axes."""

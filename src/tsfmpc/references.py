@@ -669,8 +669,7 @@ class SpinReference:
             if math.isfinite(heading):  # one time: the array path's fields
                 q = np.array((self.center[0], self.center[1], heading))
                 rate, t_ = np.array(self.rate), np.array(one_t)
-                point = ReferencePoint(*self.center, heading, 0.0, self.rate)
-                return ReferenceSample.trusted(t_, q, np.zeros(()), rate, point)
+                return ReferenceSample.trusted(t_, q, np.zeros(()), rate)
         t = as_finite_array(t, "t")
         x = np.full(t.shape, self.center[0])
         y = np.full(t.shape, self.center[1])
@@ -785,13 +784,11 @@ def curve_sample(
     omega = (dx * ddy - dy * ddx) / speed**2 * du_ds * v
     if not math.isfinite(x + y + omega):
         return None
-    speed_r = speed * du_ds * v
     return ReferenceSample.trusted(
         np.array(t),
         np.array((x, y, theta)),
-        np.float64(speed_r),
+        np.float64(speed * du_ds * v),
         np.float64(omega),
-        ReferencePoint(x, y, theta, speed_r, omega),
     )
 
 

@@ -165,13 +165,16 @@ class KernelController:
         ):
             x, y, th = q.tolist()
             if math.isfinite(x + y + th):  # all three finite
-                x_r, y_r, th_r, v_r, w_r = ref.point
-                return np.array(self._one((x, y, th), (x_r, y_r, th_r), v_r, w_r))
+                return np.array(
+                    self._one((x, y, th), rq.tolist(), float(ref.v), float(ref.omega))
+                )
         q = as_components(q, "q", 3, POSE)
         if q.ndim == 1 and rq.ndim == 1:
             # One robot: plain floats through math are ~10x faster than numpy.
             x, y, th = q.tolist()
-            return np.array(self.evaluate_one(t, (x, y, th), ref.point))
+            x_r, y_r, th_r = ref.q.tolist()
+            point = ReferencePoint(x_r, y_r, th_r, float(ref.v), float(ref.omega))
+            return np.array(self.evaluate_one(t, (x, y, th), point))
         check_sample(ref, q.shape)
         with np.errstate(all="ignore"):
             v, w = self._evaluate(split(q), split(ref.q), ref.v, ref.omega, ARRAY)
