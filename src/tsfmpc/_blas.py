@@ -4,8 +4,9 @@ numpy's and scipy's wheels bundle OpenBLAS, which starts a thread per core
 for a matrix product. In a process that shares the cores with other workers
 (a study's pool, ``simulate(workers=N)``), those threads contend with the
 other workers' and slow them: two processes running MPPI, whose horizon
-sums are matrix products, each ran 2.5x slower than alone with the default
-threads and as fast as alone with one (``benchmarks/bench_nav2.py``).
+sums are matrix products, each ran 2.4x slower than one alone with the
+default threads, and about as fast as it with one
+(``benchmarks/bench_nav2.py``).
 
 The thread count is read from ``OPENBLAS_NUM_THREADS`` only when the
 library loads, which a forked worker has long done; so the worker sets it

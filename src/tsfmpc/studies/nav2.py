@@ -40,7 +40,7 @@ per cell the compute time per robot and call.
 
 MPPI runs with Nav2's default ``batch_size = MPPI_BATCH = 1000`` samples
 (its TurtleBot configuration: 2000) in every cell, on the same ``n`` robots
-as the other controllers; one of its calls costs about 1,000 TS-FMPC calls
+as the other controllers; one of its calls costs about 650 TS-FMPC calls
 (``benchmarks/bench_nav2.py``), so its cells take most of the grid's time.
 """
 
