@@ -57,12 +57,7 @@ def test_a_robot_beside_a_straight() -> None:
 
 def test_the_search_follows_a_u_turn() -> None:
     """A robot cutting a 0.6 m U-turn is measured against the turn, not the far leg."""
-    corners = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.6], [0.0, 0.6]])
-    s = np.linspace(0.0, 2.6, 53)  # a point every 5 cm, as from a reference
-    along = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(corners, axis=0).T))))
-    path = Polyline(
-        np.stack([np.interp(s, along, corners[:, i]) for i in range(2)], -1)
-    )
+    path = Polyline(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.6], [0.0, 0.6]]))
     # out along the first leg, then straight up through the middle of the turn
     xs = np.linspace(0.0, 0.8, 17)
     ys = np.linspace(0.0, 0.6, 13)
@@ -125,18 +120,21 @@ def test_the_path_is_never_further_than_the_timed_reference() -> None:
     assert np.max(nearest - distance) <= 1e-3
 
 
+def _dense_u_turn() -> Polyline:
+    """Return the 0.6 m U-turn with a point every 5 cm, as from a reference."""
+    corners = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.6], [0.0, 0.6]])
+    s = np.linspace(0.0, 2.6, 53)
+    along = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(corners, axis=0).T))))
+    return Polyline(np.stack([np.interp(s, along, corners[:, i]) for i in (0, 1)], -1))
+
+
 def test_the_distance_to_the_whole_path_credits_the_far_leg() -> None:
     """Up a 0.6 m U-turn's mouth: the far leg is near, the search keeps the first.
 
     At (0.2, 0.5) the far leg is 0.1 m away but 2.4 m along the path, out of
     the search's reach; the first leg is 0.5 m away.
     """
-    corners = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.6], [0.0, 0.6]])
-    s = np.linspace(0.0, 2.6, 53)  # a point every 5 cm, as from a reference
-    along = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(corners, axis=0).T))))
-    path = Polyline(
-        np.stack([np.interp(s, along, corners[:, i]) for i in range(2)], -1)
-    )
+    path = _dense_u_turn()
     ys = np.linspace(0.0, 0.5, 11)
     q = np.stack((np.full_like(ys, 0.2), ys, np.full_like(ys, np.pi / 2)), -1)
     np.testing.assert_allclose(path_distance(q, path)[-1, 0], 0.1, atol=1e-12)

@@ -286,13 +286,7 @@ def path_errors(q: npt.ArrayLike, path: Any, *, margin: float = 1.5) -> PathErro
         Arc length, signed cross-track error and heading error, each
         ``(n_t, N)`` (N = 1 for one robot).
     """
-    poly = _as_polyline(path)
-    poses = as_finite_array(q, "q")
-    if poses.ndim not in (2, 3) or poses.shape[-1] != 3:
-        raise ValueError(
-            f"`q` must have shape (n_t, 3) or (n_t, N, 3), got {poses.shape}"
-        )
-    poses = poses.reshape(poses.shape[0], -1, 3)
+    poly, poses = _path_and_poses(path, q)
     reach = check_positive(margin, "margin")
     n_t, n = poses.shape[:2]
     s = np.empty((n_t, n))
@@ -316,6 +310,17 @@ def path_errors(q: npt.ArrayLike, path: Any, *, margin: float = 1.5) -> PathErro
     return PathErrors(s=s, cross_track=lateral, heading=heading)
 
 
+def _path_and_poses(path: Any, q: npt.ArrayLike) -> tuple[Polyline, FloatArray]:
+    """Return the path as a polyline and the poses as ``(n_t, N, 3)``, checked."""
+    poly = _as_polyline(path)
+    poses = as_finite_array(q, "q")
+    if poses.ndim not in (2, 3) or poses.shape[-1] != 3:
+        raise ValueError(
+            f"`q` must have shape (n_t, 3) or (n_t, N, 3), got {poses.shape}"
+        )
+    return poly, poses.reshape(poses.shape[0], -1, 3)
+
+
 def path_distance(q: npt.ArrayLike, path: Any) -> FloatArray:
     """Return the distance of pose series to the nearest point of a whole path.
 
@@ -336,13 +341,7 @@ def path_distance(q: npt.ArrayLike, path: Any) -> FloatArray:
     ndarray, shape (n_t, N)
         Distance in m (N = 1 for one robot).
     """
-    poly = _as_polyline(path)
-    poses = as_finite_array(q, "q")
-    if poses.ndim not in (2, 3) or poses.shape[-1] != 3:
-        raise ValueError(
-            f"`q` must have shape (n_t, 3) or (n_t, N, 3), got {poses.shape}"
-        )
-    poses = poses.reshape(poses.shape[0], -1, 3)
+    poly, poses = _path_and_poses(path, q)
     out = np.empty(poses.shape[:2])
     for k in range(len(poses)):  # one sample at a time: (N, segments) arrays
         xy = poses[k, :, :2]
