@@ -115,7 +115,7 @@ def taylor_one(
     :func:`error_and_heading`, ``SCALAR.sign`` and :func:`taylor_input`
     (no compensation) written out in one function: their operations in their
     order, so the same floats bit for bit (tested), without the calls and
-    the lookups of the component kernels (a third of the law's time).
+    the lookups of the component kernels.
     """
     dx, dy = x_ref - x, y_ref - y
     c, s_th = math.cos(theta), math.sin(theta)
