@@ -423,8 +423,11 @@ class Critics:
         )
         if align.any() and self.path_align_weight > 0.0:
             step = self.path_align_step
-            inclusive, _ = prefix_sums(travelled.shape[-1], travelled.dtype)
-            cum = travelled @ inclusive[:, step - 1 :: step]  # (N, K, P)
+            if travelled.shape[-1] <= MAX_PRODUCT_STEPS:
+                inclusive, _ = prefix_sums(travelled.shape[-1], travelled.dtype)
+                cum = travelled @ inclusive[:, step - 1 :: step]  # (N, K, P)
+            else:
+                cum = np.cumsum(travelled, axis=-1)[..., step - 1 :: step]
             j = _rowwise_nearest(plan_s, cum)
             j = np.minimum(j, np.maximum(furthest - 1, 0)[:, None, None])
             r = rows[:, None, None]
