@@ -147,6 +147,10 @@ def run_cli(*args):
         stderr=subprocess.PIPE,
         stdout=subprocess.DEVNULL,
         text=True,
+        # Ctrl-C's default action, as a terminal's job has it: a suite started as
+        # a background job (no job control) inherits SIGINT ignored, and its
+        # child would ignore the test's SIGINT and finish (as in test_cli.py)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
 
 
