@@ -43,7 +43,7 @@ def test_a_reference_at_one_time_is_its_array_path_bit_for_bit(name):
     """ref(t) for a float t takes the float path: same fields, types, numbers."""
     ref = REFERENCES[name]
     t_end = getattr(ref, "t_max", None) or 10.0
-    times = np.linspace(0.0, t_end, 301)
+    times = np.linspace(-1.0, t_end, 302)  # before the start too (a path waits)
     for t in times.tolist():
         one, array = ref(t), ref(np.array(t))
         for field in ("t", "q", "v", "omega"):
@@ -91,6 +91,7 @@ def test_the_one_robot_law_is_the_component_kernel_bit_for_bit(rng, options):
     Poses and headings far outside (-pi, pi] (the wrap), turn rates on and
     inside the deadband and exactly zero; the same floats, not merely close.
     """
+    from tsfmpc import ReferencePoint
     from tsfmpc._ops import SCALAR
 
     law = TaylorMPC(h=0.15, **options)
@@ -99,7 +100,7 @@ def test_the_one_robot_law_is_the_component_kernel_bit_for_bit(rng, options):
         q_r = tuple((rng.normal(size=3) * [2.0, 2.0, 8.0]).tolist())
         v_r = float(rng.normal())
         w_r = float(rng.choice([0.0, 0.3, -0.3, rng.normal()]))
-        fast = law._one(q, q_r, v_r, w_r)
+        fast = law.evaluate_one(0.0, q, ReferencePoint(*q_r, v_r, w_r))
         assert fast == law.kernel(q, q_r, v_r, w_r, SCALAR)
 
 

@@ -118,23 +118,27 @@ def taylor_one(
     the lookups of the component kernels.
     """
     dx, dy = x_ref - x, y_ref - y
-    c, s_th = math.cos(theta), math.sin(theta)
-    c_r, s_r = math.cos(theta_ref), math.sin(theta_ref)
+    c, s_th = _cos(theta), _sin(theta)
+    c_r, s_r = _cos(theta_ref), _sin(theta_ref)
     cos_e, sin_e = c_r * c + s_r * s_th, s_r * c - c_r * s_th
     ex, ey = c * dx + s_th * dy, c * dy - s_th * dx
     eth = theta_ref - theta
-    if not -math.pi < eth <= math.pi:
-        eth = SCALAR.wrap(eth)
+    if not -_PI < eth <= _PI:
+        eth = _wrap(eth)
     if omega_ref > deadband:
-        s = math.tanh(omega_ref / smoothing) if smoothing else 1.0
+        s = _tanh(omega_ref / smoothing) if smoothing else 1.0
     elif omega_ref < -deadband:
-        s = math.tanh(omega_ref / smoothing) if smoothing else -1.0
+        s = _tanh(omega_ref / smoothing) if smoothing else -1.0
     else:
         s = at_zero
     # `+ 0.0`: taylor_input's zero compensation, kept for the same floats
     omega = omega_ref + eth / h + 0.0
     v = (ex - s * ey) / h + (ey + s * ex) * omega + v_ref * (cos_e - s * sin_e) + 0.0
     return v, omega
+
+
+# taylor_one's functions as module globals: one lookup each, not two
+_cos, _sin, _tanh, _PI, _wrap = math.cos, math.sin, math.tanh, math.pi, SCALAR.wrap
 
 
 def arc(x: Any, y: Any, th: Any, v: Any, w: Any, tau: Any, ops: Ops) -> Any:

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import collections
 import enum
+import functools
 import math
 import numbers
 from typing import Any, NamedTuple
@@ -107,6 +108,10 @@ class Command(NamedTuple):
     v: float
     omega: float
     status: LoopStatus
+
+
+#: A Command from its tuple, without the Python frame of its ``__new__``.
+_command = functools.partial(tuple.__new__, Command)
 
 
 class LoopLog(NamedTuple):
@@ -209,6 +214,7 @@ class ControlLoop:
         self._log: collections.deque[tuple[float, ...]] = collections.deque(
             maxlen=check_positive_int(log_size, "log_size")
         )
+        self._append = self._log.append
         t_max = getattr(reference, "t_max", None)
         self.t_max = math.inf if t_max is None else float(t_max)
         self._one = (
@@ -255,6 +261,70 @@ class ControlLoop:
         Command
             ``(v, omega, status)``; never raises on what it is given.
         """
+        fast = False
+        if (  # a driver's usual call: floats, the pose a tuple of them, no clock
+            isinstance(stamp, float)
+            and now is None
+            and isinstance(pose, tuple)
+            and len(pose) == 3
+        ):
+            x, y, th = pose
+            newest, last = self._stamp, self._pose
+            # a new pose on a clock moving on: what the checks of _admit find
+            # for it, in fewer steps (the stamp stands for the clock; it is
+            # neither held, out of order, stale nor ahead, and finite between
+            # two finite stamps), not jumped
+            fast = (
+                type(x) is float
+                and type(y) is float
+                and type(th) is float
+                and newest < stamp <= newest + self.timeout
+                and stamp >= self._now
+                and math.isfinite(x + y + th)
+                and (
+                    self.max_jump is None
+                    or last is None
+                    or math.hypot(x - last[0], y - last[1]) <= self.max_jump
+                )
+            )
+        if fast:
+            self._ahead = self._behind = self._candidate = None
+            self._stamp = now = stamp
+            self._pose = (x, y, th)
+            t = stamp - self.t0  # type: ignore[operator]  # set at the first pose
+        else:
+            admitted = self._admit(stamp, pose, now)
+            if type(admitted) is Command:
+                return admitted
+            now, stamp, x, y, th, t = admitted  # type: ignore[misc]
+        if t >= self.t_max:
+            return self._stop(now, stamp, (x, y, th), LoopStatus.FINISHED)
+        try:
+            v, w = self._law(t, (x, y, th), self._one(min(t + self.lead, self.t_max)))
+        except Exception as error:  # a node must not die: any failure is a FAULT
+            self.last_error = f"{type(error).__name__}: {error}"
+            return self._stop(now, stamp, (x, y, th), LoopStatus.FAULT)
+        if not math.isfinite(v + w):
+            self.last_error = f"the controller returned ({v}, {w})"
+            return self._stop(now, stamp, (x, y, th), LoopStatus.FAULT)
+        last_now = self._now
+        if math.isfinite(last_now):
+            v, w, hit = self.limits.apply_one(v, w, self._command, now - last_now)
+        else:
+            v, w, hit = self.limits.apply_one(v, w)
+        self._command, self._now = (v, w), now
+        self._append((now, stamp, x, y, th, v, w, _OK, hit))
+        return _command((v, w, LoopStatus.OK))
+
+    def _admit(
+        self, stamp: Any, pose: Any, now: Any
+    ) -> Command | tuple[float, float, float, float, float, float]:
+        """Check a step's stamp, pose and clock: a stop or hold, or what to track.
+
+        Returns the :class:`Command` of a step that stops or holds, or
+        ``(now, stamp, x, y, theta, t)`` of a new pose to track at
+        reference time ``t``.
+        """
         if (  # a driver's usual call: floats, and the pose as a tuple of them
             type(stamp) is float
             and now is None
@@ -269,7 +339,7 @@ class ControlLoop:
                 clock = None if now is None else _number(now)
                 if isinstance(pose, (str, bytes)):
                     raise TypeError("a pose is 3 numbers, not a string")
-                x, y, th = (_number(c) for c in pose)  # type: ignore[union-attr]
+                x, y, th = (_number(c) for c in pose)
             except Exception as error:  # anything (10**400, a str, an object)
                 self.last_error = f"unreadable stamp, pose or now: {error}"
                 return self._stop(
@@ -332,23 +402,7 @@ class ControlLoop:
                 return self._stop(now, stamp, (x, y, th), LoopStatus.JUMP)
         self._candidate = None
         self._pose = (x, y, th)
-        t = stamp - self.t0
-        if t >= self.t_max:
-            return self._stop(now, stamp, (x, y, th), LoopStatus.FINISHED)
-        try:
-            v, w = self._law(t, (x, y, th), self._one(min(t + self.lead, self.t_max)))
-        except Exception as error:  # a node must not die: any failure is a FAULT
-            self.last_error = f"{type(error).__name__}: {error}"
-            return self._stop(now, stamp, (x, y, th), LoopStatus.FAULT)
-        if not math.isfinite(v + w):
-            self.last_error = f"the controller returned ({v}, {w})"
-            return self._stop(now, stamp, (x, y, th), LoopStatus.FAULT)
-        elapsed = now - self._now if math.isfinite(self._now) else None
-        previous = self._command if elapsed is not None else None
-        v, w, hit = self.limits.apply_one(v, w, previous, elapsed)
-        self._command, self._now = (v, w), now
-        self._keep(now, stamp, x, y, th, v, w, _OK, hit)
-        return Command(v, w, LoopStatus.OK)
+        return now, stamp, x, y, th, stamp - self.t0
 
     def _ahead_of_clock(self, stamp: float, clock: float, guessed: bool) -> str:
         """Return why `stamp` is ahead of the clock, or '' if it is not.
@@ -404,7 +458,7 @@ class ControlLoop:
         return Command(0.0, 0.0, status)
 
     def _keep(self, *row: float) -> None:
-        self._log.append(row)
+        self._append(row)
 
     @property
     def log(self) -> LoopLog:

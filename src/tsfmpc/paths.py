@@ -44,7 +44,7 @@ from ._validation import (
     check_positive,
 )
 from ._workload import past_end
-from .protocols import ReferencePoint, ReferenceSample
+from .protocols import ReferencePoint, ReferenceSample, new_point
 from .references import PiecewiseCubic, curve_sample, one_time
 from .simulation.limits import ActuatorLimits
 
@@ -104,7 +104,6 @@ class PathReference:
     _du_ds: FloatArray = field(init=False, repr=False)
     _rows: list[tuple[float, ...]] = field(init=False, repr=False)
     _times: list[float] = field(init=False, repr=False)
-    _arc: list[float] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         v, ds = self.grid_v, np.diff(self.grid_s)
@@ -118,30 +117,22 @@ class PathReference:
         for key, value in derived.items():
             object.__setattr__(self, key, value)
         # One row of Python floats per grid interval for the float path (a
-        # list index is ~10x cheaper than numpy's): the profile, the Hermite
-        # ends and the coefficients of the path's cubic on that interval.
-        geometry = self.geometry
-        segment = np.clip(
-            np.searchsorted(geometry.breaks, self.grid_u[:-1], side="right") - 1,
-            0,
-            len(geometry.table) - 1,
-        )
+        # list index is ~10x cheaper than numpy's): the profile and the
+        # Hermite map's ends.
         columns = (
             self.grid_t[:-1],
             self.grid_v[:-1],
             self._accel,
+            self.grid_s[:-1],
             np.diff(self.grid_s),
             self.grid_u[:-1],
             self._du_ds[:-1],
             self.grid_u[1:],
             self._du_ds[1:],
-            geometry.breaks[segment],
-            *geometry.table[segment].T,
         )
         rows = np.stack(columns, axis=1).tolist()
         object.__setattr__(self, "_rows", [tuple(row) for row in rows])
         object.__setattr__(self, "_times", self.grid_t[:-1].tolist())
-        object.__setattr__(self, "_arc", self.grid_s[:-1].tolist())
 
     def __call__(self, t: npt.ArrayLike, /) -> ReferenceSample:
         """Evaluate the reference at time(s) `t` in ``[0, t_max]`` (s).
@@ -187,21 +178,15 @@ class PathReference:
     def _sample_one(self, t: float) -> ReferenceSample | None:
         """Return the sample at one time `t` on floats, or None (array path).
 
-        The array path's operations in its order, on the interval's row of
-        floats, and :func:`~tsfmpc.references.curve_sample`: the fields are the
-        array path's bit for bit.
+        :meth:`_floats` and :func:`~tsfmpc.references.curve_sample`: the
+        fields are the array path's bit for bit.
         """
-        if not math.isfinite(t) or past_end(t, self.t_max):
-            return None  # the array path raises its message
-        tc = min(max(t, 0.0), self.t_max)
-        j = max(bisect.bisect_right(self._times, tc) - 1, 0)
-        t_j, v_j, a, ds, u0, m0, u1, m1 = self._rows[j][:8]
-        tau = tc - t_j
-        v = max(v_j + a * tau, 0.0)
-        s_j = self._arc[j]
-        s = s_j + (v_j + 0.5 * a * tau) * tau
-        u, du_ds = _hermite((s - s_j) / ds, ds, u0, m0, u1, m1)
-        x, y, dx, dy, ddx, ddy = self.geometry(u, SCALAR)
+        t_max, tc = self.t_max, t
+        if not 0.0 <= t <= t_max:
+            if not math.isfinite(t) or past_end(t, t_max):
+                return None  # the array path raises its message
+            tc = 0.0 if t < 0.0 else t_max  # (waiting at the start; round-off)
+        x, y, dx, dy, ddx, ddy, du_ds, v = self._floats(tc)
         return curve_sample(t, x, y, dx, dy, ddx, ddy, du_ds, v)
 
     def evaluate_one(self, t: float, /) -> ReferencePoint:
@@ -212,30 +197,52 @@ class PathReference:
                 as_finite_array(t, "t")
             self._check_end(t)
             t = 0.0 if t < 0.0 else self.t_max  # (round-off past the end)
-        row = self._rows[max(bisect.bisect_right(self._times, t) - 1, 0)]
-        t_j, v_j, a, ds, u0, m0, u1, m1, b, c3, c2, c1, c0, e3, e2, e1, e0 = row
-        tau = t - t_j
-        v = v_j + a * tau
-        v = v if v > 0.0 else 0.0
-        # _hermite and PiecewiseCubic inlined: this is a control loop's hot path
-        sg = (v_j + 0.5 * a * tau) * tau / ds
-        s2 = sg * sg
-        r = 1.0 - sg
-        u = (1.0 + 2.0 * sg) * r * r * u0 + sg * r * r * ds * m0
-        u += s2 * (3.0 - 2.0 * sg) * u1 + s2 * (sg - 1.0) * ds * m1
-        du_ds = (6.0 * s2 - 6.0 * sg) * (u0 - u1) / ds
-        du_ds += (3.0 * s2 - 4.0 * sg + 1.0) * m0 + (3.0 * s2 - 2.0 * sg) * m1
-        w = u - b
-        x = ((c3 * w + c2) * w + c1) * w + c0
-        y = ((e3 * w + e2) * w + e1) * w + e0
-        dx = (3.0 * c3 * w + 2.0 * c2) * w + c1
-        dy = (3.0 * e3 * w + 2.0 * e2) * w + e1
-        ddx, ddy = 6.0 * c3 * w + 2.0 * c2, 6.0 * e3 * w + 2.0 * e2
+        x, y, dx, dy, ddx, ddy, du_ds, v = self._floats(t)
         speed_u2 = dx * dx + dy * dy
         rate = du_ds * v
         omega = (dx * ddy - dy * ddx) / speed_u2 * rate
-        return ReferencePoint(
-            x, y, math.atan2(dy, dx), math.sqrt(speed_u2) * rate, omega
+        return new_point((x, y, math.atan2(dy, dx), math.sqrt(speed_u2) * rate, omega))
+
+    def _floats(self, t: float) -> tuple[float, ...]:
+        """Run the array path's operations in its order on floats, `t` in [0, t_max].
+
+        Returns ``(x, y, x', y', x'', y'')`` in the path's parameter, ``du/ds``
+        and the speed: :func:`_hermite` and the geometry's cubic written out
+        (this is a control loop's hot path).
+        """
+        j = _bisect_right(self._times, t) - 1
+        t_j, v_j, a, s_j, ds, u0, m0, u1, m1 = self._rows[j if j > 0 else 0]
+        tau = t - t_j
+        v = v_j + a * tau
+        v = v if v > 0.0 else 0.0  # max(v, 0.0) (0.0 for -0.0: np.maximum's)
+        sigma = (s_j + (v_j + 0.5 * a * tau) * tau - s_j) / ds
+        s2, r2 = sigma * sigma, (1.0 - sigma) ** 2
+        u = (
+            (1.0 + 2.0 * sigma) * r2 * u0
+            + sigma * r2 * ds * m0
+            + s2 * (3.0 - 2.0 * sigma) * u1
+            + s2 * (sigma - 1.0) * ds * m1
+        )
+        du_ds = (
+            (6.0 * s2 - 6.0 * sigma) * (u0 - u1) / ds
+            + (3.0 * s2 - 4.0 * sigma + 1.0) * m0
+            + (3.0 * s2 - 2.0 * sigma) * m1
+        )
+        # the geometry's cubic at u (PiecewiseCubic's float path, its order)
+        geometry = self.geometry
+        i = _bisect_right(geometry._breaks, u) - 1
+        i = 0 if i < 0 else (i if i < geometry._last else geometry._last)
+        w = u - geometry._breaks[i]
+        c3, c2, c1, c0, e3, e2, e1, e0 = geometry._rows[i]
+        return (
+            ((c3 * w + c2) * w + c1) * w + c0,
+            ((e3 * w + e2) * w + e1) * w + e0,
+            (3.0 * c3 * w + 2.0 * c2) * w + c1,
+            (3.0 * e3 * w + 2.0 * e2) * w + e1,
+            6.0 * c3 * w + 2.0 * c2,
+            6.0 * e3 * w + 2.0 * e2,
+            du_ds,
+            v,
         )
 
     def _check_end(self, latest: float) -> None:
@@ -244,6 +251,9 @@ class PathReference:
                 f"`t` must be <= t_max = {self.t_max} for reference "
                 f"{self.name!r}, got {latest}"
             )
+
+
+_bisect_right = bisect.bisect_right  # one lookup in the float path, not two
 
 
 def _hermite(

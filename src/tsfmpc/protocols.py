@@ -34,6 +34,8 @@ check and no reset.
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
@@ -151,6 +153,13 @@ class ReferencePoint(NamedTuple):
         return ReferenceSample.trusted(
             t, np.array(self[:3]), np.float64(self.v), np.float64(self.omega)
         )
+
+
+#: A :class:`ReferencePoint` from the tuple of its five floats, without the
+#: Python frame of a named tuple's ``__new__`` (the references' float paths).
+new_point: Callable[[tuple[float, float, float, float, float]], ReferencePoint] = (
+    functools.partial(tuple.__new__, ReferencePoint)
+)
 
 
 class Reference(Protocol):

@@ -33,7 +33,7 @@ from ._validation import (
     check_positive,
 )
 from ._workload import past_end
-from .protocols import ReferencePoint, ReferenceSample
+from .protocols import ReferencePoint, ReferenceSample, new_point
 
 __all__ = [
     "ReferencePoint",
@@ -168,7 +168,7 @@ class ReferenceTrajectory:
             return point_of(self(t))  # raises the array path's message
         if not (speed >= MIN_SPEED and math.isfinite(x + y + omega)):
             return point_of(self(t))  # raises the array path's message
-        return ReferencePoint(x, y, math.atan2(dy, dx), speed, omega)
+        return new_point((x, y, math.atan2(dy, dx), speed, omega))
 
     def _sample_one(self, t: float) -> ReferenceSample | None:
         """Return the sample at one time `t` on floats, or None (array path).
@@ -252,15 +252,16 @@ def figure_eight(
     a = check_positive(amplitude, "amplitude")
     w = 2.0 * math.pi / check_positive(period, "period")
 
+    # the constant factors once (each the product it was in the kernel, so
+    # the same floats): x'' = -a w^2 sin(w t) is (-(a w) w) sin(w t)
+    aw = a * w
+    aww = aw * w
+    w2, aw2, aww1, aww4 = 2 * w, 2 * aw, -aww, -4 * aww
+
     def kernel(t: Any, ops: Ops) -> tuple[Any, ...]:
-        s1, c1, s2, c2 = (
-            ops.sin(w * t),
-            ops.cos(w * t),
-            ops.sin(2 * w * t),
-            ops.cos(2 * w * t),
-        )
-        aw, aww = a * w, a * w * w
-        return a * s1, a * s2, aw * c1, 2 * aw * c2, -aww * s1, -4 * aww * s2
+        wt, w2t = w * t, w2 * t
+        s1, c1, s2, c2 = ops.sin(wt), ops.cos(wt), ops.sin(w2t), ops.cos(w2t)
+        return a * s1, a * s2, aw * c1, aw2 * c2, aww1 * s1, aww4 * s2
 
     return _from_kernel(
         kernel, "figure_eight", {"amplitude": a, "period": 2.0 * math.pi / w}
@@ -626,25 +627,32 @@ class PiecewiseCubic:
         """Return ``(x, y, x', y', x'', y'')`` at `t`."""
         if ops is SCALAR:
             i = min(max(bisect.bisect_right(self._breaks, t) - 1, 0), self._last)
-            tau = t - self._breaks[i]
-            c: Any = self._rows[i]
-        else:
-            index = np.searchsorted(self.breaks, t, side="right") - 1
-            index = np.clip(index, 0, self._last)
-            tau = t - self.breaks[index]
-            c = np.moveaxis(self.table[index], -1, 0)
-        x = ((c[0] * tau + c[1]) * tau + c[2]) * tau + c[3]
-        y = ((c[4] * tau + c[5]) * tau + c[6]) * tau + c[7]
-        dx = (3.0 * c[0] * tau + 2.0 * c[1]) * tau + c[2]
-        dy = (3.0 * c[4] * tau + 2.0 * c[5]) * tau + c[6]
-        return (
-            x,
-            y,
-            dx,
-            dy,
-            6.0 * c[0] * tau + 2.0 * c[1],
-            6.0 * c[4] * tau + 2.0 * c[5],
-        )
+            return _horner(t - self._breaks[i], *self._rows[i])
+        index = np.searchsorted(self.breaks, t, side="right") - 1
+        index = np.clip(index, 0, self._last)
+        return _horner(t - self.breaks[index], *np.moveaxis(self.table[index], -1, 0))
+
+
+def _horner(
+    tau: Any,
+    c3x: Any,
+    c2x: Any,
+    c1x: Any,
+    c0x: Any,
+    c3y: Any,
+    c2y: Any,
+    c1y: Any,
+    c0y: Any,
+) -> tuple[Any, ...]:
+    """Return a planar cubic and its two derivatives at `tau` (floats or arrays)."""
+    return (
+        ((c3x * tau + c2x) * tau + c1x) * tau + c0x,
+        ((c3y * tau + c2y) * tau + c1y) * tau + c0y,
+        (3.0 * c3x * tau + 2.0 * c2x) * tau + c1x,
+        (3.0 * c3y * tau + 2.0 * c2y) * tau + c1y,
+        6.0 * c3x * tau + 2.0 * c2x,
+        6.0 * c3y * tau + 2.0 * c2y,
+    )
 
 
 @dataclass(frozen=True)
@@ -780,16 +788,22 @@ def curve_sample(
     speed = abs(complex(dx, dy))
     if not MIN_SPEED <= speed <= 1e150:  # beyond, speed**2 would overflow
         return None
-    theta = float(np.arctan2(dy, dx))
+    theta = float(_arctan2(dy, dx))
     omega = (dx * ddy - dy * ddx) / speed**2 * du_ds * v
     if not math.isfinite(x + y + omega):
         return None
-    return ReferenceSample.trusted(
-        np.array(t),
-        np.array((x, y, theta)),
-        np.float64(speed * du_ds * v),
-        np.float64(omega),
+    return _trusted(
+        _array(t), _array((x, y, theta)), _f64(speed * du_ds * v), _f64(omega)
     )
+
+
+# curve_sample's calls as module globals: one lookup each, not two
+_arctan2, _array, _f64, _trusted = (
+    np.arctan2,
+    np.array,
+    np.float64,
+    ReferenceSample.trusted,
+)
 
 
 def point_of(sample: ReferenceSample) -> ReferencePoint:

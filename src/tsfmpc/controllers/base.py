@@ -33,12 +33,14 @@ from ..protocols import Capabilities, ReferencePoint, ReferenceSample
 from .midsample import midsample
 from .stability import frozen_time_stable_period
 
-__all__ = ["Input", "KernelController", "Pose", "overflow_message"]
+__all__ = ["Input", "KernelController", "Point", "Pose", "overflow_message"]
 
 #: A pose ``(x, y, theta)`` and an input ``(v, omega)`` as components: floats
 #: for one robot, arrays for a batch.
 Pose = tuple[Any, Any, Any]
 Input = tuple[Any, Any]
+#: The floats of a :class:`~tsfmpc.protocols.ReferencePoint`: x, y, theta, v, omega.
+Point = tuple[float, float, float, float, float]
 
 _SAMPLING = ("period", "passes")
 
@@ -165,9 +167,9 @@ class KernelController:
         ):
             x, y, th = q.tolist()
             if math.isfinite(x + y + th):  # all three finite
-                return np.array(
-                    self._one((x, y, th), rq.tolist(), float(ref.v), float(ref.omega))
-                )
+                x_r, y_r, th_r = rq.tolist()
+                point = (x_r, y_r, th_r, float(ref.v), float(ref.omega))
+                return np.array(self._one((x, y, th), point))
         q = as_components(q, "q", 3, POSE)
         if q.ndim == 1 and rq.ndim == 1:
             # One robot: plain floats through math are ~10x faster than numpy.
@@ -197,10 +199,15 @@ class KernelController:
             If the input is not finite (parameters or pose beyond a physical
             scale).
         """
-        return self._one(pose, ref[:3], ref.v, ref.omega)
+        return self._one(pose, ref)
 
-    def _one(self, q: Pose, q_r: Pose, v_r: float, w_r: float) -> tuple[float, float]:
-        """Return the law on floats for one robot, its input checked finite."""
+    def _one(self, q: Pose, ref: Point) -> tuple[float, float]:
+        """Return the law on floats for one robot, its input checked finite.
+
+        `ref` holds the floats of a :class:`ReferencePoint`: ``x, y, theta,
+        v, omega``.
+        """
+        q_r, v_r, w_r = ref[:3], ref[3], ref[4]
         try:
             if self.period is None:
                 v, w = self.kernel(q, q_r, v_r, w_r, SCALAR)

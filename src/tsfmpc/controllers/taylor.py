@@ -41,7 +41,7 @@ from .._typing import FloatArray
 from .._validation import FLOAT64, as_components, as_finite_array
 from ..models import ERROR
 from ..protocols import Capabilities, ReferenceSample
-from .base import Input, KernelController, Pose, overflow_message
+from .base import Input, KernelController, Point, Pose, overflow_message
 from .stability import max_stable_ratio
 
 __all__ = [
@@ -260,6 +260,10 @@ class TaylorMPC(KernelController):
     #: The paper's law leaves ``e_y`` uncontrolled where ``omega_ref = 0``.
     controls_lateral_on_straights: ClassVar[bool] = False
 
+    #: The written-out law's trailing arguments, each instance's own (set in
+    #: __post_init__; a class-level default so that it is not a field).
+    _written_out: ClassVar[tuple[float, float, float, float] | None] = None
+
     def __post_init__(self) -> None:
         super().__post_init__()
         h, s0, db = check_law_options(self.h, self.sign_at_zero, self.omega_deadband)
@@ -267,6 +271,12 @@ class TaylorMPC(KernelController):
         object.__setattr__(self, "sign_at_zero", s0)
         object.__setattr__(self, "omega_deadband", db)
         object.__setattr__(self, "sign_smoothing", check_smoothing(self.sign_smoothing))
+        # The written-out law's trailing arguments, or None where another law
+        # runs (a period's mid-sample prediction, a subclass's own kernel);
+        # decided once here, not on every call.
+        written_out = self.period is None and type(self).kernel is TaylorMPC.kernel
+        law = (self.h, self.omega_deadband, self.sign_at_zero, self.sign_smoothing)
+        object.__setattr__(self, "_written_out", law if written_out else None)
 
     def capabilities(self) -> Capabilities:
         """Return the period, lead, lateral behaviour and ``omega`` deadband."""
@@ -295,20 +305,12 @@ class TaylorMPC(KernelController):
             omega_ref, self.omega_deadband, self.sign_at_zero, self.sign_smoothing
         )
 
-    def _one(self, q: Pose, q_r: Pose, v_r: float, w_r: float) -> tuple[float, float]:
-        if self.period is not None or type(self).kernel is not TaylorMPC.kernel:
-            return super()._one(q, q_r, v_r, w_r)  # another law than written out
+    def _one(self, q: Pose, ref: Point) -> tuple[float, float]:
+        law = self._written_out
+        if law is None:
+            return super()._one(q, ref)  # another law than written out
         try:
-            v, w = taylor_one(
-                *q,
-                *q_r,
-                v_r,
-                w_r,
-                self.h,
-                self.omega_deadband,
-                self.sign_at_zero,
-                self.sign_smoothing,
-            )
+            v, w = taylor_one(*q, *ref, *law)
         except (OverflowError, ValueError):  # math's domain/range errors
             v = w = math.nan
         if not math.isfinite(v + w):

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, cast
+from typing import Any, ClassVar, cast
 
 import numpy as np
 
@@ -75,6 +75,10 @@ class ActuatorLimits:
     mode: str = "scale"
     accel_max: tuple[float, float] | None = None
 
+    #: Radius, half track and wheel-speed bound, each instance's own (set in
+    #: __post_init__; a class-level default so that it is not a field).
+    _wheel_model: ClassVar[tuple[float, float, float] | None] = None
+
     def __post_init__(self) -> None:
         for name in ("v_max", "omega_max", "wheel_speed_max", "wheel_radius", "track"):
             object.__setattr__(
@@ -95,6 +99,10 @@ class ActuatorLimits:
                     f"`accel_max` must be (dv/dt, domega/dt), got {self.accel_max!r}"
                 )
             object.__setattr__(self, "accel_max", accel)
+        wheels = None
+        if self.wheel_speed_max is not None:  # radius and track checked above
+            wheels = (self.wheel_radius, 0.5 * self.track, self.wheel_speed_max)  # type: ignore[operator]
+        object.__setattr__(self, "_wheel_model", wheels)
 
     def apply(
         self,
@@ -204,8 +212,9 @@ class ActuatorLimits:
                 factor = self.v_max / abs(v)
             if self.omega_max is not None and abs(omega) > self.omega_max:
                 factor = min(factor, self.omega_max / abs(omega))
-            if self.wheel_speed_max is not None:
-                r, half, cap = self._wheels()
+            wheels = self._wheel_model
+            if wheels is not None:
+                r, half, cap = wheels
                 m = max(abs(v), abs(omega))  # as _wheel_factor, on floats
                 g = (abs(v) / m + half * (abs(omega) / m)) / r if m > 0.0 else 0.0
                 if g * m > cap:
@@ -267,11 +276,7 @@ class ActuatorLimits:
 
     def _wheels(self) -> tuple[float, float, float]:
         """Radius, half track and speed bound (validated together at init)."""
-        return (
-            cast(float, self.wheel_radius),
-            0.5 * cast(float, self.track),
-            cast(float, self.wheel_speed_max),
-        )
+        return cast(tuple[float, float, float], self._wheel_model)
 
     def _wheel_factor(self, v: Any, w: Any) -> Any:
         """Return ``min(1, cap / fastest wheel)``, without overflow for any `v, w`.
