@@ -9,6 +9,8 @@ from scipy.integrate import solve_ivp
 
 from tsfmpc import (
     TSFMPC,
+    Kanayama,
+    LookaheadTaylorMPC,
     PlantMismatch,
     SimulationResult,
     Status,
@@ -411,3 +413,79 @@ def test_metrics_are_plain_floats_for_one_robot_arrays_for_a_batch():
     assert mb.rmse_position.shape == mb.control_energy.shape == (2,)
     assert mb.rmse_e.shape == (2, 3)
     assert mb.rmse_position[0] == m.rmse_position  # the same robot, the same number
+
+
+@pytest.mark.parametrize(
+    "controller, control_period",
+    [
+        (TaylorMPC(h=0.3), None),
+        (TaylorMPC(h=0.3, period=0.05, sign_smoothing=0.1), 0.05),
+        (Kanayama(), 0.02),
+        (LookaheadTaylorMPC(h=0.3, lookahead=0.2, period=0.05), 0.05),
+        (TSFMPC(h=0.3), None),
+    ],
+    ids=["taylor", "taylor-period", "kanayama", "lookahead", "tsfmpc"],
+)
+def test_a_batch_under_a_kernel_law_is_its_call_bit_for_bit(controller, control_period):
+    """A batch of a component-kernel controller runs its law on the plant's
+    arrays (and the plant's cos, sin of the heading); wrapped in an object
+    declaring what it declares, the same controller goes through its call. Same record, bit for bit,
+    with robots that diverge and stop, a mismatch, held inputs and records
+    every few steps.
+    """
+    ref = figure_eight()
+    rng = np.random.default_rng(3)
+    q0 = ref(0.0).q + rng.uniform(-1.5, 1.5, size=(60, 3))
+    q0[:4] += [[40.0, 0.0, 0.0]] * 4  # start far: divergence checks stop these
+    kw = {
+        "t_final": 2.0,
+        "dt": 0.01,
+        "control_period": control_period,
+        "record_every": 4,  # records between the held inputs' samples too
+        "plant": PlantMismatch(k_v=0.9, omega_per_v=0.05),
+        "divergence_bound": 30.0,
+        "ignore_errors": True,
+    }
+    fast = simulate(controller, ref, q0, **kw)
+    called = simulate(Called(controller), ref, q0, **kw)
+    assert 0 < len(fast.failures) < len(q0)
+    for field in ("t", "q", "u", "q_measured"):
+        np.testing.assert_array_equal(getattr(fast, field), getattr(called, field))
+    assert [(f.robot, f.t, f.reason) for f in fast.failures] == [
+        (f.robot, f.t, f.reason) for f in called.failures
+    ]
+
+
+def test_a_batch_whose_law_overflows_raises_the_controllers_error():
+    class Overflowing(TaylorMPC):
+        """An input beyond float range for the robots right of x = 5 m."""
+
+        def kernel(self, q, q_r, v_r, w_r, ops):
+            v, w = super().kernel(q, q_r, v_r, w_r, ops)
+            return v + (q[0] > 5.0) * 1e308 * 10.0, w
+
+    ref = circle()
+    q0 = np.repeat(ref(0.0).q[None], 3, axis=0) + [
+        [0.0] * 3,
+        [6.0, 0.0, 0.0],
+        [0.0] * 3,
+    ]
+    law = Overflowing(h=0.2)
+    with pytest.raises(ValueError, match="gives a non-finite input") as fast:
+        simulate(law, ref, q0, t_final=0.1, dt=0.01)
+    with pytest.raises(ValueError, match="gives a non-finite input") as called:
+        simulate(Called(law), ref, q0, t_final=0.1, dt=0.01)
+    assert str(fast.value) == str(called.value)
+
+
+class Called:
+    """A controller through its call only (not a kernel controller to simulate)."""
+
+    def __init__(self, controller):
+        self.controller = controller
+
+    def __call__(self, t, q, ref):
+        return self.controller(t, q, ref)
+
+    def capabilities(self):
+        return self.controller.capabilities()

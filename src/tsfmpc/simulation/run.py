@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._kernels import error_components, split
-from .._ops import ARRAY
+from .._ops import ARRAY, Ops
 from .._typing import FloatArray
 from .._version import __version__
 from ..protocols import (
@@ -854,6 +854,20 @@ class _Loop:
         # one robot and a controller with a float path: the call without arrays
         fast = single and isinstance(self.controller, ControlsOne) and s.limits is None
         one: Any = self.controller.evaluate_one if fast else None  # type: ignore[attr-defined]
+        # a batch fed its true poses through a component-kernel law: the law on
+        # the plant's own arrays, with the cos, sin of the heading the plant
+        # has already taken (what the call would take again)
+        law: Any = None
+        if (
+            kinematic
+            and not single
+            and noise is None
+            and not s.delay
+            and not odometry
+            and s.limits is None
+        ):
+            law = _kernel_law(self.controller)
+            ops = _plant_ops(plant)  # type: ignore[arg-type]
         u: Any = np.zeros(2)
         q_seen: Any = None
         history: collections.deque[Any] = collections.deque(maxlen=s.delay + 1)
@@ -911,6 +925,17 @@ class _Loop:
                         self._stop(True, k, _NON_FINITE)
                         return k
                     plant.command(v, w)
+                elif law is not None:
+                    v, w = law((x, y, th), seen.q[i], seen.v[i], seen.omega[i], ops)
+                    if not all_alive:
+                        v, w = (
+                            np.where(self.alive, v, 0.0),
+                            np.where(self.alive, w, 0.0),
+                        )
+                    plant.command(v, w)
+                    if hold > 1 or k % every == 0:  # (what the record needs)
+                        q_seen = np.stack((x, y, th), -1)
+                        u = np.stack((v, w), -1)
                 else:
                     q_seen = (
                         np.array((x, y, th)) if single else np.stack((x, y, th), -1)
@@ -1028,6 +1053,45 @@ class _Rows:
 
 
 _NON_FINITE = "the controller returned a non-finite input"
+
+
+def _kernel_law(controller: Any) -> Callable[..., Any] | None:
+    """Return what a controller's call does to a batch, on components, or None.
+
+    For a :class:`~tsfmpc.controllers.base.KernelController` whose call is
+    the base class's: ``(q, q_ref, v_ref, omega_ref, ops) -> (v, omega)``
+    with the pose as three ``(N,)`` arrays and the reference pose ``(3,)``,
+    the call's law and its check (an input out non-finite raises its error).
+    """
+    # (imported here: the controllers import the simulator's modules)
+    from ..controllers.base import KernelController, overflow_message
+
+    if not isinstance(controller, KernelController):
+        return None
+    if type(controller).__call__ is not KernelController.__call__:
+        return None
+
+    def law(q: Any, q_ref: Any, v_ref: Any, omega_ref: Any, ops: Ops) -> Any:
+        with np.errstate(all="ignore"):
+            v, w = controller._evaluate(q, split(q_ref), v_ref, omega_ref, ops)
+        v, w = np.broadcast_arrays(v, w)
+        if not (np.isfinite(v).all() and np.isfinite(w).all()):
+            raise ValueError(overflow_message(controller))
+        return v, w
+
+    return law
+
+
+def _plant_ops(plant: KinematicRun) -> Ops:
+    """Array ops whose cos, sin of the plant's heading are the plant's own."""
+
+    def cos(a: Any) -> Any:
+        return plant.cos if a is plant.th else np.cos(a)
+
+    def sin(a: Any) -> Any:
+        return plant.sin if a is plant.th else np.sin(a)
+
+    return Ops(cos, sin, ARRAY.wrap, ARRAY.sign)
 
 
 def _position(worst: float, bound: float) -> str:
