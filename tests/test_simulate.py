@@ -416,7 +416,7 @@ def test_metrics_are_plain_floats_for_one_robot_arrays_for_a_batch():
 
 
 @pytest.mark.parametrize(
-    "controller, control_period",
+    ("controller", "control_period"),
     [
         (TaylorMPC(h=0.3), None),
         (TaylorMPC(h=0.3, period=0.05, sign_smoothing=0.1), 0.05),
@@ -427,11 +427,12 @@ def test_metrics_are_plain_floats_for_one_robot_arrays_for_a_batch():
     ids=["taylor", "taylor-period", "kanayama", "lookahead", "tsfmpc"],
 )
 def test_a_batch_under_a_kernel_law_is_its_call_bit_for_bit(controller, control_period):
-    """A batch of a component-kernel controller runs its law on the plant's
-    arrays (and the plant's cos, sin of the heading); wrapped in an object
-    declaring what it declares, the same controller goes through its call. Same record, bit for bit,
-    with robots that diverge and stop, a mismatch, held inputs and records
-    every few steps.
+    """A batch under a component-kernel law is its call, bit for bit.
+
+    The batch runs the law on the plant's arrays (and the plant's cos, sin of
+    the heading); wrapped in an object declaring what it declares, the same
+    controller goes through its call. The same record, with robots that
+    diverge and stop, a mismatch, held inputs and records every few steps.
     """
     ref = figure_eight()
     rng = np.random.default_rng(3)

@@ -867,7 +867,7 @@ class _Loop:
             and s.limits is None
         ):
             law = _kernel_law(self.controller)
-            ops = _plant_ops(plant)  # type: ignore[arg-type]
+            ops = _plant_ops(plant)
         u: Any = np.zeros(2)
         q_seen: Any = None
         history: collections.deque[Any] = collections.deque(maxlen=s.delay + 1)
