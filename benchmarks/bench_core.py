@@ -7,8 +7,10 @@ one robot, a numpy loop for a batch; the law of Eqs. 18-19 and a classical RK4
 with its four evaluations of the unicycle, the divergence check), measured in
 the same run, and the ratio library / anchor. On a loaded machine the
 absolute times move, the ratio much less. Times are the best of several
-repeats (the machine's capability rather than its noise). The references'
-anchor is their own float path ``evaluate_one``.
+repeats (the machine's capability rather than its noise), a figure's repeats
+alternating with its anchor's (both see the same moments of a machine whose
+speed drifts). The references' anchor is their own float path
+``evaluate_one``.
 """
 
 from __future__ import annotations
@@ -30,19 +32,28 @@ U_TURN = [
 ]  # fmt: skip
 
 
-def best(stmt, number: int, repeat: int = 7) -> float:
-    """Return the best time per call in seconds."""
-    return min(timeit.repeat(stmt, number=number, repeat=repeat)) / number
+def best(stmt, anchor, number: int, repeat: int = 7) -> tuple[float, float]:
+    """Return the best time per call in seconds of `stmt` and of `anchor`.
 
-
-def best_run(run, repeat: int) -> float:
-    """Return the best wall time of `run()` in seconds."""
-    times = []
+    Their repeats alternate, so that both sample the same moments of a
+    machine whose speed drifts (a shared host): the ratio is then fair.
+    """
+    times: tuple[list[float], list[float]] = ([], [])
     for _ in range(repeat):
-        start = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - start)
-    return min(times)
+        for f, kept in zip((stmt, anchor), times, strict=True):
+            kept.append(timeit.timeit(f, number=number) / number)
+    return min(times[0]), min(times[1])
+
+
+def best_runs(runs, repeat: int) -> list[float]:
+    """Return the best wall time in seconds of each of `runs`, alternated."""
+    times: list[list[float]] = [[] for _ in runs]
+    for _ in range(repeat):
+        for run, kept in zip(runs, times, strict=True):
+            start = time.perf_counter()
+            run()
+            kept.append(time.perf_counter() - start)
+    return [min(kept) for kept in times]
 
 
 def law_on_floats(e, v_ref, w_ref, h):
@@ -150,27 +161,35 @@ def main(quick: bool = False) -> None:
     q = sample.q + e
 
     n = 20000
-    t_law = best(lambda: T.tsmpc_input(e, 1.5, 0.3, h=0.1), n, repeat)
-    a_law = best(lambda: np.array(law_on_floats(e.tolist(), 1.5, 0.3, 0.1)), n, repeat)
+    t_law, a_law = best(
+        lambda: T.tsmpc_input(e, 1.5, 0.3, h=0.1),
+        lambda: np.array(law_on_floats(e.tolist(), 1.5, 0.3, 0.1)),
+        n,
+        repeat,
+    )
     line("tsmpc_input, one state", f"{t_law * 1e6:.2f} us", f"{a_law * 1e6:.2f} us",
          t_law / a_law, "(target <= 2 us)")  # fmt: skip
-    t_ctrl = best(lambda: ctrl(0.0, q, sample), n, repeat)
-    a_ctrl = best(
-        lambda: call_on_floats(q, sample.q, sample.v, sample.omega, 0.1), n, repeat
+    t_ctrl, a_ctrl = best(
+        lambda: ctrl(0.0, q, sample),
+        lambda: call_on_floats(q, sample.q, sample.v, sample.omega, 0.1),
+        n,
+        repeat,
     )
     line("TaylorMPC call, one robot", f"{t_ctrl * 1e6:.2f} us",
          f"{a_ctrl * 1e6:.2f} us", t_ctrl / a_ctrl, "(target <= 2.5 us)")  # fmt: skip
+    anchor_call = lambda: call_on_floats(q, sample.q, sample.v, sample.omega, 0.1)  # noqa: E731
     for name, baseline in (("Kanayama", T.Kanayama()), ("LQRTracker", T.LQRTracker())):
-        t_base = best(lambda c=baseline: c(0.0, q, sample), 5000, repeat)
+        t_base, a_base = best(lambda c=baseline: c(0.0, q, sample), anchor_call,
+                              5000, repeat)  # fmt: skip
         memo = name == "LQRTracker"  # the same sample each call: its gain memoized
         note = "(baseline; gain memoized)" if memo else "(baseline)"
         line(f"{name} call, one robot", f"{t_base * 1e6:.2f} us",
-             f"{a_ctrl * 1e6:.2f} us", t_base / a_ctrl, note)  # fmt: skip
+             f"{a_base * 1e6:.2f} us", t_base / a_base, note)  # fmt: skip
     fresh = iter(T.figure_eight()(np.arange(5000 * (repeat + 1)) * 1e-3))
     lqr = T.LQRTracker()
-    t_miss = best(lambda: lqr(0.0, q, next(fresh)), 5000, repeat)
+    t_miss, a_miss = best(lambda: lqr(0.0, q, next(fresh)), anchor_call, 5000, repeat)
     line("LQRTracker call, new v_r, omega_r", f"{t_miss * 1e6:.2f} us",
-         f"{a_ctrl * 1e6:.2f} us", t_miss / a_ctrl,
+         f"{a_miss * 1e6:.2f} us", t_miss / a_miss,
          "(baseline; a Riccati solve a call)")  # fmt: skip
 
     references = {
@@ -183,8 +202,9 @@ def main(quick: bool = False) -> None:
         "feasible_path": T.feasible_path(U_TURN, T.TURTLEBOT3_BURGER, accel_max=0.5),
     }
     for name, reference in references.items():
-        t_one = best(lambda r=reference: r(1.234), 5000, repeat)
-        a_one = best(lambda r=reference: r.evaluate_one(1.234), 20000, repeat)
+        t_one, a_one = best(lambda r=reference: r(1.234),
+                            lambda r=reference: r.evaluate_one(1.234),
+                            5000, repeat)  # fmt: skip
         line(f"{name}(t), one time", f"{t_one * 1e6:.2f} us",
              f"{a_one * 1e6:.2f} us", t_one / a_one,
              "(target <= 5 us; anchor: evaluate_one)")  # fmt: skip
@@ -193,8 +213,9 @@ def main(quick: bool = False) -> None:
     law = T.TaylorMPC(h=0.2)
     loop = T.ControlLoop(law, slow, limits=T.TURTLEBOT3_BURGER, t0=0.0, log_size=10**6)
     pose = tuple((slow(0.5).q + [0.01, -0.01, 0.02]).tolist())
-    clock = iter(np.arange(10**7) * 1e-6 + 0.5)  # 1 us apart: a new stamp a step
-    t_loop = best(lambda: loop.step(next(clock), pose), n, repeat)
+    # a new stamp a step, 1 us apart, as a driver gives them: Python floats
+    # (a message's sec + nanosec * 1e-9); numpy floats cost about 0.4 us more
+    clock = iter((np.arange(10**7) * 1e-6 + 0.5).tolist())
     limits = T.TURTLEBOT3_BURGER
 
     def pieces():
@@ -202,15 +223,20 @@ def main(quick: bool = False) -> None:
         v, w = law.evaluate_one(0.5, pose, point)
         return limits.apply_one(v, w, (0.1, 0.2), 0.02)
 
-    a_loop = best(pieces, n, repeat)
+    t_loop, a_loop = best(lambda: loop.step(next(clock), pose), pieces, n, repeat)
     line("ControlLoop.step, TaylorMPC", f"{t_loop * 1e6:.2f} us",
          f"{a_loop * 1e6:.2f} us", t_loop / a_loop,
          "(target <= 5 us; anchor: the calls it makes)")  # fmt: skip
 
     q0 = [0.0, 2.0, np.pi / 4]
     dt, steps = 1e-3, 20000
-    t_sim = best_run(lambda: T.simulate(ctrl, ref, q0, t_final=20.0, dt=dt), repeat)
-    a_sim = best_run(lambda: float_loop(ref, q0, 0.1, dt, steps), repeat)
+    t_sim, a_sim = best_runs(
+        [
+            lambda: T.simulate(ctrl, ref, q0, t_final=20.0, dt=dt),
+            lambda: float_loop(ref, q0, 0.1, dt, steps),
+        ],
+        repeat,
+    )
     line("simulate, 1 robot, 20 s @ 1 ms", f"{t_sim:.3f} s", f"{a_sim:.3f} s",
          t_sim / a_sim, "(target <= 0.15 s)")  # fmt: skip
 
@@ -219,31 +245,31 @@ def main(quick: bool = False) -> None:
     q0s = ref(0.0).q + rng.uniform(-1, 1, size=(n_robots, 3))
     steps = n_robots * round(t_final / dt)
     kw = {"t_final": t_final, "dt": dt, "record_every": 100}
-    t_batch = best_run(lambda: T.simulate(ctrl, ref, q0s, **kw), max(1, repeat // 2))
-    a_batch = best_run(
-        lambda: numpy_loop(ref, q0s, 0.1, dt, round(t_final / dt)),
-        max(1, repeat // 2),
-    )
-    line(f"simulate, {n_robots} robots @ 1 ms", f"{steps / t_batch:.3g} /s",
-         f"{steps / a_batch:.3g} /s", t_batch / a_batch,
-         "robot-steps/s (target: ratio <= 1/1.3 = 0.77)")  # fmt: skip
-    t_two = best_run(
-        lambda: T.simulate(ctrl, ref, q0s, workers=2, **kw), max(1, repeat // 2)
-    )
-    line(f"simulate, {n_robots} robots, workers=2", f"{steps / t_two:.3g} /s",
-         f"{steps / a_batch:.3g} /s", t_two / a_batch,
-         "robot-steps/s (target >= 2e7 on 2 idle cores)")  # fmt: skip
     # what two cores give the anchor itself: its two halves in two processes
     halves = np.array_split(q0s, 2)
     args = (0.1, dt, round(t_final / dt))
     with process_pool(2) as pool:
-        list(pool.map(numpy_loop, [ref] * 2, halves, *([a] * 2 for a in args)))
 
         def two_anchors():
             jobs = pool.map(numpy_loop, [ref] * 2, halves, *([a] * 2 for a in args))
             list(jobs)
 
-        a_two = best_run(two_anchors, max(1, repeat // 2))
+        two_anchors()  # the workers started
+        t_batch, t_two, a_batch, a_two = best_runs(
+            [
+                lambda: T.simulate(ctrl, ref, q0s, **kw),
+                lambda: T.simulate(ctrl, ref, q0s, workers=2, **kw),
+                lambda: numpy_loop(ref, q0s, 0.1, dt, round(t_final / dt)),
+                two_anchors,
+            ],
+            max(1, repeat // 2),
+        )
+    line(f"simulate, {n_robots} robots @ 1 ms", f"{steps / t_batch:.3g} /s",
+         f"{steps / a_batch:.3g} /s", t_batch / a_batch,
+         "robot-steps/s (target: ratio <= 1/1.3 = 0.77)")  # fmt: skip
+    line(f"simulate, {n_robots} robots, workers=2", f"{steps / t_two:.3g} /s",
+         f"{steps / a_batch:.3g} /s", t_two / a_batch,
+         "robot-steps/s (target >= 2e7 on 2 idle cores)")  # fmt: skip
     line("anchor, two halves in 2 processes", f"{steps / a_two:.3g} /s",
          f"{steps / a_batch:.3g} /s", a_two / a_batch,
          "robot-steps/s (what the 2 cores give the anchor)")  # fmt: skip
