@@ -299,8 +299,11 @@ class ControlLoop:
             now, stamp, x, y, th, t = admitted  # type: ignore[misc]
         if t >= self.t_max:
             return self._stop(now, stamp, (x, y, th), LoopStatus.FINISHED)
+        t_seen = t + self.lead  # the reference the controller declares it needs
+        if t_seen > self.t_max:
+            t_seen = self.t_max
         try:
-            v, w = self._law(t, (x, y, th), self._one(min(t + self.lead, self.t_max)))
+            v, w = self._law(t, (x, y, th), self._one(t_seen))
         except Exception as error:  # a node must not die: any failure is a FAULT
             self.last_error = f"{type(error).__name__}: {error}"
             return self._stop(now, stamp, (x, y, th), LoopStatus.FAULT)
