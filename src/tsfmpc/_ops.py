@@ -37,7 +37,10 @@ def _wrap_scalar(a: float) -> float:
 def _wrap_array(a: Any) -> Any:
     # pi - mod(pi - a, 2 pi) lands in (-pi, pi] (mod(a + pi, 2 pi) - pi would give
     # [-pi, pi)); values already inside are returned untouched, so the common
-    # case costs two comparisons and wrapping them is exact.
+    # case costs two reductions (a batch) or comparisons, and wrapping them is
+    # exact. (A NaN fails both reductions and stays NaN.)
+    if type(a) is np.ndarray and a.size > 32 and -np.pi < a.min() and a.max() <= np.pi:
+        return a
     outside = (a <= -np.pi) | (a > np.pi)
     if not np.any(outside):
         return a

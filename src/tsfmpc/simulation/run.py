@@ -704,7 +704,6 @@ class _Loop:
         self.saturated = self.commands = 0  # robot-samples limited / commanded
         self.plant = _start_plant(settings)
         self.batch, self.bound = settings.batch, settings.bound
-        self._scratch = np.empty(len(settings.q0) if self.batch else 0)
         batch = settings.q0.shape[:-1]
         n_rec = settings.n_steps // settings.every
         self.q = empty((n_rec + 1, *batch, 3))
@@ -795,10 +794,12 @@ class _Loop:
     def _far(self, k: int, x_r: float, y_r: float, th_r: float) -> bool:
         """Stop the robots beyond the bound at step `k`; True if any stopped now.
 
-        One robot: two comparisons. A batch: two reductions over scratch
-        space, and the per-robot analysis only when one of them flags (a NaN
-        also flags): the same robots as checking each one, without building
-        per-robot arrays at every sample.
+        One robot: two comparisons. A batch: the extremes of ``x`` and ``y``,
+        and the per-robot analysis only when one of them flags (a NaN also
+        flags): the same robots as checking each one, without building
+        per-robot arrays at every sample. (A rounded difference is monotone in
+        its operand, so ``max |x - x_r|`` is ``max(x) - x_r`` or ``x_r -
+        min(x)``, exactly.)
         """
         plant, bound = self.plant, self.bound
         if not self.batch:
@@ -807,12 +808,14 @@ class _Loop:
                 return False
             self._stop(True, k, _position(max(abs(dx), abs(dy)), bound))
             return True
-        buf = self._scratch
-        x_far = np.abs(np.subtract(plant.x, x_r, out=buf), out=buf).max()
-        y_far = np.abs(np.subtract(plant.y, y_r, out=buf), out=buf).max()
-        if x_far <= bound and y_far <= bound:
-            return False
         x, y = plant.x, plant.y
+        if (
+            x.max() - x_r <= bound
+            and x_r - x.min() <= bound
+            and y.max() - y_r <= bound
+            and y_r - y.min() <= bound
+        ):
+            return False
         bad = self._stop_far(np.maximum(np.abs(x - x_r), np.abs(y - y_r)), k)
         if not bad.any():
             return False
