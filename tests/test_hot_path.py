@@ -396,3 +396,32 @@ def test_every_share_of_a_forked_batch_runs_one_blas_thread(two_blas_threads):
     res = simulate(ctrl, circle(), np.zeros((6, 3)), t_final=0.05, dt=0.01, workers=3)
     np.testing.assert_array_equal(res.u[..., 0], 1.0)
     assert set(blas_threads()) == {2}  # restored
+
+
+def test_a_batch_flags_the_same_robots_at_the_bound_as_one_robot_runs():
+    """The batch's divergence check against each robot's own comparisons.
+
+    The batch's reads the extremes of x and y. Robots exactly at the bound
+    (kept) and one float beyond it, on either side and on either axis.
+    """
+    bound, (cx, cy) = 0.75, (1.0, -2.0)
+    at = [cx + bound, cx - bound, cy + bound, cy - bound]  # exact: 1.75, 0.25 ...
+    out = [
+        np.nextafter(a, a + (a - c)) for a, c in zip(at, [cx, cx, cy, cy], strict=True)
+    ]
+    xs = [at[0], at[1], cx, cx, out[0], out[1], cx, cx, cx + 0.1]
+    ys = [cy, cy, at[2], at[3], cy, cy, out[2], out[3], cy + 0.2]
+    ref = spin(center=(cx, cy), rate=0.5)  # stands still: the offsets hold
+    q0 = np.array([[x, y, 0.0] for x, y in zip(xs, ys, strict=True)])
+    kw = {"t_final": 0.01, "dt": 0.01, "divergence_bound": bound, "ignore_errors": True}
+
+    def law(t, q, r):  # stands still too
+        return np.zeros((*np.shape(q)[:-1], 2))
+
+    single = [bool(simulate(law, ref, q, **kw).success) for q in q0]
+    # one float beyond 0.25 is 1 - x = 0.75 after rounding: kept
+    assert single == [True] * 4 + [False, True, False, False, True]
+    assert simulate(law, ref, q0, **kw).success.tolist() == single
+    for i, q in enumerate(q0[:-1]):  # each beside a robot well inside
+        pair = simulate(law, ref, np.stack([q, q0[-1]]), **kw)
+        assert pair.success.tolist() == [single[i], True], i
