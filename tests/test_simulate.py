@@ -26,7 +26,7 @@ from tsfmpc import (
     unicycle,
 )
 from tsfmpc._ops import ARRAY
-from tsfmpc.simulation.plant import unicycle_rk4
+from tsfmpc.simulation.plant import unicycle_rk4, unicycle_rk4_arrays
 
 
 def exact_arc(q0, v, w, t):
@@ -89,6 +89,23 @@ def test_closed_form_stage_kernel_equals_generic_rk4(rng):
     x, y, th = q.T
     fast = unicycle_rk4(x, y, th, np.cos(th), np.sin(th), u[:, 0], u[:, 1], dt, ARRAY)
     np.testing.assert_allclose(np.stack(fast[:3], -1), generic, rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("n", [1, 7, 4096])
+def test_the_batch_step_in_buffers_is_the_unicycle_step_bit_for_bit(rng, n):
+    """unicycle_rk4_arrays: the same floats as unicycle_rk4, its inputs kept."""
+    q = rng.normal(size=(n, 3)) * [3.0, 3.0, 20.0]
+    v, w = rng.normal(size=(2, n)) * [[2.0], [5.0]]
+    x, y, th = (c.copy() for c in q.T)
+    args = (x, y, th, np.cos(th), np.sin(th), v, w)
+    before = [a.copy() for a in args]
+    generic = unicycle_rk4(*args, 0.01, ARRAY)
+    buffers = unicycle_rk4_arrays(*args, 0.01)
+    for a, b in zip(generic, buffers, strict=True):
+        np.testing.assert_array_equal(a, b)
+        assert a.tobytes() == b.tobytes()  # signed zeros too
+    for a, b in zip(args, before, strict=True):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_simulate_matches_solve_ivp_on_the_held_input_problem():

@@ -263,6 +263,45 @@ def unicycle_rk4(
     return x, y, th_end, cos_end, sin_end
 
 
+def unicycle_rk4_arrays(
+    x: FloatArray,
+    y: FloatArray,
+    th: FloatArray,
+    cos_th: FloatArray,
+    sin_th: FloatArray,
+    v: FloatArray,
+    w: FloatArray,
+    dt: float,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """:func:`unicycle_rk4` on ``(N,)`` arrays in fewer new arrays (a batch's step).
+
+    The same operations on the same operands (a product or a sum with its
+    operands swapped is the same float), written into a few buffers instead
+    of a new array each: the same floats, bit for bit (tested). The inputs
+    are not changed.
+    """
+    th_mid = np.multiply(w, 0.5 * dt)
+    th_mid += th
+    th_end = np.multiply(w, dt)
+    th_end += th
+    cos_end, sin_end = np.cos(th_end), np.sin(th_end)
+    g = np.multiply(v, dt)
+    g /= 6.0
+    x_new = np.cos(th_mid)
+    x_new *= 4.0
+    x_new += cos_th
+    x_new += cos_end
+    x_new *= g
+    x_new += x
+    y_new = np.sin(th_mid, out=th_mid)
+    y_new *= 4.0
+    y_new += sin_th
+    y_new += sin_end
+    y_new *= g
+    y_new += y
+    return x_new, y_new, th_end, cos_end, sin_end
+
+
 @dataclass(frozen=True)
 class KinematicPlant:
     """The unicycle with a linear actuation mismatch: the default plant.
@@ -352,10 +391,18 @@ class KinematicRun:
 
     def step(self) -> None:
         """Advance one RK4 step of ``dt`` under the held command."""
-        self.x, self.y, self.th, self.cos, self.sin = unicycle_rk4(
-            self.x, self.y, self.th, self.cos, self.sin, self.v, self.w, self.dt,
-            self.ops,
-        )  # fmt: skip
+        if self.single or not (
+            type(self.v) is np.ndarray and type(self.w) is np.ndarray
+        ):
+            self.x, self.y, self.th, self.cos, self.sin = unicycle_rk4(
+                self.x, self.y, self.th, self.cos, self.sin, self.v, self.w,
+                self.dt, self.ops,
+            )  # fmt: skip
+        else:
+            self.x, self.y, self.th, self.cos, self.sin = unicycle_rk4_arrays(
+                self.x, self.y, self.th, self.cos, self.sin, self.v, self.w,
+                self.dt,
+            )  # fmt: skip
         if self.with_odometry:
             x, y, th, c, s = self.odo
             v, w = self.odo_u
