@@ -507,3 +507,25 @@ class Called:
 
     def capabilities(self):
         return self.controller.capabilities()
+
+
+def test_a_batch_whose_inputs_are_finite_but_sum_beyond_float_runs():
+    """Inputs near the float range (finite, their sum is not) are inputs."""
+
+    class Huge(TaylorMPC):
+        def kernel(self, q, q_r, v_r, w_r, ops):
+            v, w = super().kernel(q, q_r, v_r, w_r, ops)
+            return v * 0.0 + 1e308, w * 0.0
+
+    ref = circle()
+    q0 = np.repeat(ref(0.0).q[None], 3, axis=0)
+    law = Huge(h=0.2)
+    kw = {"t_final": 0.02, "dt": 0.01, "ignore_errors": True}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the plant overflows
+        fast, called = (
+            simulate(law, ref, q0, **kw),
+            simulate(Called(law), ref, q0, **kw),
+        )
+    np.testing.assert_array_equal(fast.u, called.u)
+    assert fast.u[0, 0, 0] == 1e308

@@ -1077,8 +1077,13 @@ def _kernel_law(controller: Any) -> Callable[..., Any] | None:
     def law(q: Any, q_ref: Any, v_ref: Any, omega_ref: Any, ops: Ops) -> Any:
         with np.errstate(all="ignore"):
             v, w = controller._evaluate(q, split(q_ref), v_ref, omega_ref, ops)
-        v, w = np.broadcast_arrays(v, w)
-        if not (np.isfinite(v).all() and np.isfinite(w).all()):
+            v, w = np.broadcast_arrays(v, w)
+            # a sum first (a NaN or an inf makes it non-finite; so may finite
+            # floats too large to add): the elementwise check only then
+            total = float(v.sum() + w.sum())
+        if not math.isfinite(total) and not (
+            np.isfinite(v).all() and np.isfinite(w).all()
+        ):
             raise ValueError(overflow_message(controller))
         return v, w
 
