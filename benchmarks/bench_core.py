@@ -143,6 +143,14 @@ def float_loop(ref, q0, h, dt, n_steps):
     return q_rec, u_rec
 
 
+def anchor_on_cpu(cpu, ref, q0, h, dt, n_steps) -> float:
+    """Return the anchor's wall time on one CPU (this process pinned to it)."""
+    os.sched_setaffinity(0, {cpu})
+    start = time.perf_counter()
+    numpy_loop(ref, q0, h, dt, n_steps)
+    return time.perf_counter() - start
+
+
 def line(name: str, value: str, anchor: str, ratio: float, target: str) -> None:
     print(
         f"{name:38s} {value:>12s}  anchor {anchor:>10s}  ratio {ratio:5.2f}  {target}"
@@ -264,6 +272,14 @@ def main(quick: bool = False) -> None:
             ],
             max(1, repeat // 2),
         )
+        # each CPU's own speed, both busy at once (what two workers get)
+        per_cpu = None
+        if hasattr(os, "sched_setaffinity") and cores >= 2:
+            cpus = sorted(os.sched_getaffinity(0))[:2]
+            pinned = (anchor_on_cpu, cpus, [ref] * 2, halves, *([a] * 2 for a in args))
+            times = [list(pool.map(*pinned)) for _ in range(max(1, repeat // 2))]
+            best_per_cpu = np.min(times, axis=0)
+            per_cpu = (cpus, [steps / 2 / t for t in best_per_cpu])
     line(f"simulate, {n_robots} robots @ 1 ms", f"{steps / t_batch:.3g} /s",
          f"{steps / a_batch:.3g} /s", t_batch / a_batch,
          "robot-steps/s (target: ratio <= 1/1.3 = 0.77)")  # fmt: skip
@@ -276,6 +292,11 @@ def main(quick: bool = False) -> None:
     line("  the same, against the 2-process anchor", f"{steps / t_two:.3g} /s",
          f"{steps / a_two:.3g} /s", t_two / a_two,
          "robot-steps/s (ratio below 1: faster)")  # fmt: skip
+    if per_cpu:
+        print(f"the anchor's halves pinned to CPUs {per_cpu[0]} at once: "
+              f"{per_cpu[1][0]:.3g} and {per_cpu[1][1]:.3g} robot-steps/s "
+              f"(ratio {max(per_cpu[1]) / min(per_cpu[1]):.2f}; a shared host's "
+              "CPUs need not be equal)")  # fmt: skip
 
 
 if __name__ == "__main__":
