@@ -143,12 +143,32 @@ def float_loop(ref, q0, h, dt, n_steps):
     return q_rec, u_rec
 
 
-def anchor_on_cpu(cpu, ref, q0, h, dt, n_steps) -> float:
-    """Return the anchor's wall time on one CPU (this process pinned to it)."""
-    os.sched_setaffinity(0, {cpu})
-    start = time.perf_counter()
-    numpy_loop(ref, q0, h, dt, n_steps)
-    return time.perf_counter() - start
+def anchors_on_cpus(cpus, ref, halves, h, dt, n_steps) -> list[float]:
+    """Return the wall time of the anchor's halves run at once, each pinned to a CPU.
+
+    Forked children, one per CPU, started together (so both CPUs are busy,
+    as with two workers); each reports its time through a pipe.
+    """
+    children = []
+    for cpu, q0 in zip(cpus, halves, strict=True):
+        read, write = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: pin, time, report, leave
+            try:
+                os.sched_setaffinity(0, {cpu})
+                start = time.perf_counter()
+                numpy_loop(ref, q0, h, dt, n_steps)
+                os.write(write, repr(time.perf_counter() - start).encode())
+            finally:
+                os._exit(0)
+        os.close(write)
+        children.append((pid, read))
+    times = []
+    for pid, read in children:
+        with os.fdopen(read, "rb") as f:
+            times.append(float(f.read()))
+        os.waitpid(pid, 0)
+    return times
 
 
 def line(name: str, value: str, anchor: str, ratio: float, target: str) -> None:
@@ -274,10 +294,12 @@ def main(quick: bool = False) -> None:
         )
         # each CPU's own speed, both busy at once (what two workers get)
         per_cpu = None
-        if hasattr(os, "sched_setaffinity") and cores >= 2:
+        if hasattr(os, "sched_setaffinity") and hasattr(os, "fork") and cores >= 2:
             cpus = sorted(os.sched_getaffinity(0))[:2]
-            pinned = (anchor_on_cpu, cpus, [ref] * 2, halves, *([a] * 2 for a in args))
-            times = [list(pool.map(*pinned)) for _ in range(max(1, repeat // 2))]
+            times = [
+                anchors_on_cpus(cpus, ref, halves, *args)
+                for _ in range(max(1, repeat // 2))
+            ]
             best_per_cpu = np.min(times, axis=0)
             per_cpu = (cpus, [steps / 2 / t for t in best_per_cpu])
     line(f"simulate, {n_robots} robots @ 1 ms", f"{steps / t_batch:.3g} /s",
