@@ -171,6 +171,17 @@ def anchors_on_cpus(cpus, ref, halves, h, dt, n_steps) -> list[float]:
     return times
 
 
+class Called:
+    """A controller seen only through its call (as a function wrapping it)."""
+
+    def __init__(self, controller):
+        self.controller = controller
+
+    def __call__(self, t, q, ref):
+        """Return the controller's input."""
+        return self.controller(t, q, ref)
+
+
 def line(name: str, value: str, anchor: str, ratio: float, target: str) -> None:
     print(
         f"{name:38s} {value:>12s}  anchor {anchor:>10s}  ratio {ratio:5.2f}  {target}"
@@ -283,9 +294,10 @@ def main(quick: bool = False) -> None:
             list(jobs)
 
         two_anchors()  # the workers started
-        t_batch, t_two, a_batch, a_two = best_runs(
+        t_batch, t_call, t_two, a_batch, a_two = best_runs(
             [
                 lambda: T.simulate(ctrl, ref, q0s, **kw),
+                lambda: T.simulate(Called(ctrl), ref, q0s, **kw),
                 lambda: T.simulate(ctrl, ref, q0s, workers=2, **kw),
                 lambda: numpy_loop(ref, q0s, 0.1, dt, round(t_final / dt)),
                 two_anchors,
@@ -305,6 +317,9 @@ def main(quick: bool = False) -> None:
     line(f"simulate, {n_robots} robots @ 1 ms", f"{steps / t_batch:.3g} /s",
          f"{steps / a_batch:.3g} /s", t_batch / a_batch,
          "robot-steps/s (target: ratio <= 1/1.3 = 0.77)")  # fmt: skip
+    line("  the same, the controller through its call", f"{steps / t_call:.3g} /s",
+         f"{steps / a_batch:.3g} /s", t_call / a_batch,
+         "robot-steps/s (wrapped: not run on the plant's arrays)")  # fmt: skip
     line(f"simulate, {n_robots} robots, workers=2", f"{steps / t_two:.3g} /s",
          f"{steps / a_batch:.3g} /s", t_two / a_batch,
          "robot-steps/s (target >= 2e7 on 2 idle cores)")  # fmt: skip
