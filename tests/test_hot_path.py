@@ -425,3 +425,22 @@ def test_a_batch_flags_the_same_robots_at_the_bound_as_one_robot_runs():
     for i, q in enumerate(q0[:-1]):  # each beside a robot well inside
         pair = simulate(law, ref, np.stack([q, q0[-1]]), **kw)
         assert pair.success.tolist() == [single[i], True], i
+
+
+def test_one_blas_thread_held_by_two_at_once_restores_after_the_last(
+    two_blas_threads,
+):
+    """Entered twice (two threads' runs) and left in the other order.
+
+    One thread until the last holder leaves, then the counts the first found.
+    """
+    from tsfmpc._blas import blas_threads, one_blas_thread
+
+    first, second = one_blas_thread(), one_blas_thread()
+    first.__enter__()
+    second.__enter__()
+    assert set(blas_threads()) == {1}
+    first.__exit__(None, None, None)
+    assert set(blas_threads()) == {1}  # the second is still inside
+    second.__exit__(None, None, None)
+    assert set(blas_threads()) == {2}

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import ctypes
 import importlib.util
+import os
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -79,16 +81,41 @@ def single_threaded_blas() -> int:
 
 @contextmanager
 def one_blas_thread() -> Iterator[None]:
-    """Hold every bundled OpenBLAS at one thread; restore the counts after.
+    """Hold every bundled OpenBLAS at one thread while inside; restore after.
 
-    Not for two threads of one process at once: each restores what it saw.
+    Threads of one process may hold it at once (two ``simulate(workers=2)``
+    calls from two threads): the first to enter saves the counts, the last
+    to leave restores them.
     """
-    before = blas_threads()
-    single_threaded_blas()
+    global _holders, _saved
+    with _hold:
+        if _holders == 0:
+            _saved = blas_threads()
+            single_threaded_blas()
+        _holders += 1
     try:
         yield
     finally:
-        set_blas_threads(before)
+        with _hold:
+            _holders -= 1
+            if _holders == 0:
+                set_blas_threads(_saved)
+
+
+# one_blas_thread's holders in this process, and the counts the first found
+_hold = threading.Lock()
+_holders = 0
+_saved: list[int] = []
+
+
+def _reset_after_fork() -> None:
+    """Start a forked child with no holder (a parent's thread may hold it)."""
+    global _hold, _holders
+    _hold, _holders = threading.Lock(), 0
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_reset_after_fork)
 
 
 def _controls() -> list[tuple[Any, Any]]:
