@@ -166,8 +166,11 @@ def anchors_on_cpus(cpus, ref, halves, h, dt, n_steps) -> list[float]:
     times = []
     for pid, read in children:
         with os.fdopen(read, "rb") as f:
-            times.append(float(f.read()))
+            report = f.read()
         os.waitpid(pid, 0)
+        if not report:
+            raise RuntimeError(f"the anchor pinned to a CPU (pid {pid}) failed")
+        times.append(float(report))
     return times
 
 
@@ -304,16 +307,16 @@ def main(quick: bool = False) -> None:
             ],
             max(1, repeat // 2),
         )
-        # each CPU's own speed, both busy at once (what two workers get)
-        per_cpu = None
-        if hasattr(os, "sched_setaffinity") and hasattr(os, "fork") and cores >= 2:
-            cpus = sorted(os.sched_getaffinity(0))[:2]
-            times = [
-                anchors_on_cpus(cpus, ref, halves, *args)
-                for _ in range(max(1, repeat // 2))
-            ]
-            best_per_cpu = np.min(times, axis=0)
-            per_cpu = (cpus, [steps / 2 / t for t in best_per_cpu])
+    # each CPU's own speed, both busy at once (what two workers get); forked
+    # here, with no pool's threads alive
+    per_cpu = None
+    if hasattr(os, "sched_setaffinity") and hasattr(os, "fork") and cores >= 2:
+        cpus = sorted(os.sched_getaffinity(0))[:2]
+        times = [
+            anchors_on_cpus(cpus, ref, halves, *args)
+            for _ in range(max(1, repeat // 2))
+        ]
+        per_cpu = (cpus, [steps / 2 / t for t in np.min(times, axis=0)])
     line(f"simulate, {n_robots} robots @ 1 ms", f"{steps / t_batch:.3g} /s",
          f"{steps / a_batch:.3g} /s", t_batch / a_batch,
          "robot-steps/s (target: ratio <= 1/1.3 = 0.77)")  # fmt: skip

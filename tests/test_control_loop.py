@@ -431,34 +431,46 @@ def test_limits_refuse_non_finite_commands():
         tsfmpc.TURTLEBOT3_BURGER.speed_bound(math.nan)
 
 
-def test_the_fast_step_is_the_checked_step() -> None:
+def _state(loop: ControlLoop) -> str:
+    """Return a loop's own state (what the next step reads), NaNs comparable."""
+    skip = ("_log", "_one", "_law", "controller", "reference")
+    return repr({k: v for k, v in vars(loop).items() if k not in skip})
+
+
+@pytest.mark.parametrize(
+    ("reference", "t0", "max_jump"),
+    [
+        (tsfmpc.circle(radius=1.0, speed=0.3), None, 1.0),
+        (tsfmpc.circle(radius=1.0, speed=0.3), 0.5, None),
+        (tsfmpc.from_waypoints([[1, 0], [1, 1], [0, 1.5]], speed=0.3), None, 0.5),
+    ],
+    ids=["circle", "t0-no-jump-check", "path-with-an-end"],
+)
+def test_the_fast_step_is_the_checked_step(reference, t0, max_jump) -> None:
     """A driver's usual call takes a shorter path, with the same results.
 
     That call is a float stamp, a tuple of floats and no clock. Fed the same
     poses as lists (which always take the full checks), a loop gives the
-    same commands, statuses, log and state.
+    same command, status and state at every step, and the same log.
 
     The stream mixes what the checks look for: new poses, repeats, late
-    stamps, stamps far ahead, gaps past the timeout, jumps and
-    relocalisations, a non-finite pose, and a clock given now and then.
+    stamps, stamps far ahead (one outlier, or the stamps moving on), gaps
+    past the timeout, jumps and relocalisations, a non-finite pose, a clock
+    given now and then, numpy-float stamps, and the reference's end.
     """
     rng = np.random.default_rng(7)
-    reference = tsfmpc.circle(radius=1.0, speed=0.3)
     fast, checked = (
-        ControlLoop(tsfmpc.TaylorMPC(h=0.2), reference, limits=LIMITS, timeout=0.1)
+        ControlLoop(tsfmpc.TaylorMPC(h=0.2), reference, limits=LIMITS, timeout=0.1,
+                    t0=t0, max_jump=max_jump)
         for _ in range(2)
-    )
+    )  # fmt: skip
     stamp, pose = 0.0, np.array([1.0, 0.0, 1.6])
-    kinds = set()
+    kinds = ["new"] * 12 + ["same", "late", "ahead", "outlier", "gap", "jump",
+                            "nan", "skew", "clock", "numpy"]  # fmt: skip
     for _ in range(3000):
-        kind = rng.choice(
-            ["new"] * 12
-            + ["same", "late", "ahead", "gap", "jump", "nan", "skew", "clock"]
-        )
-        kinds.add(str(kind))
-        step = {"new": 0.02, "same": 0.0, "late": -0.05, "ahead": 0.5,
-                "gap": 0.15, "jump": 0.02, "nan": 0.02, "skew": 0.09,
-                "clock": 0.02}[kind]  # fmt: skip
+        kind = str(rng.choice(kinds))
+        step = {"same": 0.0, "late": -0.05, "ahead": 0.5, "gap": 0.15,
+                "skew": 0.09}.get(kind, 0.02)  # fmt: skip
         stamp += step
         pose = pose + rng.normal(0.0, 0.005, 3)
         seen = pose + ([3.0, 0.0, 0.0] if kind == "jump" else 0.0)
@@ -468,19 +480,22 @@ def test_the_fast_step_is_the_checked_step() -> None:
         # a clock given now and then (ahead of the stamp: the clock the
         # following steps without one must not run behind)
         now = stamp + 0.08 if kind == "clock" else None
-        a = fast.step(stamp, tuple(values), now)
-        b = checked.step(stamp, list(values), now)
+        at = stamp + 0.5 if kind == "outlier" else stamp  # the next is back
+        at = np.float64(at) if kind == "numpy" else at
+        a = fast.step(at, tuple(values), now)
+        b = checked.step(at, list(values), now)
         assert a == b, kind
         assert type(a) is type(b)
+        assert _state(fast) == _state(checked), kind
     for loop in (fast, checked):
         assert len(loop.log.now) == 3000
     for field in ("now", "stamp", "pose", "command", "status", "saturated"):
         np.testing.assert_array_equal(
             getattr(fast.log, field), getattr(checked.log, field)
         )
-    assert vars(fast).keys() == vars(checked).keys()
-    for name, value in vars(fast).items():
-        if name not in ("_log", "_append", "_one", "_law", "controller", "reference"):
-            assert value == getattr(checked, name) or (value != value), name
     statuses = {s.name for s in fast.log.status}
-    assert {"OK", "HELD", "OUT_OF_ORDER", "INVALID", "JUMP"} <= statuses, statuses
+    assert {"OK", "HELD", "OUT_OF_ORDER", "INVALID"} <= statuses, statuses
+    if max_jump is not None:
+        assert "JUMP" in statuses
+    if getattr(reference, "t_max", None) is not None:
+        assert "FINISHED" in statuses

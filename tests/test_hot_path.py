@@ -404,8 +404,8 @@ def test_a_batch_flags_the_same_robots_at_the_bound_as_one_robot_runs():
     The batch's reads the extremes of x and y. Robots exactly at the bound
     (kept) and one float beyond it, on either side and on either axis.
     """
-    bound, (cx, cy) = 0.75, (1.0, -2.0)
-    at = [cx + bound, cx - bound, cy + bound, cy - bound]  # exact: 1.75, 0.25 ...
+    bound, (cx, cy) = 0.75, (0.0, 0.0)  # the differences are exact
+    at = [cx + bound, cx - bound, cy + bound, cy - bound]
     out = [
         np.nextafter(a, a + (a - c)) for a, c in zip(at, [cx, cx, cy, cy], strict=True)
     ]
@@ -419,8 +419,7 @@ def test_a_batch_flags_the_same_robots_at_the_bound_as_one_robot_runs():
         return np.zeros((*np.shape(q)[:-1], 2))
 
     single = [bool(simulate(law, ref, q, **kw).success) for q in q0]
-    # one float beyond 0.25 is 1 - x = 0.75 after rounding: kept
-    assert single == [True] * 4 + [False, True, False, False, True]
+    assert single == [True] * 4 + [False] * 4 + [True]
     assert simulate(law, ref, q0, **kw).success.tolist() == single
     for i, q in enumerate(q0[:-1]):  # each beside a robot well inside
         pair = simulate(law, ref, np.stack([q, q0[-1]]), **kw)
@@ -444,3 +443,32 @@ def test_one_blas_thread_held_by_two_at_once_restores_after_the_last(
     assert set(blas_threads()) == {1}  # the second is still inside
     second.__exit__(None, None, None)
     assert set(blas_threads()) == {2}
+
+
+def test_derived_state_is_not_pickled_and_is_derived_again():
+    """A pickle holds the fields, as before the derived state was kept.
+
+    A loaded or copied object derives it again, and an older pickle (its
+    fields only) loads into a working object.
+    """
+    import copy
+    import pickle
+
+    from tsfmpc import TURTLEBOT3_BURGER, ActuatorLimits
+
+    for obj, derived in (
+        (TURTLEBOT3_BURGER, "_wheel_model"),
+        (TaylorMPC(h=0.1, sign_smoothing=0.2), "_written_out"),
+    ):
+        data = pickle.dumps(obj)
+        assert derived.encode() not in data
+        for again in (pickle.loads(data), copy.deepcopy(obj), copy.copy(obj)):
+            assert again == obj
+            assert getattr(again, derived) == getattr(obj, derived) is not None
+        older = object.__new__(type(obj))  # a pickle of the fields only
+        older.__setstate__({f: getattr(obj, f) for f in obj.__dataclass_fields__})
+        assert getattr(older, derived) == getattr(obj, derived)
+    limits = ActuatorLimits(wheel_speed_max=5.0, wheel_radius=0.03, track=0.2)
+    assert pickle.loads(pickle.dumps(limits)).apply_one(0.5, 2.0) == limits.apply_one(
+        0.5, 2.0
+    )

@@ -475,25 +475,48 @@ def test_a_batch_under_a_kernel_law_is_its_call_bit_for_bit(controller, control_
 
 
 def test_a_batch_whose_law_overflows_raises_the_controllers_error():
-    class Overflowing(TaylorMPC):
-        """An input beyond float range for the robots right of x = 5 m."""
+    """A position of 1e303 m (within a bound of 1e305) over h = 1e-6 s."""
+    ref = circle()
+    q0 = np.repeat(ref(0.0).q[None], 3, axis=0)
+    q0[1, 0] = 1e303
+    law = TaylorMPC(h=1e-6)
+    kw = {"t_final": 0.1, "dt": 0.01, "divergence_bound": 1e305}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # h far below the period
+        with pytest.raises(ValueError, match="gives a non-finite input") as fast:
+            simulate(law, ref, q0, **kw)
+        with pytest.raises(ValueError, match="gives a non-finite input") as called:
+            simulate(Called(law), ref, q0, **kw)
+    assert str(fast.value) == str(called.value)
 
+
+def test_a_batch_of_a_users_kernel_goes_through_the_call():
+    """A kernel of one's own goes through the call's checks and copies.
+
+    It may return one command for all, float32, or write into its pose: the
+    errors and casts are the call's.
+    """
+
+    class FeedForward(TaylorMPC):
+        def kernel(self, q, q_r, v_r, w_r, ops):
+            return v_r, w_r
+
+    class Single(TaylorMPC):
         def kernel(self, q, q_r, v_r, w_r, ops):
             v, w = super().kernel(q, q_r, v_r, w_r, ops)
-            return v + (q[0] > 5.0) * 1e308 * 10.0, w
+            q[0][...] += 1e-3  # writes into what it is given
+            return np.float32(1.0) * v, w
 
     ref = circle()
-    q0 = np.repeat(ref(0.0).q[None], 3, axis=0) + [
-        [0.0] * 3,
-        [6.0, 0.0, 0.0],
-        [0.0] * 3,
-    ]
-    law = Overflowing(h=0.2)
-    with pytest.raises(ValueError, match="gives a non-finite input") as fast:
-        simulate(law, ref, q0, t_final=0.1, dt=0.01)
-    with pytest.raises(ValueError, match="gives a non-finite input") as called:
-        simulate(Called(law), ref, q0, t_final=0.1, dt=0.01)
-    assert str(fast.value) == str(called.value)
+    q0 = np.repeat(ref(0.0).q[None], 3, axis=0)
+    kw = {"t_final": 0.1, "dt": 0.01}
+    with pytest.raises(ValueError, match=r"must return u of shape \(3, 2\)"):
+        simulate(FeedForward(h=0.2), ref, q0, **kw)
+    res = simulate(Single(h=0.2), ref, q0, **kw)
+    np.testing.assert_array_equal(
+        res.q, simulate(Called(Single(h=0.2)), ref, q0, **kw).q
+    )
+    assert res.q.dtype == np.float64
 
 
 class Called:
@@ -510,22 +533,23 @@ class Called:
 
 
 def test_a_batch_whose_inputs_are_finite_but_sum_beyond_float_runs():
-    """Inputs near the float range (finite, their sum is not) are inputs."""
+    """Inputs near the float range (finite, their sum is not) are inputs.
 
-    class Huge(TaylorMPC):
-        def kernel(self, q, q_r, v_r, w_r, ops):
-            v, w = super().kernel(q, q_r, v_r, w_r, ops)
-            return v * 0.0 + 1e308, w * 0.0
-
-    ref = circle()
+    Two robots 1.5e302 m behind a straight line's start over h = 1e-6 s ask
+    for 1.5e308 m/s each.
+    """
+    ref = line()
     q0 = np.repeat(ref(0.0).q[None], 3, axis=0)
-    law = Huge(h=0.2)
-    kw = {"t_final": 0.02, "dt": 0.01, "ignore_errors": True}
+    q0[:2, 0] -= 1.5e302
+    law = TaylorMPC(h=1e-6)
+    kw = {"t_final": 0.01, "dt": 0.01, "divergence_bound": 1e303}
+    kw["ignore_errors"] = True  # the step takes them beyond the bound
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # the plant overflows
+        warnings.simplefilter("ignore", RuntimeWarning)  # sums overflow
+        warnings.simplefilter("ignore", UserWarning)  # h far below the period
         fast, called = (
             simulate(law, ref, q0, **kw),
             simulate(Called(law), ref, q0, **kw),
         )
     np.testing.assert_array_equal(fast.u, called.u)
-    assert fast.u[0, 0, 0] == 1e308
+    assert fast.u[0, 0, 0] == pytest.approx(1.5e308, rel=1e-6)

@@ -214,7 +214,6 @@ class ControlLoop:
         self._log: collections.deque[tuple[float, ...]] = collections.deque(
             maxlen=check_positive_int(log_size, "log_size")
         )
-        self._append = self._log.append
         t_max = getattr(reference, "t_max", None)
         self.t_max = math.inf if t_max is None else float(t_max)
         self._one = (
@@ -263,7 +262,7 @@ class ControlLoop:
         """
         fast = False
         if (  # a driver's usual call: floats, the pose a tuple of them, no clock
-            isinstance(stamp, float)
+            type(stamp) is float
             and now is None
             and isinstance(pose, tuple)
             and len(pose) == 3
@@ -316,7 +315,7 @@ class ControlLoop:
         else:
             v, w, hit = self.limits.apply_one(v, w)
         self._command, self._now = (v, w), now
-        self._append((now, stamp, x, y, th, v, w, _OK, hit))
+        self._log.append((now, stamp, x, y, th, v, w, _OK, hit))
         return _command((v, w, LoopStatus.OK))
 
     def _admit(
@@ -461,7 +460,7 @@ class ControlLoop:
         return Command(0.0, 0.0, status)
 
     def _keep(self, *row: float) -> None:
-        self._append(row)
+        self._log.append(row)
 
     @property
     def log(self) -> LoopLog:

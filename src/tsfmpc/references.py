@@ -256,12 +256,12 @@ def figure_eight(
     # the same floats): x'' = -a w^2 sin(w t) is (-(a w) w) sin(w t)
     aw = a * w
     aww = aw * w
-    w2, aw2, aww1, aww4 = 2 * w, 2 * aw, -aww, -4 * aww
+    w2, aw2, neg_aww, neg4_aww = 2 * w, 2 * aw, -aww, -4 * aww
 
     def kernel(t: Any, ops: Ops) -> tuple[Any, ...]:
         wt, w2t = w * t, w2 * t
         s1, c1, s2, c2 = ops.sin(wt), ops.cos(wt), ops.sin(w2t), ops.cos(w2t)
-        return a * s1, a * s2, aw * c1, aw2 * c2, aww1 * s1, aww4 * s2
+        return a * s1, a * s2, aw * c1, aw2 * c2, neg_aww * s1, neg4_aww * s2
 
     return _from_kernel(
         kernel, "figure_eight", {"amplitude": a, "period": 2.0 * math.pi / w}

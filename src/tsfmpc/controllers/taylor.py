@@ -271,12 +271,24 @@ class TaylorMPC(KernelController):
         object.__setattr__(self, "sign_at_zero", s0)
         object.__setattr__(self, "omega_deadband", db)
         object.__setattr__(self, "sign_smoothing", check_smoothing(self.sign_smoothing))
+        self._derive()
+
+    def _derive(self) -> None:
         # The written-out law's trailing arguments, or None where another law
         # runs (a period's mid-sample prediction, a subclass's own kernel);
-        # decided once here, not on every call.
+        # decided once, not on every call.
         written_out = self.period is None and type(self).kernel is TaylorMPC.kernel
-        law = (self.h, self.omega_deadband, self.sign_at_zero, self.sign_smoothing)
-        object.__setattr__(self, "_written_out", law if written_out else None)
+        params = (self.h, self.omega_deadband, self.sign_at_zero, self.sign_smoothing)
+        object.__setattr__(self, "_written_out", params if written_out else None)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Return the fields only (a pickle as before the derived state was kept)."""
+        return {k: v for k, v in self.__dict__.items() if k != "_written_out"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore the fields and derive the rest (older pickles too)."""
+        self.__dict__.update(state)
+        self._derive()
 
     def capabilities(self) -> Capabilities:
         """Return the period, lead, lateral behaviour and ``omega`` deadband."""
@@ -306,11 +318,11 @@ class TaylorMPC(KernelController):
         )
 
     def _one(self, q: Pose, ref: Point) -> tuple[float, float]:
-        law = self._written_out
-        if law is None:
+        params = self._written_out
+        if params is None:
             return super()._one(q, ref)  # another law than written out
         try:
-            v, w = taylor_one(*q, *ref, *law)
+            v, w = taylor_one(*q, *ref, *params)
         except (OverflowError, ValueError):  # math's domain/range errors
             v = w = math.nan
         if not math.isfinite(v + w):

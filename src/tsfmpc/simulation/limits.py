@@ -99,10 +99,22 @@ class ActuatorLimits:
                     f"`accel_max` must be (dv/dt, domega/dt), got {self.accel_max!r}"
                 )
             object.__setattr__(self, "accel_max", accel)
+        self._derive()
+
+    def _derive(self) -> None:
         wheels = None
-        if self.wheel_speed_max is not None:  # radius and track checked above
+        if self.wheel_speed_max is not None:  # radius and track checked with it
             wheels = (self.wheel_radius, 0.5 * self.track, self.wheel_speed_max)  # type: ignore[operator]
         object.__setattr__(self, "_wheel_model", wheels)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Return the fields only (a pickle as before the derived state was kept)."""
+        return {k: v for k, v in self.__dict__.items() if k != "_wheel_model"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore the fields and derive the rest (older pickles too)."""
+        self.__dict__.update(state)
+        self._derive()
 
     def apply(
         self,

@@ -1061,23 +1061,38 @@ _NON_FINITE = "the controller returned a non-finite input"
 def _kernel_law(controller: Any) -> Callable[..., Any] | None:
     """Return what a controller's call does to a batch, on components, or None.
 
-    For a :class:`~tsfmpc.controllers.base.KernelController` whose call is
-    the base class's: ``(q, q_ref, v_ref, omega_ref, ops) -> (v, omega)``
-    with the pose as three ``(N,)`` arrays and the reference pose ``(3,)``,
-    the call's law and its check (an input out non-finite raises its error).
+    For a :class:`~tsfmpc.controllers.base.KernelController` whose call,
+    kernel and mid-sample evaluation are the library's own (a user's kernel
+    may return another dtype or shape, or write into the pose it is given,
+    which the call's stacked copy absorbs): ``(q, q_ref, v_ref, omega_ref,
+    ops) -> (v, omega)`` with the pose as three ``(N,)`` arrays (read, not
+    written) and the reference pose ``(3,)``; the call's law, and the
+    simulator's check of its output's shape and the call's of its finiteness
+    (the same errors).
     """
     # (imported here: the controllers import the simulator's modules)
     from ..controllers.base import KernelController, overflow_message
 
     if not isinstance(controller, KernelController):
         return None
-    if type(controller).__call__ is not KernelController.__call__:
+    kind = type(controller)
+    if kind.__call__ is not KernelController.__call__ or not all(
+        getattr(kind, name).__module__.startswith("tsfmpc.")
+        for name in ("kernel", "_evaluate")
+    ):
         return None
 
     def law(q: Any, q_ref: Any, v_ref: Any, omega_ref: Any, ops: Ops) -> Any:
         with np.errstate(all="ignore"):
             v, w = controller._evaluate(q, split(q_ref), v_ref, omega_ref, ops)
-            v, w = np.broadcast_arrays(v, w)
+            v, w = np.broadcast_arrays(
+                np.asarray(v, dtype=np.float64), np.asarray(w, dtype=np.float64)
+            )
+            if v.shape != q[0].shape:
+                raise ValueError(
+                    f"the controller must return u of shape {(*q[0].shape, 2)}, "
+                    f"got {(*v.shape, 2)}"
+                )
             # a sum first (a NaN or an inf makes it non-finite; so may finite
             # floats too large to add): the elementwise check only then
             total = float(v.sum() + w.sum())
@@ -1091,7 +1106,12 @@ def _kernel_law(controller: Any) -> Callable[..., Any] | None:
 
 
 def _plant_ops(plant: KinematicRun) -> Ops:
-    """Array ops whose cos, sin of the plant's heading are the plant's own."""
+    """Array ops whose cos, sin of the plant's heading are the plant's own.
+
+    The plant's heading array itself (``a is plant.th``, the one the law is
+    given): its ``cos, sin`` are what the plant computed of it after its
+    last step or park; any other array gets numpy's.
+    """
 
     def cos(a: Any) -> Any:
         return plant.cos if a is plant.th else np.cos(a)
