@@ -260,8 +260,8 @@ class TaylorMPC(KernelController):
     #: The paper's law leaves ``e_y`` uncontrolled where ``omega_ref = 0``.
     controls_lateral_on_straights: ClassVar[bool] = False
 
-    #: The written-out law's trailing arguments, each instance's own (set in
-    #: __post_init__; a class-level default so that it is not a field).
+    #: The written-out law's trailing arguments, each instance's own (set by
+    #: _derive, at construction and on loading; a class-level default, not a field).
     _written_out: ClassVar[tuple[float, float, float, float] | None] = None
 
     def __post_init__(self) -> None:

@@ -75,8 +75,8 @@ class ActuatorLimits:
     mode: str = "scale"
     accel_max: tuple[float, float] | None = None
 
-    #: Radius, half track and wheel-speed bound, each instance's own (set in
-    #: __post_init__; a class-level default so that it is not a field).
+    #: Radius, half track and wheel-speed bound, each instance's own (set by
+    #: _derive, at construction and on loading; a class-level default, not a field).
     _wheel_model: ClassVar[tuple[float, float, float] | None] = None
 
     def __post_init__(self) -> None:
