@@ -124,20 +124,31 @@ def rollout_components(
     for the controller's batches).
     """
     step = dt * v
-    if v.shape[-1] > MAX_PRODUCT_STEPS:  # the matrices would grow as T^2
-        theta = th0 + dt * np.cumsum(w, axis=-1)
+    theta = th0 + dt * running_sum(w)
+    # the heading at each step's start
+    if v.shape[-1] > MAX_PRODUCT_STEPS:
         before = np.concatenate(
             (np.broadcast_to(th0, theta[..., :1].shape), theta[..., :-1]), axis=-1
         ).astype(theta.dtype)
-        x = x0 + np.cumsum(step * np.cos(before), axis=-1)
-        y = y0 + np.cumsum(step * np.sin(before), axis=-1)
-        return x, y, theta
-    inclusive, exclusive = prefix_sums(v.shape[-1], v.dtype)
-    theta = th0 + dt * (w @ inclusive)
-    before = th0 + dt * (w @ exclusive)  # the heading at each step's start
-    x = x0 + (step * np.cos(before)) @ inclusive
-    y = y0 + (step * np.sin(before)) @ inclusive
+    else:
+        before = th0 + dt * (w @ prefix_sums(v.shape[-1], v.dtype)[1])
+    x = x0 + running_sum(step * np.cos(before))
+    y = y0 + running_sum(step * np.sin(before))
     return x, y, theta
+
+
+def running_sum(a: Any, every: int = 1) -> Any:
+    """Return ``cumsum(a, axis=-1)[..., every - 1 :: every]``.
+
+    Up to :data:`MAX_PRODUCT_STEPS` steps, as a product with the triangular
+    matrix of :func:`prefix_sums` (its columns every `every`); beyond, where
+    the matrix would grow as T^2, by ``cumsum``.
+    """
+    steps = a.shape[-1]
+    if steps > MAX_PRODUCT_STEPS:
+        return np.cumsum(a, axis=-1)[..., every - 1 :: every]
+    inclusive, _ = prefix_sums(steps, a.dtype)
+    return a @ (inclusive if every == 1 else inclusive[:, every - 1 :: every])
 
 
 #: Horizons up to this many steps sum by matrix products (Nav2's is 56).
@@ -423,11 +434,7 @@ class Critics:
         )
         if align.any() and self.path_align_weight > 0.0:
             step = self.path_align_step
-            if travelled.shape[-1] <= MAX_PRODUCT_STEPS:
-                inclusive, _ = prefix_sums(travelled.shape[-1], travelled.dtype)
-                cum = travelled @ inclusive[:, step - 1 :: step]  # (N, K, P)
-            else:
-                cum = np.cumsum(travelled, axis=-1)[..., step - 1 :: step]
+            cum = running_sum(travelled, every=step)  # (N, K, P)
             j = _rowwise_nearest(plan_s, cum)
             j = np.minimum(j, np.maximum(furthest - 1, 0)[:, None, None])
             r = rows[:, None, None]
