@@ -106,6 +106,12 @@ def test_the_batch_step_in_buffers_is_the_unicycle_step_bit_for_bit(rng, n):
         assert a.tobytes() == b.tobytes()  # signed zeros too
     for a, b in zip(args, before, strict=True):
         np.testing.assert_array_equal(a, b)
+    # a held number for all (the command before the first is 0.0)
+    for v_w in ((0.0, 0.0), (0.7, -1.3)):
+        held = (*args[:5], *v_w)
+        generic = unicycle_rk4(*held, 0.01, ARRAY)
+        for a, b in zip(generic, unicycle_rk4_arrays(*held, 0.01), strict=True):
+            assert np.asarray(a).tobytes() == np.asarray(b).tobytes()
 
 
 def test_simulate_matches_solve_ivp_on_the_held_input_problem():

@@ -269,15 +269,16 @@ def unicycle_rk4_arrays(
     th: FloatArray,
     cos_th: FloatArray,
     sin_th: FloatArray,
-    v: FloatArray,
-    w: FloatArray,
+    v: Any,
+    w: Any,
     dt: float,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """:func:`unicycle_rk4` on ``(N,)`` arrays in fewer new arrays (a batch's step).
 
     The same operations on the same operands (a product or a sum with its
     operands swapped is the same float), written into a few buffers instead
-    of a new array each: the same floats, bit for bit (tested). The inputs
+    of a new array each: the same floats, bit for bit (tested). `v`, `w` are
+    ``(N,)`` arrays or numbers (the command before the first). The inputs
     are not changed.
     """
     th_mid = np.multiply(w, 0.5 * dt)
@@ -391,22 +392,20 @@ class KinematicRun:
 
     def step(self) -> None:
         """Advance one RK4 step of ``dt`` under the held command."""
-        if self.single or not (
-            type(self.v) is np.ndarray and type(self.w) is np.ndarray
-        ):
-            self.x, self.y, self.th, self.cos, self.sin = unicycle_rk4(
-                self.x, self.y, self.th, self.cos, self.sin, self.v, self.w,
-                self.dt, self.ops,
-            )  # fmt: skip
-        else:
-            self.x, self.y, self.th, self.cos, self.sin = unicycle_rk4_arrays(
-                self.x, self.y, self.th, self.cos, self.sin, self.v, self.w,
-                self.dt,
-            )  # fmt: skip
+        self.x, self.y, self.th, self.cos, self.sin = self._rk4(
+            self.x, self.y, self.th, self.cos, self.sin, self.v, self.w
+        )
         if self.with_odometry:
             x, y, th, c, s = self.odo
-            v, w = self.odo_u
-            self.odo = list(unicycle_rk4(x, y, th, c, s, v, w, self.dt, self.ops))
+            self.odo = list(self._rk4(x, y, th, c, s, *self.odo_u))
+
+    def _rk4(
+        self, x: Any, y: Any, th: Any, c: Any, s: Any, v: Any, w: Any
+    ) -> tuple[Any, Any, Any, Any, Any]:
+        """One step: floats for one robot, a batch's arrays in buffers."""
+        if self.single:
+            return unicycle_rk4(x, y, th, c, s, v, w, self.dt, self.ops)
+        return unicycle_rk4_arrays(x, y, th, c, s, v, w, self.dt)
 
     def park(self, robots: Any, x: float, y: float, th: float) -> None:
         """Put the stopped `robots` (a mask) at a finite pose, at rest."""
