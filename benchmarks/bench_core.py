@@ -9,7 +9,9 @@ the same run, and the ratio library / anchor. On a loaded machine the
 absolute times move, the ratio much less. Times are the best of several
 repeats (the machine's capability rather than its noise), a figure's repeats
 alternating with its anchor's (both see the same moments of a machine whose
-speed drifts). The references' anchor is their own float path
+speed drifts). A call's repeats are short (a few ms) and many: on a shared
+host whose speed changes from one second to the next, some of them fall in
+its quiet moments. The references' anchor is their own float path
 ``evaluate_one``.
 """
 
@@ -30,6 +32,10 @@ U_TURN = [
     [0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [1.5, 0.0], [1.7, 0.05],
     [1.75, 0.15], [1.7, 0.25], [1.5, 0.3], [1.0, 0.3], [0.5, 0.3],
 ]  # fmt: skip
+
+
+#: Calls in one repeat of a per-call figure.
+CALLS = 2000
 
 
 def best(stmt, anchor, number: int, repeat: int = 7) -> tuple[float, float]:
@@ -193,6 +199,9 @@ def line(name: str, value: str, anchor: str, ratio: float, target: str) -> None:
 
 def main(quick: bool = False) -> None:
     repeat = 3 if quick else 7
+    # per-call figures: many repeats of CALLS calls (2,000 calls of a few us:
+    # 4-10 ms each)
+    short = 9 if quick else 41
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
     print(f"load average {os.getloadavg()[0]:.2f} on {cores} cores; ratio = "
           "library / anchor (below 1: faster than the anchor)")  # fmt: skip
@@ -202,34 +211,33 @@ def main(quick: bool = False) -> None:
     e = np.array([0.1, -0.2, 0.3])
     q = sample.q + e
 
-    n = 20000
     t_law, a_law = best(
         lambda: T.tsmpc_input(e, 1.5, 0.3, h=0.1),
         lambda: np.array(law_on_floats(e.tolist(), 1.5, 0.3, 0.1)),
-        n,
-        repeat,
+        CALLS,
+        short,
     )
     line("tsmpc_input, one state", f"{t_law * 1e6:.2f} us", f"{a_law * 1e6:.2f} us",
          t_law / a_law, "(target <= 2 us)")  # fmt: skip
     t_ctrl, a_ctrl = best(
         lambda: ctrl(0.0, q, sample),
         lambda: call_on_floats(q, sample.q, sample.v, sample.omega, 0.1),
-        n,
-        repeat,
+        CALLS,
+        short,
     )
     line("TaylorMPC call, one robot", f"{t_ctrl * 1e6:.2f} us",
          f"{a_ctrl * 1e6:.2f} us", t_ctrl / a_ctrl, "(target <= 2.5 us)")  # fmt: skip
     anchor_call = lambda: call_on_floats(q, sample.q, sample.v, sample.omega, 0.1)  # noqa: E731
     for name, baseline in (("Kanayama", T.Kanayama()), ("LQRTracker", T.LQRTracker())):
         t_base, a_base = best(lambda c=baseline: c(0.0, q, sample), anchor_call,
-                              5000, repeat)  # fmt: skip
+                              CALLS, short)  # fmt: skip
         memo = name == "LQRTracker"  # the same sample each call: its gain memoized
         note = "(baseline; gain memoized)" if memo else "(baseline)"
         line(f"{name} call, one robot", f"{t_base * 1e6:.2f} us",
              f"{a_base * 1e6:.2f} us", t_base / a_base, note)  # fmt: skip
-    fresh = iter(T.figure_eight()(np.arange(5000 * (repeat + 1)) * 1e-3))
+    fresh = iter(T.figure_eight()(np.arange(200 * (short + 1)) * 1e-3))
     lqr = T.LQRTracker()
-    t_miss, a_miss = best(lambda: lqr(0.0, q, next(fresh)), anchor_call, 5000, repeat)
+    t_miss, a_miss = best(lambda: lqr(0.0, q, next(fresh)), anchor_call, 200, short)
     line("LQRTracker call, new v_r, omega_r", f"{t_miss * 1e6:.2f} us",
          f"{a_miss * 1e6:.2f} us", t_miss / a_miss,
          "(baseline; a Riccati solve a call)")  # fmt: skip
@@ -246,7 +254,7 @@ def main(quick: bool = False) -> None:
     for name, reference in references.items():
         t_one, a_one = best(lambda r=reference: r(1.234),
                             lambda r=reference: r.evaluate_one(1.234),
-                            5000, repeat)  # fmt: skip
+                            CALLS, short)  # fmt: skip
         line(f"{name}(t), one time", f"{t_one * 1e6:.2f} us",
              f"{a_one * 1e6:.2f} us", t_one / a_one,
              "(target <= 5 us; anchor: evaluate_one)")  # fmt: skip
@@ -257,7 +265,7 @@ def main(quick: bool = False) -> None:
     pose = tuple((slow(0.5).q + [0.01, -0.01, 0.02]).tolist())
     # a new stamp a step, 1 us apart, as a driver gives them: Python floats
     # (a message's sec + nanosec * 1e-9); numpy floats cost about 0.4 us more
-    clock = iter((np.arange(10**7) * 1e-6 + 0.5).tolist())
+    clock = iter((np.arange(CALLS * (short + 1)) * 1e-6 + 0.5).tolist())
     limits = T.TURTLEBOT3_BURGER
 
     def pieces():
@@ -265,7 +273,7 @@ def main(quick: bool = False) -> None:
         v, w = law.evaluate_one(0.5, pose, point)
         return limits.apply_one(v, w, (0.1, 0.2), 0.02)
 
-    t_loop, a_loop = best(lambda: loop.step(next(clock), pose), pieces, n, repeat)
+    t_loop, a_loop = best(lambda: loop.step(next(clock), pose), pieces, CALLS, short)
     line("ControlLoop.step, TaylorMPC", f"{t_loop * 1e6:.2f} us",
          f"{a_loop * 1e6:.2f} us", t_loop / a_loop,
          "(target <= 5 us; anchor: the calls it makes)")  # fmt: skip

@@ -90,6 +90,7 @@ _CODES = list(LoopStatus)
 _CODE = {status: code for code, status in enumerate(_CODES)}
 _OK, _HELD = _CODE[LoopStatus.OK], _CODE[LoopStatus.HELD]
 _OUT_OF_ORDER = _CODE[LoopStatus.OUT_OF_ORDER]
+_STATUS_OK = LoopStatus.OK  # a global: an enum member's lookup is ~4x slower
 
 
 class Command(NamedTuple):
@@ -264,7 +265,7 @@ class ControlLoop:
         if (  # a driver's usual call: floats, the pose a tuple of them, no clock
             type(stamp) is float
             and now is None
-            and isinstance(pose, tuple)
+            and type(pose) is tuple  # type: ignore[comparison-overlap]  # (ArrayLike)
             and len(pose) == 3
         ):
             x, y, th = pose
@@ -289,26 +290,29 @@ class ControlLoop:
         if fast:
             self._ahead = self._behind = self._candidate = None
             self._stamp = now = stamp
-            self._pose = (x, y, th)
+            # the caller's tuple, checked to hold three floats
+            q: tuple[float, float, float] = pose  # type: ignore[assignment]
+            self._pose = q
             t = stamp - self.t0  # type: ignore[operator]  # set at the first pose
         else:
             admitted = self._admit(stamp, pose, now)
             if type(admitted) is Command:
                 return admitted
             now, stamp, x, y, th, t = admitted  # type: ignore[misc]
+            q = (x, y, th)
         if t >= self.t_max:
-            return self._stop(now, stamp, (x, y, th), LoopStatus.FINISHED)
+            return self._stop(now, stamp, q, LoopStatus.FINISHED)
         t_seen = t + self.lead  # the reference the controller declares it needs
         if t_seen > self.t_max:
             t_seen = self.t_max
         try:
-            v, w = self._law(t, (x, y, th), self._one(t_seen))
+            v, w = self._law(t, q, self._one(t_seen))
         except Exception as error:  # a node must not die: any failure is a FAULT
             self.last_error = f"{type(error).__name__}: {error}"
-            return self._stop(now, stamp, (x, y, th), LoopStatus.FAULT)
+            return self._stop(now, stamp, q, LoopStatus.FAULT)
         if not math.isfinite(v + w):
             self.last_error = f"the controller returned ({v}, {w})"
-            return self._stop(now, stamp, (x, y, th), LoopStatus.FAULT)
+            return self._stop(now, stamp, q, LoopStatus.FAULT)
         last_now = self._now
         if math.isfinite(last_now):
             v, w, hit = self.limits.apply_one(v, w, self._command, now - last_now)
@@ -316,7 +320,7 @@ class ControlLoop:
             v, w, hit = self.limits.apply_one(v, w)
         self._command, self._now = (v, w), now
         self._log.append((now, stamp, x, y, th, v, w, _OK, hit))
-        return _command((v, w, LoopStatus.OK))
+        return _command((v, w, _STATUS_OK))
 
     def _admit(
         self, stamp: Any, pose: Any, now: Any

@@ -102,37 +102,48 @@ class PathReference:
     length: float = field(init=False)
     _accel: FloatArray = field(init=False, repr=False)
     _du_ds: FloatArray = field(init=False, repr=False)
+    _ds: FloatArray = field(init=False, repr=False)
+    _hermite: FloatArray = field(init=False, repr=False)
     _rows: list[tuple[float, ...]] = field(init=False, repr=False)
     _times: list[float] = field(init=False, repr=False)
+    _curve: tuple[list[float], int, list[tuple[float, ...]]] = field(
+        init=False, repr=False
+    )
 
     def __post_init__(self) -> None:
         v, ds = self.grid_v, np.diff(self.grid_s)
         _, _, dx, dy, _, _ = self.geometry(self.grid_u, ARRAY)
+        du_ds = 1.0 / np.hypot(dx, dy)
         derived = {
             "t_max": float(self.grid_t[-1]),
             "length": float(self.grid_s[-1]),
             "_accel": (v[1:] ** 2 - v[:-1] ** 2) / (2.0 * ds),
-            "_du_ds": 1.0 / np.hypot(dx, dy),
+            "_du_ds": du_ds,
+            "_ds": ds,
+            "_hermite": _hermite_table(
+                ds, self.grid_u[:-1], du_ds[:-1], self.grid_u[1:], du_ds[1:]
+            ),
         }
         for key, value in derived.items():
             object.__setattr__(self, key, value)
         # One row of Python floats per grid interval for the float path (a
         # list index is ~10x cheaper than numpy's): the profile and the
-        # Hermite map's ends.
+        # Hermite map's cubic.
         columns = (
             self.grid_t[:-1],
             self.grid_v[:-1],
             self._accel,
-            self.grid_s[:-1],
-            np.diff(self.grid_s),
-            self.grid_u[:-1],
-            self._du_ds[:-1],
-            self.grid_u[1:],
-            self._du_ds[1:],
+            0.5 * self._accel,
+            ds,
+            *self._hermite.T,
         )
         rows = np.stack(columns, axis=1).tolist()
         object.__setattr__(self, "_rows", [tuple(row) for row in rows])
         object.__setattr__(self, "_times", self.grid_t[:-1].tolist())
+        geometry = self.geometry  # its float path's tables, one lookup a call
+        object.__setattr__(
+            self, "_curve", (geometry._breaks, geometry._last, geometry._rows)
+        )
 
     def __call__(self, t: npt.ArrayLike, /) -> ReferenceSample:
         """Evaluate the reference at time(s) `t` in ``[0, t_max]`` (s).
@@ -145,7 +156,7 @@ class PathReference:
         ValueError
             If `t` is non-finite or beyond `t_max`.
         """
-        one_t = one_time(t)
+        one_t = t if type(t) is float else one_time(t)  # (a float: the usual call)
         if one_t is not None:
             one = self._sample_one(one_t)
             if one is not None:
@@ -159,16 +170,9 @@ class PathReference:
         tau = tc - self.grid_t[j]
         a = self._accel[j]
         v = np.maximum(self.grid_v[j] + a * tau, 0.0)
-        s = self.grid_s[j] + (self.grid_v[j] + 0.5 * a * tau) * tau
-        ds = self.grid_s[j + 1] - self.grid_s[j]
-        u, du_ds = _hermite(
-            (s - self.grid_s[j]) / ds,
-            ds,
-            self.grid_u[j],
-            self._du_ds[j],
-            self.grid_u[j + 1],
-            self._du_ds[j + 1],
-        )
+        ds = self._ds[j]
+        sigma = (self.grid_v[j] + 0.5 * a * tau) * tau / ds  # (s - s_j) / ds
+        u, du_ds = _hermite(sigma, ds, *np.moveaxis(self._hermite[j], -1, 0))
         x, y, dx, dy, ddx, ddy = self.geometry(u, ARRAY)
         speed_u = np.hypot(dx, dy)
         q = np.stack((x, y, np.arctan2(dy, dx)), -1)
@@ -211,29 +215,19 @@ class PathReference:
         (this is a control loop's hot path).
         """
         j = _bisect_right(self._times, t) - 1
-        t_j, v_j, a, s_j, ds, u0, m0, u1, m1 = self._rows[j if j > 0 else 0]
+        t_j, v_j, a, half_a, ds, c3, c2, c1, c0, d2, d1 = self._rows[j if j > 0 else 0]
         tau = t - t_j
         v = v_j + a * tau
         v = v if v > 0.0 else 0.0  # max(v, 0.0) (0.0 for -0.0: np.maximum's)
-        sigma = (s_j + (v_j + 0.5 * a * tau) * tau - s_j) / ds
-        s2, r2 = sigma * sigma, (1.0 - sigma) ** 2
-        u = (
-            (1.0 + 2.0 * sigma) * r2 * u0
-            + sigma * r2 * ds * m0
-            + s2 * (3.0 - 2.0 * sigma) * u1
-            + s2 * (sigma - 1.0) * ds * m1
-        )
-        du_ds = (
-            (6.0 * s2 - 6.0 * sigma) * (u0 - u1) / ds
-            + (3.0 * s2 - 4.0 * sigma + 1.0) * m0
-            + (3.0 * s2 - 2.0 * sigma) * m1
-        )
+        sigma = (v_j + half_a * tau) * tau / ds
+        u = ((c3 * sigma + c2) * sigma + c1) * sigma + c0
+        du_ds = ((d2 * sigma + d1) * sigma + c1) / ds
         # the geometry's cubic at u (PiecewiseCubic's float path, its order)
-        geometry = self.geometry
-        i = _bisect_right(geometry._breaks, u) - 1
-        i = 0 if i < 0 else (i if i < geometry._last else geometry._last)
-        w = u - geometry._breaks[i]
-        c3, c2, c1, c0, e3, e2, e1, e0 = geometry._rows[i]
+        breaks, last, curve = self._curve
+        i = _bisect_right(breaks, u) - 1
+        i = 0 if i < 0 else (i if i < last else last)
+        w = u - breaks[i]
+        c3, c2, c1, c0, e3, e2, e1, e0 = curve[i]
         return (
             ((c3 * w + c2) * w + c1) * w + c0,
             ((e3 * w + e2) * w + e1) * w + e0,
@@ -256,23 +250,26 @@ class PathReference:
 _bisect_right = bisect.bisect_right  # one lookup in the float path, not two
 
 
+def _hermite_table(
+    ds: FloatArray, u0: FloatArray, m0: FloatArray, u1: FloatArray, m1: FloatArray
+) -> FloatArray:
+    """Return the cubic Hermite map ``u(s)`` of each interval in ``sigma``.
+
+    ``sigma = (s - s_j) / ds`` in ``[0, 1]``; the ends ``u0, u1`` and slopes
+    ``m0, m1 = du/ds``. Columns ``c3, c2, c1, c0`` (``u``, highest power
+    first) and ``3 c3, 2 c2`` (its derivative's), for :func:`_hermite`.
+    """
+    c3 = 2.0 * (u0 - u1) + ds * (m0 + m1)
+    c2 = 3.0 * (u1 - u0) - ds * (2.0 * m0 + m1)
+    return np.stack((c3, c2, ds * m0, u0, 3.0 * c3, 2.0 * c2), axis=-1)
+
+
 def _hermite(
-    sigma: Any, ds: Any, u0: Any, m0: Any, u1: Any, m1: Any
+    sigma: Any, ds: Any, c3: Any, c2: Any, c1: Any, c0: Any, d2: Any, d1: Any
 ) -> tuple[Any, Any]:
-    """Cubic Hermite ``u(s)`` on one interval and its derivative ``du/ds``."""
-    s2 = sigma * sigma
-    u = (
-        (1.0 + 2.0 * sigma) * (1.0 - sigma) ** 2 * u0
-        + sigma * (1.0 - sigma) ** 2 * ds * m0
-        + s2 * (3.0 - 2.0 * sigma) * u1
-        + s2 * (sigma - 1.0) * ds * m1
-    )
-    du = (
-        (6.0 * s2 - 6.0 * sigma) * (u0 - u1) / ds
-        + (3.0 * s2 - 4.0 * sigma + 1.0) * m0
-        + (3.0 * s2 - 2.0 * sigma) * m1
-    )
-    return u, du
+    """Return the map ``u`` and ``du/ds`` at `sigma` (see :func:`_hermite_table`)."""
+    u = ((c3 * sigma + c2) * sigma + c1) * sigma + c0
+    return u, ((d2 * sigma + d1) * sigma + c1) / ds
 
 
 def feasible_path(
@@ -520,14 +517,10 @@ def _speed_ratio(
     for first in range(0, len(ds), chunk):
         j = slice(first, first + chunk)
         sigma = _RHO_POINTS[None, :]
-        uu, du_ds = _hermite(
-            sigma,
-            ds[j, None],
-            u[:-1][j, None],
-            1.0 / speed_start[j, None],
-            u[1:][j, None],
-            1.0 / speed_end[j, None],
+        table = _hermite_table(
+            ds[j], u[:-1][j], 1.0 / speed_start[j], u[1:][j], 1.0 / speed_end[j]
         )
+        uu, du_ds = _hermite(sigma, ds[j, None], *np.moveaxis(table[:, None], -1, 0))
         _, _, dx, dy, _, _ = geometry(uu, ARRAY)
         rho[j] = (np.hypot(dx, dy) * du_ds).max(axis=1)
     return rho

@@ -129,7 +129,7 @@ class ReferenceTrajectory:
         ValueError
             If `t` is non-finite, beyond `t_max`, or where the speed vanishes.
         """
-        one_t = one_time(t)
+        one_t = t if type(t) is float else one_time(t)  # (a float: the usual call)
         if one_t is not None:
             one = self._sample_one(one_t)
             if one is not None:
@@ -626,11 +626,15 @@ class PiecewiseCubic:
     def __call__(self, t: Any, ops: Ops) -> tuple[Any, ...]:
         """Return ``(x, y, x', y', x'', y'')`` at `t`."""
         if ops is SCALAR:
-            i = min(max(bisect.bisect_right(self._breaks, t) - 1, 0), self._last)
+            i, last = _bisect_right(self._breaks, t) - 1, self._last
+            i = 0 if i < 0 else (i if i < last else last)  # (min, max: two calls)
             return _horner(t - self._breaks[i], *self._rows[i])
         index = np.searchsorted(self.breaks, t, side="right") - 1
         index = np.clip(index, 0, self._last)
         return _horner(t - self.breaks[index], *np.moveaxis(self.table[index], -1, 0))
+
+
+_bisect_right = bisect.bisect_right  # one lookup in the float path, not two
 
 
 def _horner(

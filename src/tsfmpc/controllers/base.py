@@ -53,6 +53,8 @@ def overflow_message(controller: object) -> str:
     )
 
 
+_empty = np.empty  # one lookup in the one-robot path, not two
+
 #: An upper bound on the mid-sample passes (each is one more law evaluation).
 MAX_PASSES = 100
 
@@ -169,7 +171,9 @@ class KernelController:
             if math.isfinite(x + y + th):  # all three finite
                 x_r, y_r, th_r = rq.tolist()
                 point = (x_r, y_r, th_r, float(ref.v), float(ref.omega))
-                return np.array(self._one((x, y, th), point))
+                u = _empty(2)  # (filled: half the time of np.array((v, w)))
+                u[0], u[1] = self._one((x, y, th), point)
+                return u
         q = as_components(q, "q", 3, POSE)
         if q.ndim == 1 and rq.ndim == 1:
             # One robot: plain floats through math are ~10x faster than numpy.

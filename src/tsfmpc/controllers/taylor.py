@@ -52,6 +52,8 @@ __all__ = [
     "tsmpc_outputs",
 ]
 
+_empty = np.empty  # one lookup in the one-state path, not two
+
 
 def tsmpc_input(
     e: npt.ArrayLike,
@@ -137,7 +139,9 @@ def tsmpc_input(
             s = SCALAR.sign(omega_ref, omega_deadband, sign_at_zero, sign_smoothing)
             v, w = taylor_input(ex, ey, eth, v_ref, omega_ref, s, h, SCALAR)
             if math.isfinite(v) and math.isfinite(w):
-                return np.array((v, w))
+                u = _empty(2)  # (filled: half the time of np.array((v, w)))
+                u[0], u[1] = v, w
+                return u
     e = as_components(e, "e", 3, ERROR)
     v_ref = as_finite_array(v_ref, "v_ref")
     omega_ref = as_finite_array(omega_ref, "omega_ref")
