@@ -9,9 +9,8 @@ the same run, and the ratio library / anchor. On a loaded machine the
 absolute times move, the ratio much less. Times are the best of several
 repeats (the machine's capability rather than its noise), a figure's repeats
 alternating with its anchor's (both see the same moments of a machine whose
-speed drifts). A call's repeats are short (a few ms) and many: on a shared
-host whose speed changes from one second to the next, some of them fall in
-its quiet moments. The references' anchor is their own float path
+speed drifts). A call's repeats are short (a few ms) and spread over the
+whole section (see best_spread). The references' anchor is their own float path
 ``evaluate_one``.
 """
 
@@ -34,21 +33,25 @@ U_TURN = [
 ]  # fmt: skip
 
 
-#: Calls in one repeat of a per-call figure.
+#: Calls in one repeat of a per-call figure (a few ms of calls of a few us).
 CALLS = 2000
 
 
-def best(stmt, anchor, number: int, repeat: int = 7) -> tuple[float, float]:
-    """Return the best time per call in seconds of `stmt` and of `anchor`.
+def best_spread(calls, rounds: int) -> dict[str, tuple[float, float]]:
+    """Return each figure's best time per call in s, and its anchor's.
 
-    Their repeats alternate, so that both sample the same moments of a
-    machine whose speed drifts (a shared host): the ratio is then fair.
+    `calls` maps a name to ``(figure, anchor, number, ...)``. Each round
+    times every figure and its anchor once (`number` calls each), so that
+    a figure's repeats are short and spread over the whole section: on a
+    shared host whose speed changes from one second to the next, some of
+    them fall in its quiet moments, and each figure's beside its anchor's.
     """
-    times: tuple[list[float], list[float]] = ([], [])
-    for _ in range(repeat):
-        for f, kept in zip((stmt, anchor), times, strict=True):
-            kept.append(timeit.timeit(f, number=number) / number)
-    return min(times[0]), min(times[1])
+    times = {name: ([], []) for name in calls}
+    for _ in range(rounds):
+        for name, (figure, anchor, number, *_) in calls.items():
+            for f, kept in zip((figure, anchor), times[name], strict=True):
+                kept.append(timeit.timeit(f, number=number) / number)
+    return {name: (min(a), min(b)) for name, (a, b) in times.items()}
 
 
 def best_runs(runs, repeat: int) -> list[float]:
@@ -199,9 +202,7 @@ def line(name: str, value: str, anchor: str, ratio: float, target: str) -> None:
 
 def main(quick: bool = False) -> None:
     repeat = 3 if quick else 7
-    # per-call figures: many repeats of CALLS calls (2,000 calls of a few us:
-    # 4-10 ms each)
-    short = 9 if quick else 41
+    rounds = 9 if quick else 41  # of the per-call figures (best_spread)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
     print(f"load average {os.getloadavg()[0]:.2f} on {cores} cores; ratio = "
           "library / anchor (below 1: faster than the anchor)")  # fmt: skip
@@ -211,37 +212,9 @@ def main(quick: bool = False) -> None:
     e = np.array([0.1, -0.2, 0.3])
     q = sample.q + e
 
-    t_law, a_law = best(
-        lambda: T.tsmpc_input(e, 1.5, 0.3, h=0.1),
-        lambda: np.array(law_on_floats(e.tolist(), 1.5, 0.3, 0.1)),
-        CALLS,
-        short,
-    )
-    line("tsmpc_input, one state", f"{t_law * 1e6:.2f} us", f"{a_law * 1e6:.2f} us",
-         t_law / a_law, "(target <= 2 us)")  # fmt: skip
-    t_ctrl, a_ctrl = best(
-        lambda: ctrl(0.0, q, sample),
-        lambda: call_on_floats(q, sample.q, sample.v, sample.omega, 0.1),
-        CALLS,
-        short,
-    )
-    line("TaylorMPC call, one robot", f"{t_ctrl * 1e6:.2f} us",
-         f"{a_ctrl * 1e6:.2f} us", t_ctrl / a_ctrl, "(target <= 2.5 us)")  # fmt: skip
     anchor_call = lambda: call_on_floats(q, sample.q, sample.v, sample.omega, 0.1)  # noqa: E731
-    for name, baseline in (("Kanayama", T.Kanayama()), ("LQRTracker", T.LQRTracker())):
-        t_base, a_base = best(lambda c=baseline: c(0.0, q, sample), anchor_call,
-                              CALLS, short)  # fmt: skip
-        memo = name == "LQRTracker"  # the same sample each call: its gain memoized
-        note = "(baseline; gain memoized)" if memo else "(baseline)"
-        line(f"{name} call, one robot", f"{t_base * 1e6:.2f} us",
-             f"{a_base * 1e6:.2f} us", t_base / a_base, note)  # fmt: skip
-    fresh = iter(T.figure_eight()(np.arange(200 * (short + 1)) * 1e-3))
-    lqr = T.LQRTracker()
-    t_miss, a_miss = best(lambda: lqr(0.0, q, next(fresh)), anchor_call, 200, short)
-    line("LQRTracker call, new v_r, omega_r", f"{t_miss * 1e6:.2f} us",
-         f"{a_miss * 1e6:.2f} us", t_miss / a_miss,
-         "(baseline; a Riccati solve a call)")  # fmt: skip
-
+    kanayama, lqr = T.Kanayama(), T.LQRTracker()
+    fresh = iter(T.figure_eight()(np.arange(200 * (rounds + 1)) * 1e-3))
     references = {
         "figure_eight": T.figure_eight(),
         "limacon": T.limacon(),
@@ -251,21 +224,13 @@ def main(quick: bool = False) -> None:
         "from_waypoints": T.from_waypoints(U_TURN, speed=0.2),
         "feasible_path": T.feasible_path(U_TURN, T.TURTLEBOT3_BURGER, accel_max=0.5),
     }
-    for name, reference in references.items():
-        t_one, a_one = best(lambda r=reference: r(1.234),
-                            lambda r=reference: r.evaluate_one(1.234),
-                            CALLS, short)  # fmt: skip
-        line(f"{name}(t), one time", f"{t_one * 1e6:.2f} us",
-             f"{a_one * 1e6:.2f} us", t_one / a_one,
-             "(target <= 5 us; anchor: evaluate_one)")  # fmt: skip
-
     slow = T.figure_eight(amplitude=1.0, period=80.0)
     law = T.TaylorMPC(h=0.2)
     loop = T.ControlLoop(law, slow, limits=T.TURTLEBOT3_BURGER, t0=0.0, log_size=10**6)
     pose = tuple((slow(0.5).q + [0.01, -0.01, 0.02]).tolist())
     # a new stamp a step, 1 us apart, as a driver gives them: Python floats
     # (a message's sec + nanosec * 1e-9); numpy floats cost about 0.4 us more
-    clock = iter((np.arange(CALLS * (short + 1)) * 1e-6 + 0.5).tolist())
+    clock = iter((np.arange(CALLS * (rounds + 1)) * 1e-6 + 0.5).tolist())
     limits = T.TURTLEBOT3_BURGER
 
     def pieces():
@@ -273,10 +238,57 @@ def main(quick: bool = False) -> None:
         v, w = law.evaluate_one(0.5, pose, point)
         return limits.apply_one(v, w, (0.1, 0.2), 0.02)
 
-    t_loop, a_loop = best(lambda: loop.step(next(clock), pose), pieces, CALLS, short)
-    line("ControlLoop.step, TaylorMPC", f"{t_loop * 1e6:.2f} us",
-         f"{a_loop * 1e6:.2f} us", t_loop / a_loop,
-         "(target <= 5 us; anchor: the calls it makes)")  # fmt: skip
+    # name -> (figure, its anchor, calls a repeat, what the line says)
+    calls = {
+        "tsmpc_input, one state": (
+            lambda: T.tsmpc_input(e, 1.5, 0.3, h=0.1),
+            lambda: np.array(law_on_floats(e.tolist(), 1.5, 0.3, 0.1)),
+            CALLS,
+            "(target <= 2 us)",
+        ),
+        "TaylorMPC call, one robot": (
+            lambda: ctrl(0.0, q, sample),
+            anchor_call,
+            CALLS,
+            "(target <= 2.5 us)",
+        ),
+        "Kanayama call, one robot": (
+            lambda: kanayama(0.0, q, sample),
+            anchor_call,
+            CALLS,
+            "(baseline)",
+        ),
+        "LQRTracker call, one robot": (  # the same sample each call: gain memoized
+            lambda: lqr(0.0, q, sample),
+            anchor_call,
+            CALLS,
+            "(baseline; gain memoized)",
+        ),
+        "LQRTracker call, new v_r, omega_r": (
+            lambda: lqr(0.0, q, next(fresh)),
+            anchor_call,
+            200,
+            "(baseline; a Riccati solve a call)",
+        ),
+        **{
+            f"{name}(t), one time": (
+                lambda r=reference: r(1.234),
+                lambda r=reference: r.evaluate_one(1.234),
+                CALLS,
+                "(target <= 5 us; anchor: evaluate_one)",
+            )
+            for name, reference in references.items()
+        },
+        "ControlLoop.step, TaylorMPC": (
+            lambda: loop.step(next(clock), pose),
+            pieces,
+            CALLS,
+            "(target <= 5 us; anchor: the calls it makes)",
+        ),
+    }
+    for name, (per_call, per_anchor) in best_spread(calls, rounds).items():
+        line(name, f"{per_call * 1e6:.2f} us", f"{per_anchor * 1e6:.2f} us",
+             per_call / per_anchor, calls[name][3])  # fmt: skip
 
     q0 = [0.0, 2.0, np.pi / 4]
     dt, steps = 1e-3, 20000
@@ -313,7 +325,7 @@ def main(quick: bool = False) -> None:
                 lambda: numpy_loop(ref, q0s, 0.1, dt, round(t_final / dt)),
                 two_anchors,
             ],
-            max(1, repeat // 2),
+            repeat,  # (the batch figures swing most on a shared host)
         )
     # each CPU's own speed, both busy at once (what two workers get); forked
     # here, with no pool's threads alive
