@@ -472,3 +472,52 @@ def test_derived_state_is_not_pickled_and_is_derived_again():
     assert pickle.loads(pickle.dumps(limits)).apply_one(0.5, 2.0) == limits.apply_one(
         0.5, 2.0
     )
+
+
+def test_a_paths_pickle_holds_its_given_fields_and_an_older_one_loads():
+    """A path pickles what it was built from and derives its tables on loading.
+
+    An older pickle, which held the derived tables in another layout, loads
+    into a path that evaluates as the original, bit for bit.
+    """
+    import copy
+    import pickle
+
+    path = REFERENCES["feasible_path"]
+    t = np.linspace(-0.5, path.t_max, 301)
+    data = pickle.dumps(path)
+    for name in ("_map_table", "_curve", "_accel", "_du_ds", "_times"):  # (its
+        assert name.encode() not in data  # geometry's own `_rows` is pickled)
+    older = dict(path.__dict__, _rows=[(0.0,) * 9], _du_ds=None)  # stale, and no
+    for name in ("_ds", "_map_table", "_curve"):  # tables of this version
+        del older[name]
+    loaded = object.__new__(type(path))
+    loaded.__setstate__(older)
+    for again in (pickle.loads(data), copy.deepcopy(path), loaded):
+        assert again.t_max == path.t_max
+        a, b = again(t), path(t)
+        for field in ("q", "v", "omega"):
+            np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+        np.testing.assert_array_equal(again(1.234).q, path(1.234).q)
+        assert again.evaluate_one(1.234) == path.evaluate_one(1.234)
+
+
+def test_a_kernel_of_ones_own_returning_ints_keeps_its_dtype_on_one_robot():
+    class Stop(TaylorMPC):
+        def kernel(self, q, q_r, v_r, w_r, ops):
+            return 0, 1  # ints, as a user's law may give
+
+    sample = figure_eight()(1.0)
+    q = sample.q + np.array([0.1, -0.2, 0.3])
+    fast, checked = Stop(h=0.1)(0.0, q, sample), Stop(h=0.1)(0.0, q.tolist(), sample)
+    assert fast.dtype == checked.dtype == np.array((0, 1)).dtype
+    np.testing.assert_array_equal(fast, checked)
+
+
+@pytest.mark.parametrize(
+    ("pose", "point"),
+    [((0.0, 0.0), (0.0, 0.0, 0.0, 1.0, 0.1)), ((0.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.1))],
+)
+def test_a_malformed_pose_or_point_is_a_type_error_not_an_overflow(pose, point):
+    with pytest.raises(TypeError, match="a pose is 3 floats and a reference point 5"):
+        TaylorMPC(h=0.1).evaluate_one(0.0, pose, point)

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -103,7 +103,7 @@ class PathReference:
     _accel: FloatArray = field(init=False, repr=False)
     _du_ds: FloatArray = field(init=False, repr=False)
     _ds: FloatArray = field(init=False, repr=False)
-    _hermite: FloatArray = field(init=False, repr=False)
+    _map_table: FloatArray = field(init=False, repr=False)
     _rows: list[tuple[float, ...]] = field(init=False, repr=False)
     _times: list[float] = field(init=False, repr=False)
     _curve: tuple[list[float], int, list[tuple[float, ...]]] = field(
@@ -120,7 +120,7 @@ class PathReference:
             "_accel": (v[1:] ** 2 - v[:-1] ** 2) / (2.0 * ds),
             "_du_ds": du_ds,
             "_ds": ds,
-            "_hermite": _hermite_table(
+            "_map_table": _hermite_table(
                 ds, self.grid_u[:-1], du_ds[:-1], self.grid_u[1:], du_ds[1:]
             ),
         }
@@ -135,7 +135,7 @@ class PathReference:
             self._accel,
             0.5 * self._accel,
             ds,
-            *self._hermite.T,
+            *self._map_table.T,
         )
         rows = np.stack(columns, axis=1).tolist()
         object.__setattr__(self, "_rows", [tuple(row) for row in rows])
@@ -144,6 +144,17 @@ class PathReference:
         object.__setattr__(
             self, "_curve", (geometry._breaks, geometry._last, geometry._rows)
         )
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Return the fields given at construction only (the rest is derived)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.init}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore the given fields and derive the rest (older pickles too)."""
+        for f in fields(self):
+            if f.init:
+                object.__setattr__(self, f.name, state[f.name])
+        self.__post_init__()
 
     def __call__(self, t: npt.ArrayLike, /) -> ReferenceSample:
         """Evaluate the reference at time(s) `t` in ``[0, t_max]`` (s).
@@ -172,7 +183,7 @@ class PathReference:
         v = np.maximum(self.grid_v[j] + a * tau, 0.0)
         ds = self._ds[j]
         sigma = (self.grid_v[j] + 0.5 * a * tau) * tau / ds  # (s - s_j) / ds
-        u, du_ds = _hermite(sigma, ds, *np.moveaxis(self._hermite[j], -1, 0))
+        u, du_ds = _hermite(sigma, ds, *np.moveaxis(self._map_table[j], -1, 0))
         x, y, dx, dy, ddx, ddy = self.geometry(u, ARRAY)
         speed_u = np.hypot(dx, dy)
         q = np.stack((x, y, np.arctan2(dy, dx)), -1)

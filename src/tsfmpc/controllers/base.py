@@ -171,8 +171,11 @@ class KernelController:
             if math.isfinite(x + y + th):  # all three finite
                 x_r, y_r, th_r = rq.tolist()
                 point = (x_r, y_r, th_r, float(ref.v), float(ref.omega))
-                u = _empty(2)  # (filled: half the time of np.array((v, w)))
-                u[0], u[1] = self._one((x, y, th), point)
+                v, w = self._one((x, y, th), point)
+                if type(v) is not float or type(w) is not float:
+                    return np.array((v, w))  # a kernel's own numbers, dtype kept
+                u = _empty(2)  # (filled: ~0.6x the time of np.array((v, w)))
+                u[0], u[1] = v, w
                 return u
         q = as_components(q, "q", 3, POSE)
         if q.ndim == 1 and rq.ndim == 1:

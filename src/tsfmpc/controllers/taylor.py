@@ -139,7 +139,7 @@ def tsmpc_input(
             s = SCALAR.sign(omega_ref, omega_deadband, sign_at_zero, sign_smoothing)
             v, w = taylor_input(ex, ey, eth, v_ref, omega_ref, s, h, SCALAR)
             if math.isfinite(v) and math.isfinite(w):
-                u = _empty(2)  # (filled: half the time of np.array((v, w)))
+                u = _empty(2)  # (filled: ~0.6x the time of np.array((v, w)))
                 u[0], u[1] = v, w
                 return u
     e = as_components(e, "e", 3, ERROR)
@@ -326,8 +326,13 @@ class TaylorMPC(KernelController):
         if params is None:
             return super()._one(q, ref)  # another law than written out
         # unpacked, then passed by position: ~15 % cheaper than three stars
-        x, y, th = q
-        x_r, y_r, th_r, v_r, w_r = ref
+        try:
+            x, y, th = q
+            x_r, y_r, th_r, v_r, w_r = ref
+        except ValueError:  # (a ValueError is this method's overflow)
+            raise TypeError(
+                f"a pose is 3 floats and a reference point 5, got {q!r} and {ref!r}"
+            ) from None
         h, deadband, at_zero, smoothing = params
         try:
             v, w = taylor_one(
