@@ -16,6 +16,7 @@ whole section (see best_spread). The references' anchor is their own float path
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import sys
@@ -50,7 +51,9 @@ def best_spread(calls, rounds: int) -> dict[str, tuple[float, float]]:
     for _ in range(rounds):
         for name, (figure, anchor, number, *_) in calls.items():
             for f, kept in zip((figure, anchor), times[name], strict=True):
-                kept.append(timeit.timeit(f, number=number) / number)
+                # the garbage collector on, as in a program (timeit turns it off)
+                timer = timeit.Timer(f, setup="gc.enable()", globals={"gc": gc})
+                kept.append(timer.timeit(number=number) / number)
     return {name: (min(a), min(b)) for name, (a, b) in times.items()}
 
 
@@ -238,6 +241,8 @@ def main(quick: bool = False) -> None:
         v, w = law.evaluate_one(0.5, pose, point)
         return limits.apply_one(v, w, (0.1, 0.2), 0.02)
 
+    q0 = [0.0, 2.0, np.pi / 4]
+    dt, steps = 1e-3, 20000
     # name -> (figure, its anchor, calls a repeat, what the line says)
     calls = {
         "tsmpc_input, one state": (
@@ -285,22 +290,19 @@ def main(quick: bool = False) -> None:
             CALLS,
             "(target <= 5 us; anchor: the calls it makes)",
         ),
-    }
-    for name, (per_call, per_anchor) in best_spread(calls, rounds).items():
-        line(name, f"{per_call * 1e6:.2f} us", f"{per_anchor * 1e6:.2f} us",
-             per_call / per_anchor, calls[name][3])  # fmt: skip
-
-    q0 = [0.0, 2.0, np.pi / 4]
-    dt, steps = 1e-3, 20000
-    t_sim, a_sim = best_runs(
-        [
+        "simulate, 1 robot, 20 s @ 1 ms": (
             lambda: T.simulate(ctrl, ref, q0, t_final=20.0, dt=dt),
             lambda: float_loop(ref, q0, 0.1, dt, steps),
-        ],
-        repeat,
-    )
-    line("simulate, 1 robot, 20 s @ 1 ms", f"{t_sim:.3f} s", f"{a_sim:.3f} s",
-         t_sim / a_sim, "(target <= 0.15 s)")  # fmt: skip
+            1,
+            "(target <= 0.15 s)",
+        ),
+    }
+    for name, (per_call, per_anchor) in best_spread(calls, rounds).items():
+        if calls[name][2] == 1:  # a run, in s
+            value, anchor = f"{per_call:.3f} s", f"{per_anchor:.3f} s"
+        else:
+            value, anchor = f"{per_call * 1e6:.2f} us", f"{per_anchor * 1e6:.2f} us"
+        line(name, value, anchor, per_call / per_anchor, calls[name][3])
 
     n_robots, t_final = 10_000, 2.0
     rng = np.random.default_rng(0)
