@@ -486,10 +486,10 @@ def test_a_paths_pickle_holds_its_given_fields_and_an_older_one_loads():
     path = REFERENCES["feasible_path"]
     t = np.linspace(-0.5, path.t_max, 301)
     data = pickle.dumps(path)
-    for name in ("_map_table", "_curve", "_accel", "_du_ds", "_times"):  # (its
+    for name in ("_map_table", "_accel", "_du_ds", "_times"):  # (its
         assert name.encode() not in data  # geometry's own `_rows` is pickled)
     older = dict(path.__dict__, _rows=[(0.0,) * 9], _du_ds=None)  # stale, and no
-    for name in ("_ds", "_map_table", "_curve"):  # tables of this version
+    for name in ("_ds", "_map_table"):  # tables of this version
         del older[name]
     loaded = object.__new__(type(path))
     loaded.__setstate__(older)

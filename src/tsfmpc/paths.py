@@ -106,9 +106,6 @@ class PathReference:
     _map_table: FloatArray = field(init=False, repr=False)
     _rows: list[tuple[float, ...]] = field(init=False, repr=False)
     _times: list[float] = field(init=False, repr=False)
-    _curve: tuple[list[float], int, list[tuple[float, ...]]] = field(
-        init=False, repr=False
-    )
 
     def __post_init__(self) -> None:
         v, ds = self.grid_v, np.diff(self.grid_s)
@@ -140,10 +137,6 @@ class PathReference:
         rows = np.stack(columns, axis=1).tolist()
         object.__setattr__(self, "_rows", [tuple(row) for row in rows])
         object.__setattr__(self, "_times", self.grid_t[:-1].tolist())
-        geometry = self.geometry  # its float path's tables, one lookup a call
-        object.__setattr__(
-            self, "_curve", (geometry._breaks, geometry._last, geometry._rows)
-        )
 
     def __getstate__(self) -> dict[str, Any]:
         """Return the fields given at construction only (the rest is derived)."""
@@ -222,8 +215,8 @@ class PathReference:
         """Run the array path's operations in its order on floats, `t` in [0, t_max].
 
         Returns ``(x, y, x', y', x'', y'')`` in the path's parameter, ``du/ds``
-        and the speed: :func:`_hermite` and the geometry's cubic written out
-        (this is a control loop's hot path).
+        and the speed: :func:`_hermite` written out (this is a control loop's
+        hot path), then the geometry's own float path.
         """
         j = _bisect_right(self._times, t) - 1
         t_j, v_j, a, half_a, ds, c3, c2, c1, c0, d2, d1 = self._rows[j if j > 0 else 0]
@@ -233,22 +226,7 @@ class PathReference:
         sigma = (v_j + half_a * tau) * tau / ds
         u = ((c3 * sigma + c2) * sigma + c1) * sigma + c0
         du_ds = ((d2 * sigma + d1) * sigma + c1) / ds
-        # the geometry's cubic at u (PiecewiseCubic's float path, its order)
-        breaks, last, curve = self._curve
-        i = _bisect_right(breaks, u) - 1
-        i = 0 if i < 0 else (i if i < last else last)
-        w = u - breaks[i]
-        c3, c2, c1, c0, e3, e2, e1, e0 = curve[i]
-        return (
-            ((c3 * w + c2) * w + c1) * w + c0,
-            ((e3 * w + e2) * w + e1) * w + e0,
-            (3.0 * c3 * w + 2.0 * c2) * w + c1,
-            (3.0 * e3 * w + 2.0 * e2) * w + e1,
-            6.0 * c3 * w + 2.0 * c2,
-            6.0 * e3 * w + 2.0 * e2,
-            du_ds,
-            v,
-        )
+        return (*self.geometry.at(u), du_ds, v)
 
     def _check_end(self, latest: float) -> None:
         if past_end(latest, self.t_max):

@@ -626,12 +626,30 @@ class PiecewiseCubic:
     def __call__(self, t: Any, ops: Ops) -> tuple[Any, ...]:
         """Return ``(x, y, x', y', x'', y'')`` at `t`."""
         if ops is SCALAR:
-            i, last = _bisect_right(self._breaks, t) - 1, self._last
-            i = 0 if i < 0 else (i if i < last else last)  # (min, max: two calls)
-            return _horner(t - self._breaks[i], *self._rows[i])
+            return self.at(t)
         index = np.searchsorted(self.breaks, t, side="right") - 1
         index = np.clip(index, 0, self._last)
         return _horner(t - self.breaks[index], *np.moveaxis(self.table[index], -1, 0))
+
+    def at(self, t: float) -> tuple[float, ...]:
+        """Return ``(x, y, x', y', x'', y'')`` at one float `t` (the float path).
+
+        :func:`_horner` written out on the segment's floats, its operations in
+        its order (the array path's floats, bit for bit): a control loop's hot
+        path, here and in :class:`~tsfmpc.paths.PathReference`.
+        """
+        i, last = _bisect_right(self._breaks, t) - 1, self._last
+        i = 0 if i < 0 else (i if i < last else last)  # (min, max: two calls)
+        w = t - self._breaks[i]
+        c3, c2, c1, c0, e3, e2, e1, e0 = self._rows[i]
+        return (
+            ((c3 * w + c2) * w + c1) * w + c0,
+            ((e3 * w + e2) * w + e1) * w + e0,
+            (3.0 * c3 * w + 2.0 * c2) * w + c1,
+            (3.0 * e3 * w + 2.0 * e2) * w + e1,
+            6.0 * c3 * w + 2.0 * c2,
+            6.0 * e3 * w + 2.0 * e2,
+        )
 
 
 _bisect_right = bisect.bisect_right  # one lookup in the float path, not two
